@@ -1,0 +1,17 @@
+<library path="lib/libkinect_mapping_nodelets">
+  <class name="kinect_mapping/DepthToCloud" type="kinect_mapping::DepthToCloudNodelet" base_class_type="nodelet::Nodelet">
+    <description>Depth image (16UC1 mm or 32FC1 m) and camera_info, with an optional registered color image, to an organized cloud. Subscribes only while its output has subscribers.</description>
+  </class>
+  <class name="kinect_mapping/Downsample" type="kinect_mapping::DownsampleNodelet" base_class_type="nodelet::Nodelet">
+    <description>Range and NaN filtering followed by a voxel grid.</description>
+  </class>
+  <class name="kinect_mapping/Features" type="kinect_mapping::FeaturesNodelet" base_class_type="nodelet::Nodelet">
+    <description>Normals for every point, and keypoints with descriptors while someone subscribes to them.</description>
+  </class>
+  <class name="kinect_mapping/Registration" type="kinect_mapping::RegistrationNodelet" base_class_type="nodelet::Nodelet">
+    <description>Camera odometry against the last keyframe with ICP, feature-based registration or both; publishes odometry, a status message and tf.</description>
+  </class>
+  <class name="kinect_mapping/MapAccumulator" type="kinect_mapping::MapAccumulatorNodelet" base_class_type="nodelet::Nodelet">
+    <description>Inserts registered keyframes into a voxel map; publishes the merged cloud and the path.</description>
+  </class>
+</library>
