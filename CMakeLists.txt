@@ -45,9 +45,12 @@ include_directories(include ${catkin_INCLUDE_DIRS})
 
 # One plugin library for all nodelets, one class per file.
 file(GLOB NODELET_SOURCES CONFIGURE_DEPENDS src/nodelets/*.cpp)
-add_library(kinect_mapping_nodelets ${NODELET_SOURCES})
-target_link_libraries(kinect_mapping_nodelets kinect_mapping_core ${catkin_LIBRARIES})
-add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp)
+if(NODELET_SOURCES)
+  add_library(kinect_mapping_nodelets ${NODELET_SOURCES})
+  target_link_libraries(kinect_mapping_nodelets kinect_mapping_core ${catkin_LIBRARIES})
+  add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp)
+  install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+endif()
 
 # Tools: one executable per file in src/tools/, named after the file.
 set(OPEN3D_TOOLS bench_registration bench_fbr)
@@ -67,7 +70,7 @@ foreach(tool_source ${TOOL_SOURCES})
   install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
 
-install(TARGETS kinect_mapping_core kinect_mapping_nodelets
+install(TARGETS kinect_mapping_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

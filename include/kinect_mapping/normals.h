@@ -8,8 +8,6 @@ struct NormalSettings
 {
   /// Neighbours used for each normal's plane fit.
   int neighbours = 16;
-  /// Neighbours farther than this are ignored (m); 0 = no limit.
-  double max_radius = 0.1;
   int num_threads = 2;
 };
 

@@ -1,0 +1,49 @@
+#pragma once
+/// Back-projection of a depth image into an organized cloud.
+#include <cstdint>
+#include <string>
+
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+struct DepthToCloudSettings
+{
+  /// Readings outside [min_depth, max_depth] (m) become NaN points.
+  double min_depth = 0.3;
+  double max_depth = 8.0;
+};
+
+/// How the depth values are stored.
+enum class DepthEncoding
+{
+  Millimetres16,  ///< 16UC1, 0 = no reading
+  Metres32        ///< 32FC1, NaN or 0 = no reading
+};
+
+/// One depth image as it arrives from a camera; `data` points at `height` rows of `step` bytes.
+struct DepthImageView
+{
+  const uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  int step = 0;
+  DepthEncoding encoding = DepthEncoding::Millimetres16;
+};
+
+/// An optional color image registered to the depth image (same size), 3 bytes per pixel.
+struct ColorImageView
+{
+  const uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  int step = 0;
+  bool bgr = false;
+};
+
+/// Organized width x height cloud in the camera's optical frame, NaN where there is no valid depth.
+/// Returns nullptr and sets `error` when the image and intrinsics disagree or are invalid.
+Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
+                        const DepthToCloudSettings& settings, const ColorImageView* color,
+                        std::string* error);
+}  // namespace kinect_mapping

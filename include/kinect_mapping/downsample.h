@@ -1,0 +1,25 @@
+#pragma once
+/// Range filtering and voxel-grid downsampling.
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+struct DownsampleSettings
+{
+  /// Edge of the voxel grid's cubes (m); the paper compared 0.005, 0.007 and 0.01.
+  double leaf_size = 0.01;
+  /// Points nearer or farther than this from the sensor are dropped (m); Kinect v1 depth noise
+  /// grows with the square of the distance.
+  double min_range = 0.3;
+  double max_range = 4.5;
+  /// Voxels with fewer points are dropped, which removes isolated noise.
+  int min_points_per_voxel = 1;
+};
+
+/// One point per occupied voxel: the mean position and color of the points in it. NaN and
+/// infinite points are skipped; the result is unorganized and dense.
+Cloud::Ptr downsample(const Cloud& cloud, const DownsampleSettings& settings);
+
+/// The same on a cloud with normals, averaging and renormalizing the normals.
+CloudNormal::Ptr downsample(const CloudNormal& cloud, const DownsampleSettings& settings);
+}  // namespace kinect_mapping

@@ -1,0 +1,73 @@
+#pragma once
+/// Iterative closest point registration: point-to-plane and plane-to-plane (generalized ICP).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <kinect_mapping/registration_result.h>
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+enum class IcpVariant
+{
+  PointToPlane,  ///< residual along the target normal
+  Generalized    ///< plane-to-plane: both normals shape the residual's covariance
+};
+
+/// "point_to_plane" | "generalized".
+bool parseIcpVariant(const std::string& name, IcpVariant* variant);
+std::string toString(IcpVariant variant);
+
+struct IcpSettings
+{
+  IcpVariant variant = IcpVariant::PointToPlane;
+  /// Iterations per resolution level.
+  int max_iterations = 30;
+  /// Correspondences farther apart are rejected. The bound starts at the maximum and shrinks each
+  /// iteration towards the minimum (never below twice a level's voxel size).
+  double max_correspondence_distance = 0.10;
+  double min_correspondence_distance = 0.02;
+  /// Converged once an update moves less than this (m, rad).
+  double translation_tolerance = 1e-4;
+  double rotation_tolerance = 1e-4;
+  /// Scale of the Geman-McClure kernel on the residuals (m); 0 turns the kernel off.
+  double robust_kernel_scale = 0.02;
+  /// Coarse resolutions (voxel sizes, m) solved before the input resolution, coarsest first.
+  std::vector<double> coarse_levels = {0.04};
+  /// Below this smallest eigenvalue of the normalized normal matrix the result is degenerate.
+  double degeneracy_threshold = 0.01;
+  /// Fewer inliers than this is a failure rather than a result.
+  int min_inliers = 30;
+  int num_threads = 2;
+};
+
+/// A target cloud with its search structures, built once and reused for many sources
+/// (frame-to-keyframe odometry registers every frame against the same keyframe).
+class IcpTarget
+{
+public:
+  IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings);
+  ~IcpTarget();
+  IcpTarget(const IcpTarget&) = delete;
+  IcpTarget& operator=(const IcpTarget&) = delete;
+
+  const CloudNormal::ConstPtr& cloud() const { return cloud_; }
+  size_t size() const;
+
+  struct Level;
+  const std::vector<std::unique_ptr<Level>>& levels() const { return levels_; }
+
+private:
+  CloudNormal::ConstPtr cloud_;
+  std::vector<std::unique_ptr<Level>> levels_;
+};
+
+/// Aligns `source` to a prepared target starting from `init_T_target_source`.
+RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
+                            const Isometry& init_T_target_source, const IcpSettings& settings);
+
+/// One-shot form that prepares the target itself.
+RegistrationResult alignIcp(const CloudNormal::ConstPtr& target, const CloudNormal& source,
+                            const Isometry& init_T_target_source, const IcpSettings& settings);
+}  // namespace kinect_mapping

@@ -1,0 +1,94 @@
+#include <kinect_mapping/depth_to_cloud.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace kinect_mapping
+{
+namespace
+{
+float depthAt(const DepthImageView& depth, int u, int v)
+{
+  const uint8_t* row = depth.data + static_cast<size_t>(v) * depth.step;
+  if (depth.encoding == DepthEncoding::Millimetres16)
+  {
+    uint16_t mm;
+    std::memcpy(&mm, row + 2 * u, sizeof(mm));
+    return mm == 0 ? std::numeric_limits<float>::quiet_NaN() : mm * 0.001f;
+  }
+  float m;
+  std::memcpy(&m, row + 4 * u, sizeof(m));
+  return m;
+}
+}  // namespace
+
+Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
+                        const DepthToCloudSettings& settings, const ColorImageView* color,
+                        std::string* error)
+{
+  auto fail = [error](const std::string& why) {
+    if (error) *error = why;
+    return Cloud::Ptr();
+  };
+  if (!intrinsics.valid() || !std::isfinite(intrinsics.fx) || !std::isfinite(intrinsics.fy) ||
+      !std::isfinite(intrinsics.cx) || !std::isfinite(intrinsics.cy))
+    return fail("invalid intrinsics (focal lengths must be positive and finite)");
+  if (!depth.data || depth.width <= 0 || depth.height <= 0)
+    return fail("empty depth image");
+  if (depth.width != intrinsics.width || depth.height != intrinsics.height)
+    return fail("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+                " but camera_info says " + std::to_string(intrinsics.width) + "x" +
+                std::to_string(intrinsics.height));
+  const int bytes_per_pixel = depth.encoding == DepthEncoding::Millimetres16 ? 2 : 4;
+  if (depth.step < depth.width * bytes_per_pixel)
+    return fail("depth image row step is smaller than its width");
+  if (color && (color->width != depth.width || color->height != depth.height || !color->data ||
+                color->step < 3 * color->width))
+    return fail("color image size differs from the depth image");
+
+  auto cloud = std::make_shared<Cloud>();
+  cloud->width = depth.width;
+  cloud->height = depth.height;
+  cloud->is_dense = false;
+  cloud->points.resize(static_cast<size_t>(depth.width) * depth.height);
+
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inv_fx = 1.0f / intrinsics.fx, inv_fy = 1.0f / intrinsics.fy;
+  const float cx = intrinsics.cx, cy = intrinsics.cy;
+  const float min_depth = settings.min_depth, max_depth = settings.max_depth;
+  for (int v = 0; v < depth.height; ++v)
+  {
+    const uint8_t* color_row = color ? color->data + static_cast<size_t>(v) * color->step : nullptr;
+    for (int u = 0; u < depth.width; ++u)
+    {
+      Point& p = cloud->points[static_cast<size_t>(v) * depth.width + u];
+      const float z = depthAt(depth, u, v);
+      // The negated comparison also rejects NaN readings.
+      if (!(z >= min_depth && z <= max_depth))
+      {
+        p.x = p.y = p.z = nan;
+      }
+      else
+      {
+        p.x = (u - cx) * z * inv_fx;
+        p.y = (v - cy) * z * inv_fy;
+        p.z = z;
+      }
+      if (color_row)
+      {
+        const uint8_t* c = color_row + 3 * u;
+        p.r = color->bgr ? c[2] : c[0];
+        p.g = c[1];
+        p.b = color->bgr ? c[0] : c[2];
+      }
+      else
+      {
+        p.r = p.g = p.b = 255;
+      }
+      p.a = 255;
+    }
+  }
+  return cloud;
+}
+}  // namespace kinect_mapping

@@ -1,0 +1,407 @@
+#include <kinect_mapping/icp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <nanoflann.hpp>
+#include <omp.h>
+
+#include <kinect_mapping/downsample.h>
+
+namespace kinect_mapping
+{
+namespace
+{
+using Vec3 = Eigen::Vector3f;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+struct PointsAdaptor
+{
+  const std::vector<Vec3>* points;
+  size_t kdtree_get_point_count() const { return points->size(); }
+  float kdtree_get_pt(size_t index, size_t dim) const { return (*points)[index][dim]; }
+  template <class BoundingBox>
+  bool kdtree_get_bbox(BoundingBox&) const
+  {
+    return false;
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
+                                                   PointsAdaptor, 3, uint32_t>;
+
+// Nearest neighbour with the search radius bounded from the start, so that far branches of the
+// tree are pruned immediately instead of after the first hit.
+class NearestWithin
+{
+public:
+  explicit NearestWithin(float max_squared_distance) : best_(max_squared_distance) {}
+  size_t size() const { return found_ ? 1 : 0; }
+  bool full() const { return true; }
+  bool addPoint(float squared_distance, uint32_t index)
+  {
+    if (squared_distance < best_)
+    {
+      best_ = squared_distance;
+      index_ = index;
+      found_ = true;
+    }
+    return true;
+  }
+  float worstDist() const { return best_; }
+  bool found() const { return found_; }
+  uint32_t index() const { return index_; }
+  float squaredDistance() const { return best_; }
+
+private:
+  float best_;
+  uint32_t index_ = 0;
+  bool found_ = false;
+};
+
+// Plane-like covariance: small along the normal, unit in the plane (the GICP surface model).
+Eigen::Matrix3f planeCovariance(const Vec3& normal)
+{
+  constexpr float epsilon = 1e-3f;
+  return Eigen::Matrix3f::Identity() - (1.0f - epsilon) * normal * normal.transpose();
+}
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v)
+{
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+Isometry expSE3(const Vec6& xi)
+{
+  Isometry T = Isometry::Identity();
+  const Eigen::Vector3d omega = xi.head<3>();
+  const double angle = omega.norm();
+  if (angle > 1e-12) T.linear() = Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
+  T.translation() = xi.tail<3>();
+  return T;
+}
+
+Vec3 centroid(const std::vector<Vec3>& points, const Isometry& T)
+{
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& p : points) sum += p.cast<double>();
+  return (T * (sum / std::max<size_t>(1, points.size()))).cast<float>();
+}
+
+// Squared-residual weight of the Geman-McClure kernel; 1 without a kernel.
+double robustWeight(double squared_residual, double scale)
+{
+  if (scale <= 0.0) return 1.0;
+  const double k = scale * scale;
+  const double d = k + squared_residual;
+  return k * k / (d * d);
+}
+
+struct Accumulator
+{
+  Mat6 H = Mat6::Zero();
+  Vec6 b = Vec6::Zero();
+  double squared_residuals = 0.0;
+  int inliers = 0;
+
+  void add(const Accumulator& other)
+  {
+    H += other.H;
+    b += other.b;
+    squared_residuals += other.squared_residuals;
+    inliers += other.inliers;
+  }
+};
+}  // namespace
+
+struct IcpTarget::Level
+{
+  double voxel_size = 0.0;  // 0 = the input resolution
+  std::vector<Vec3> points;
+  std::vector<Vec3> normals;
+  std::vector<Eigen::Matrix3f> covariances;  // only for the generalized variant
+  PointsAdaptor adaptor{&points};
+  KdTree tree{3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12)};
+
+  Level(const CloudNormal& cloud, double voxel, bool with_covariances) : voxel_size(voxel)
+  {
+    points.reserve(cloud.size());
+    normals.reserve(cloud.size());
+    for (const auto& p : cloud.points)
+    {
+      if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
+      points.push_back(p.getVector3fMap());
+      normals.push_back(p.getNormalVector3fMap());
+    }
+    if (with_covariances)
+    {
+      covariances.reserve(normals.size());
+      for (const auto& n : normals) covariances.push_back(planeCovariance(n));
+    }
+    if (!points.empty()) tree.buildIndex();
+  }
+};
+
+bool parseIcpVariant(const std::string& name, IcpVariant* variant)
+{
+  if (name == "point_to_plane") *variant = IcpVariant::PointToPlane;
+  else if (name == "generalized") *variant = IcpVariant::Generalized;
+  else return false;
+  return true;
+}
+
+std::string toString(IcpVariant variant)
+{
+  return variant == IcpVariant::PointToPlane ? "point_to_plane" : "generalized";
+}
+
+IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) : cloud_(std::move(cloud))
+{
+  const bool with_covariances = settings.variant == IcpVariant::Generalized;
+  if (!cloud_) return;
+  for (double voxel : settings.coarse_levels)
+  {
+    if (!(voxel > 0.0)) continue;
+    DownsampleSettings coarse;
+    coarse.leaf_size = voxel;
+    coarse.min_range = 0.0;
+    coarse.max_range = 1e6;
+    levels_.push_back(std::make_unique<Level>(*downsample(*cloud_, coarse), voxel, with_covariances));
+  }
+  levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, with_covariances));
+}
+
+IcpTarget::~IcpTarget() = default;
+
+size_t IcpTarget::size() const { return levels_.empty() ? 0 : levels_.back()->points.size(); }
+
+namespace
+{
+struct SourceLevel
+{
+  std::vector<Vec3> points;
+  std::vector<Vec3> normals;
+};
+
+SourceLevel sourceLevel(const CloudNormal& cloud)
+{
+  SourceLevel level;
+  level.points.reserve(cloud.size());
+  level.normals.reserve(cloud.size());
+  for (const auto& p : cloud.points)
+  {
+    if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
+    level.points.push_back(p.getVector3fMap());
+    level.normals.push_back(p.getNormalVector3fMap());
+  }
+  return level;
+}
+
+// One Gauss-Newton linearization of all correspondences at the current estimate.
+// Rotations are linearized about `pivot` (the source centroid in the target frame): about the
+// camera origin, a rotation and a translation of a distant object are nearly collinear and
+// Gauss-Newton overshoots.
+Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
+                      const Vec3& pivot, double max_distance, const IcpSettings& settings)
+{
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Vec3 t = T.translation().cast<float>();
+  const float max_sq = static_cast<float>(max_distance * max_distance);
+  const bool generalized = settings.variant == IcpVariant::Generalized;
+  const int n = static_cast<int>(source.points.size());
+
+  const int threads = std::max(1, settings.num_threads);
+  std::vector<Accumulator> partial(threads);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int i = 0; i < n; ++i)
+  {
+    Accumulator& acc = partial[omp_get_thread_num()];
+    const Vec3 p = R * source.points[i] + t;
+    NearestWithin nearest(max_sq);
+    target.tree.findNeighbors(nearest, p.data(), nanoflann::SearchParams());
+    if (!nearest.found()) continue;
+    const uint32_t j = nearest.index();
+    const Vec3& q = target.points[j];
+    const Vec3& nq = target.normals[j];
+    const Eigen::Vector3d pd = (p - pivot).cast<double>();
+    const double plane_residual = nq.dot(p - q);
+    const double squared = plane_residual * plane_residual;
+    const double w = robustWeight(squared, settings.robust_kernel_scale);
+
+    if (!generalized)
+    {
+      Vec6 J;
+      J.head<3>() = pd.cross(nq.cast<double>());
+      J.tail<3>() = nq.cast<double>();
+      acc.H.noalias() += w * J * J.transpose();
+      acc.b.noalias() += w * plane_residual * J;
+    }
+    else
+    {
+      const Eigen::Matrix3f source_cov = R * planeCovariance(source.normals[i]) * R.transpose();
+      const Eigen::Matrix3d information = (target.covariances[j] + source_cov).cast<double>().inverse();
+      const Eigen::Vector3d d = (q - p).cast<double>();
+      Eigen::Matrix<double, 3, 6> J;
+      J.leftCols<3>() = skew(pd);
+      J.rightCols<3>() = -Eigen::Matrix3d::Identity();
+      const Eigen::Matrix<double, 6, 3> JtO = J.transpose() * information;
+      acc.H.noalias() += w * JtO * J;
+      acc.b.noalias() += w * JtO * d;
+    }
+    acc.squared_residuals += squared;
+    ++acc.inliers;
+  }
+  Accumulator total;
+  for (const auto& acc : partial) total.add(acc);
+  return total;
+}
+
+// Smallest eigenvalue of the normal matrix of point-to-plane constraints, normalized so that it
+// does not depend on the number of points or the scene's size: rotations are measured about the
+// inliers' centroid and scaled by their spread.
+double degeneracyMeasure(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
+                         double max_distance)
+{
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Vec3 t = T.translation().cast<float>();
+  const float max_sq = static_cast<float>(max_distance * max_distance);
+  std::vector<std::pair<Vec3, Vec3>> matches;
+  matches.reserve(source.points.size());
+  for (const auto& s : source.points)
+  {
+    const Vec3 p = R * s + t;
+    NearestWithin nearest(max_sq);
+    target.tree.findNeighbors(nearest, p.data(), nanoflann::SearchParams());
+    if (nearest.found()) matches.emplace_back(p, target.normals[nearest.index()]);
+  }
+  if (matches.size() < 6) return 0.0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& m : matches) centroid += m.first.cast<double>();
+  centroid /= matches.size();
+  double spread = 0.0;
+  for (const auto& m : matches) spread += (m.first.cast<double>() - centroid).squaredNorm();
+  spread = std::sqrt(spread / matches.size());
+  if (!(spread > 1e-9)) return 0.0;
+
+  Mat6 H = Mat6::Zero();
+  for (const auto& m : matches)
+  {
+    Vec6 J;
+    const Eigen::Vector3d n = m.second.cast<double>();
+    J.head<3>() = ((m.first.cast<double>() - centroid) / spread).cross(n);
+    J.tail<3>() = n;
+    H.noalias() += J * J.transpose();
+  }
+  H /= static_cast<double>(matches.size());
+  return Eigen::SelfAdjointEigenSolver<Mat6>(H, Eigen::EigenvaluesOnly).eigenvalues()(0);
+}
+
+RegistrationResult failure(const std::string& reason, const Isometry& init)
+{
+  RegistrationResult result;
+  result.T_target_source = init;
+  result.reason = reason;
+  return result;
+}
+}  // namespace
+
+RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
+                            const Isometry& init_T_target_source, const IcpSettings& settings)
+{
+  const auto start = std::chrono::steady_clock::now();
+  const auto elapsed_ms = [&start] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  };
+  if (!init_T_target_source.matrix().allFinite())
+    return failure("initial guess is not finite", Isometry::Identity());
+  if (target.size() < 6)
+    return failure("target has " + std::to_string(target.size()) + " valid points", init_T_target_source);
+
+  const SourceLevel full_source = sourceLevel(source);
+  if (full_source.points.size() < 6)
+    return failure("source has " + std::to_string(full_source.points.size()) + " valid points",
+                   init_T_target_source);
+
+  Isometry T = init_T_target_source;
+  RegistrationResult result;
+  double distance = settings.max_correspondence_distance;
+  const double shrink = 0.7;
+  bool converged = false;
+  Accumulator last;
+  const auto& levels = target.levels();
+  for (size_t level_index = 0; level_index < levels.size(); ++level_index)
+  {
+    const IcpTarget::Level& level = *levels[level_index];
+    SourceLevel coarse;
+    const SourceLevel* src = &full_source;
+    if (level.voxel_size > 0.0)
+    {
+      DownsampleSettings down;
+      down.leaf_size = level.voxel_size;
+      down.min_range = 0.0;
+      down.max_range = 1e6;
+      coarse = sourceLevel(*downsample(source, down));
+      src = &coarse;
+    }
+    const bool finest = level_index + 1 == levels.size();
+    const double min_distance = std::max(settings.min_correspondence_distance, 2.0 * level.voxel_size);
+    converged = false;
+    for (int iteration = 0; iteration < settings.max_iterations; ++iteration)
+    {
+      const Vec3 pivot = centroid(src->points, T);
+      last = linearize(level, *src, T, pivot, distance, settings);
+      ++result.iterations;
+      if (last.inliers < 6) break;
+      // Levenberg-style damping keeps a nearly singular system (a wall) from exploding.
+      Mat6 H = last.H;
+      H.diagonal().array() += 1e-6 * (1.0 + H.diagonal().maxCoeff());
+      const Vec6 xi = H.ldlt().solve(-last.b);
+      if (!xi.allFinite()) break;
+      const Eigen::Translation3d to_pivot(pivot.cast<double>());
+      T = to_pivot * expSE3(xi) * to_pivot.inverse() * T;
+      distance = std::max(min_distance, distance * shrink);
+      if (xi.head<3>().norm() < settings.rotation_tolerance && xi.tail<3>().norm() < settings.translation_tolerance)
+      {
+        converged = true;
+        break;
+      }
+    }
+    if (finest) break;
+  }
+
+  const IcpTarget::Level& finest_level = *levels.back();
+  last = linearize(finest_level, full_source, T, centroid(full_source.points, T), distance, settings);
+  result.T_target_source = T;
+  result.inliers = last.inliers;
+  result.fitness = static_cast<double>(last.inliers) / full_source.points.size();
+  result.rms = last.inliers > 0 ? std::sqrt(last.squared_residuals / last.inliers) : 0.0;
+  result.min_eigenvalue = degeneracyMeasure(finest_level, full_source, T, distance);
+  result.degenerate = result.min_eigenvalue < settings.degeneracy_threshold;
+  result.time_ms = elapsed_ms();
+  if (!T.matrix().allFinite())
+  {
+    result = failure("the estimate diverged to a non-finite transform", init_T_target_source);
+    result.time_ms = elapsed_ms();
+    return result;
+  }
+  if (last.inliers < settings.min_inliers)
+    result.reason = "only " + std::to_string(last.inliers) + " inlier correspondences";
+  else if (!converged)
+    result.reason = "no convergence within " + std::to_string(settings.max_iterations) + " iterations";
+  result.converged = result.reason.empty();
+  return result;
+}
+
+RegistrationResult alignIcp(const CloudNormal::ConstPtr& target, const CloudNormal& source,
+                            const Isometry& init_T_target_source, const IcpSettings& settings)
+{
+  if (!target) return failure("no target cloud", init_T_target_source);
+  const IcpTarget prepared(target, settings);
+  return alignIcp(prepared, source, init_T_target_source, settings);
+}
+}  // namespace kinect_mapping

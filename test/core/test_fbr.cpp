@@ -1,0 +1,325 @@
+// Feature-based registration on real Kinect and range-scan data with a known answer.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <pcl/common/transforms.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+
+#include <kinect_mapping/fbr.h>
+#include <kinect_mapping/features.h>
+#include <kinect_mapping/normals.h>
+
+#include "test_data.h"
+
+namespace km = kinect_mapping;
+using km::test::dataPath;
+using km::test::rotationErrorDeg;
+using km::test::translationError;
+
+namespace
+{
+constexpr double kVoxel = 0.01;
+
+km::Cloud::Ptr loadCloud(const std::string& relative)
+{
+  auto cloud = std::make_shared<km::Cloud>();
+  if (pcl::io::loadPCDFile(dataPath(relative), *cloud) != 0) return nullptr;
+  return cloud;
+}
+
+km::Cloud::Ptr voxelize(const km::Cloud::ConstPtr& cloud, double leaf)
+{
+  pcl::VoxelGrid<km::Point> grid;
+  grid.setInputCloud(cloud);
+  grid.setLeafSize(leaf, leaf, leaf);
+  auto out = std::make_shared<km::Cloud>();
+  grid.filter(*out);
+  return out;
+}
+
+km::CloudNormal::Ptr withNormals(const km::Cloud& cloud, const Eigen::Vector3f& viewpoint = Eigen::Vector3f::Zero())
+{
+  km::NormalSettings settings;
+  return km::computeNormals(cloud, settings, viewpoint);
+}
+
+/// The milk carton turned by 30 degrees about an oblique axis through its centroid and moved by 20 cm:
+/// it stays in front of the camera, so the range image of the moved model still shows it.
+Eigen::Isometry3d milkMotion(const km::Cloud& model)
+{
+  Eigen::Vector4f centroid4 = Eigen::Vector4f::Zero();
+  for (const auto& p : model) centroid4 += Eigen::Vector4f(p.x, p.y, p.z, 1.0f);
+  const Eigen::Vector3d c = (centroid4.head<3>() / centroid4[3]).cast<double>();
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, 1.0, 0.2).normalized();
+  const Eigen::Vector3d shift = Eigen::Vector3d(0.12, -0.08, 0.14).normalized() * 0.20;
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  M.linear() = Eigen::AngleAxisd(30.0 * M_PI / 180.0, axis).toRotationMatrix();
+  M.translation() = c + shift - M.linear() * c;
+  return M;
+}
+
+struct MilkFixture
+{
+  km::CloudNormal::Ptr scene;
+  km::CloudNormal::Ptr model;
+  /// The motion applied to the model; registration must return its inverse.
+  Eigen::Isometry3d motion;
+};
+
+const MilkFixture& milk()
+{
+  static const MilkFixture fixture = [] {
+    MilkFixture f;
+    const auto scene = loadCloud("pcl/objects/milk_cartoon_all_small_clorox.pcd");
+    const auto model = loadCloud("pcl/objects/milk.pcd");
+    if (!scene || !model) return f;
+    f.motion = milkMotion(*model);
+    auto moved = std::make_shared<km::Cloud>();
+    pcl::transformPointCloud(*model, *moved, f.motion.matrix().cast<float>());
+    f.scene = withNormals(*voxelize(scene, kVoxel));
+    f.model = withNormals(*voxelize(moved, kVoxel));
+    return f;
+  }();
+  return fixture;
+}
+
+struct Outcome
+{
+  km::RegistrationResult result;
+  double rotation_error_deg = 0.0;
+  double translation_error = 0.0;
+  double features_ms = 0.0;
+  std::size_t target_keypoints = 0;
+  std::size_t source_keypoints = 0;
+};
+
+Outcome registerMilk(km::KeypointType keypoints, km::DescriptorType descriptors)
+{
+  const MilkFixture& f = milk();
+  km::FeatureSettings settings;
+  settings.voxel_size = kVoxel;
+  settings.keypoint_type = keypoints;
+  settings.descriptor_type = descriptors;
+  const auto start = std::chrono::steady_clock::now();
+  const km::FeatureSet target = km::computeFeatures(*f.scene, settings);
+  const km::FeatureSet source = km::computeFeatures(*f.model, settings);
+  Outcome out;
+  out.features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  km::FbrSettings fbr;
+  fbr.voxel_size = kVoxel;
+  out.result = km::alignFeatures(target, source, fbr);
+  out.target_keypoints = target.keypoints.size();
+  out.source_keypoints = source.keypoints.size();
+  const Eigen::Isometry3d truth = f.motion.inverse();
+  out.rotation_error_deg = rotationErrorDeg(out.result.T_target_source, truth);
+  out.translation_error = translationError(out.result.T_target_source, truth);
+  std::printf("[milk %s/%s] keypoints %zu/%zu features %.1f ms align %.1f ms corr %.0f inliers %d rms %.4f "
+              "iterations %d err %.2f deg %.3f m %s\n",
+              km::toString(keypoints).c_str(), km::toString(descriptors).c_str(), out.target_keypoints,
+              out.source_keypoints, out.features_ms, out.result.time_ms,
+              out.result.fitness > 0 ? out.result.inliers / out.result.fitness : 0.0, out.result.inliers,
+              out.result.rms, out.result.iterations, out.rotation_error_deg, out.translation_error,
+              out.result.reason.c_str());
+  return out;
+}
+
+void expectRecovered(const Outcome& out)
+{
+  EXPECT_TRUE(out.result.converged) << out.result.reason;
+  EXPECT_TRUE(out.result.T_target_source.matrix().allFinite());
+  EXPECT_LT(out.rotation_error_deg, 2.0);
+  EXPECT_LT(out.translation_error, 0.03);
+  EXPECT_GE(out.result.inliers, 10);
+}
+
+km::FeatureSet syntheticFeatures(int n, int dims, unsigned seed)
+{
+  km::FeatureSet set;
+  std::srand(seed);
+  for (int i = 0; i < n; ++i)
+    set.keypoints.emplace_back(std::rand() % 1000 / 1000.0f, std::rand() % 1000 / 1000.0f,
+                               1.0f + std::rand() % 1000 / 1000.0f);
+  set.descriptors = km::FeatureSet::Descriptors::Random(n, dims).cwiseAbs();
+  return set;
+}
+
+void expectFailure(const km::RegistrationResult& result)
+{
+  EXPECT_FALSE(result.converged);
+  EXPECT_FALSE(result.reason.empty());
+  EXPECT_TRUE(result.T_target_source.matrix().allFinite());
+}
+}  // namespace
+
+TEST(Fbr, DataLoads)
+{
+  const MilkFixture& f = milk();
+  ASSERT_TRUE(f.scene && f.model) << "missing " << dataPath("pcl/objects");
+  EXPECT_GT(f.scene->size(), 5000u);
+  EXPECT_GT(f.model->size(), 300u);
+}
+
+TEST(Fbr, MilkFpfh)
+{
+  ASSERT_TRUE(milk().scene);
+  expectRecovered(registerMilk(km::KeypointType::Uniform, km::DescriptorType::Fpfh));
+}
+
+TEST(Fbr, MilkPfh)
+{
+  ASSERT_TRUE(milk().scene);
+  expectRecovered(registerMilk(km::KeypointType::Uniform, km::DescriptorType::Pfh));
+}
+
+TEST(Fbr, MilkNarf)
+{
+  ASSERT_TRUE(milk().scene);
+  expectRecovered(registerMilk(km::KeypointType::Uniform, km::DescriptorType::Narf));
+}
+
+TEST(Fbr, MilkIssFpfh)
+{
+  ASSERT_TRUE(milk().scene);
+  expectRecovered(registerMilk(km::KeypointType::Iss, km::DescriptorType::Fpfh));
+}
+
+TEST(Fbr, MilkNarfKeypointsFpfh)
+{
+  ASSERT_TRUE(milk().scene);
+  expectRecovered(registerMilk(km::KeypointType::Narf, km::DescriptorType::Fpfh));
+}
+
+TEST(Fbr, BunnyFpfh)
+{
+  auto bun0 = loadCloud("pcl/objects/bun0.pcd");
+  auto bun4 = loadCloud("pcl/objects/bun4.pcd");
+  ASSERT_TRUE(bun0 && bun4);
+  std::ifstream gt_file(dataPath("pcl/objects/GT_bun0_to_bun4.txt"));
+  Eigen::Matrix4d gt = Eigen::Matrix4d::Identity();
+  std::string line;
+  int row = 0;
+  while (row < 4 && std::getline(gt_file, line))
+  {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream in(line);
+    for (int c = 0; c < 4; ++c) in >> gt(row, c);
+    ++row;
+  }
+  ASSERT_EQ(row, 4);
+  const Eigen::Isometry3d truth(gt);
+
+  // The scans come from a scanner on the +z side of the bunny.
+  const Eigen::Vector3f viewpoint(0.0f, 0.0f, 1.0f);
+  const auto target = withNormals(*bun4, viewpoint);
+  const auto source = withNormals(*bun0, viewpoint);
+  km::FeatureSettings settings;
+  settings.voxel_size = 0.005;
+  km::FbrSettings fbr;
+  fbr.voxel_size = settings.voxel_size;
+  const km::FeatureSet tf = km::computeFeatures(*target, settings);
+  const km::FeatureSet sf = km::computeFeatures(*source, settings);
+  const km::RegistrationResult result = km::alignFeatures(tf, sf, fbr);
+  const double rot = rotationErrorDeg(result.T_target_source, truth);
+  const double trans = translationError(result.T_target_source, truth);
+  std::printf("[bunny] keypoints %zu/%zu inliers %d rms %.4f time %.1f ms err %.2f deg %.3f m %s\n",
+              tf.keypoints.size(), sf.keypoints.size(), result.inliers, result.rms, result.time_ms, rot, trans,
+              result.reason.c_str());
+  EXPECT_TRUE(result.converged) << result.reason;
+  EXPECT_LT(rot, 5.0);
+  EXPECT_LT(trans, 0.02);
+}
+
+TEST(FbrBadInput, EmptyClouds)
+{
+  const km::CloudNormal empty;
+  km::FeatureSettings settings;
+  const km::FeatureSet a = km::computeFeatures(empty, settings);
+  EXPECT_TRUE(a.empty());
+  expectFailure(km::alignFeatures(a, a, km::FbrSettings()));
+}
+
+TEST(FbrBadInput, TooFewKeypoints)
+{
+  const km::FeatureSet few = syntheticFeatures(2, 33, 1);
+  const km::FeatureSet many = syntheticFeatures(200, 33, 2);
+  const auto result = km::alignFeatures(many, few, km::FbrSettings());
+  expectFailure(result);
+  EXPECT_NE(result.reason.find("keypoints"), std::string::npos) << result.reason;
+}
+
+TEST(FbrBadInput, ZeroDescriptors)
+{
+  km::FeatureSet a = syntheticFeatures(100, 33, 3);
+  km::FeatureSet b = a;
+  b.descriptors.resize(0, 33);
+  const auto result = km::alignFeatures(a, b, km::FbrSettings());
+  expectFailure(result);
+  EXPECT_NE(result.reason.find("descriptors"), std::string::npos) << result.reason;
+}
+
+TEST(FbrBadInput, MismatchedDescriptors)
+{
+  const km::FeatureSet a = syntheticFeatures(100, 33, 4);
+  km::FeatureSet b = syntheticFeatures(100, 125, 5);
+  expectFailure(km::alignFeatures(a, b, km::FbrSettings()));
+  b = a;
+  b.descriptor_type = km::DescriptorType::Narf;
+  expectFailure(km::alignFeatures(a, b, km::FbrSettings()));
+  b = a;
+  b.keypoints.pop_back();
+  expectFailure(km::alignFeatures(a, b, km::FbrSettings()));
+}
+
+TEST(FbrBadInput, AllCorrespondencesRejected)
+{
+  // Every target descriptor alike: no nearest neighbour is distinctly nearer than the second.
+  km::FeatureSet target = syntheticFeatures(100, 33, 6);
+  target.descriptors.setConstant(1.0f);
+  const km::FeatureSet source = syntheticFeatures(100, 33, 7);
+  const auto result = km::alignFeatures(target, source, km::FbrSettings());
+  expectFailure(result);
+  EXPECT_NE(result.reason.find("rejected"), std::string::npos) << result.reason;
+}
+
+TEST(FbrBadInput, NonFiniteDescriptorsAreIgnored)
+{
+  km::FeatureSet a = syntheticFeatures(100, 33, 8);
+  a.descriptors.row(3).setConstant(std::numeric_limits<float>::quiet_NaN());
+  a.keypoints[5].x() = std::numeric_limits<float>::infinity();
+  const auto result = km::alignFeatures(a, a, km::FbrSettings());
+  // The same features on both sides: the identity, from the 98 finite ones.
+  EXPECT_TRUE(result.converged) << result.reason;
+  EXPECT_EQ(result.inliers, 98);
+  EXPECT_LT(result.T_target_source.translation().norm(), 1e-5);
+  EXPECT_LT(rotationErrorDeg(result.T_target_source, Eigen::Isometry3d::Identity()), 1e-3);
+}
+
+TEST(Fbr, KnownSyntheticMotionIsRecoveredAndDeterministic)
+{
+  const km::FeatureSet target = syntheticFeatures(300, 33, 9);
+  km::FeatureSet source = target;
+  const Eigen::Isometry3d motion = km::test::motion(10, -20, 5, 0.1, 0.05, -0.2);
+  for (auto& p : source.keypoints) p = (motion.cast<float>() * p).eval();
+  // A third of the source descriptors scrambled: outliers RANSAC must reject.
+  for (int i = 0; i < 100; ++i) source.descriptors.row(3 * i) = km::FeatureSet::Descriptors::Random(1, 33).cwiseAbs();
+  km::FbrSettings settings;
+  const auto a = km::alignFeatures(target, source, settings);
+  settings.num_threads = 1;
+  const auto b = km::alignFeatures(target, source, settings);
+  ASSERT_TRUE(a.converged) << a.reason;
+  EXPECT_LT(rotationErrorDeg(a.T_target_source, motion.inverse()), 1e-3);
+  EXPECT_LT(translationError(a.T_target_source, motion.inverse()), 1e-4);
+  EXPECT_GE(a.inliers, 190);
+  EXPECT_EQ(a.inliers, b.inliers);
+  EXPECT_TRUE(a.T_target_source.matrix().isApprox(b.T_target_source.matrix()));
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
