@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# Builds the package in a catkin workspace under build/ws (git-ignored).
+# Builds the package under build/ws (git-ignored): the repository root is the catkin package and is
+# configured directly, without a src/ link back into the checkout, so nothing that walks the
+# package's folders (rospack, roslaunch's find) can loop through build/.
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh"
 
-mkdir -p "$KM_WS/src"
-# The workspace's src holds a link back to the repository; catkin stops crawling at the first
-# package.xml, and the markers keep any crawl that starts above the repository out of build/.
-ln -sfn ../../.. "$KM_WS/src/kinect_mapping"
-touch "$KM_ROOT/build/CATKIN_IGNORE" "$KM_ROOT/build/rospack_nosubdirs"
-
-cd "$KM_WS"
-catkin_make -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \
-  -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 \
-  -DCATKIN_ENABLE_TESTING=ON -j"${JOBS:-2}" "$@"
+mkdir -p "$KM_WS/build"
+# Keeps catkin from crawling into build/ when the repository sits in someone's workspace.
+touch "$KM_ROOT/build/CATKIN_IGNORE"
+cd "$KM_WS/build"
+if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ]; then
+  cmake "$KM_ROOT" -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \
+    -DCATKIN_DEVEL_PREFIX="$KM_WS/devel" -DCATKIN_ENABLE_TESTING=ON \
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+fi
+make -j"${JOBS:-2}" "$@"

@@ -1,4 +1,4 @@
-# Sourced by the other scripts: the catkin workspace under build/ and a ROS-capable Python.
+# Sourced by the other scripts: where the build lives, and a ROS-capable Python.
 # The pyenv python3 that may come first on PATH has no ROS modules; catkin, roslaunch and rostest
 # must run with the system interpreter.
 KM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

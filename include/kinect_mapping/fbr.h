@@ -12,7 +12,7 @@ struct FbrSettings
   /// Keep a correspondence only if nearest / second-nearest descriptor distance < ratio_test; 1 = off.
   double ratio_test = 0.9;
   /// Upper bound; RANSAC stops earlier once `confidence` is reached for the best inlier ratio so far.
-  int ransac_iterations = 20000;
+  int ransac_iterations = 10000;
   double confidence = 0.999;
   /// Resolution of the clouds the features came from (m); inlier_distance derives from it.
   double voxel_size = 0.01;

@@ -43,6 +43,10 @@ struct FeatureSettings
   /// Neighbourhood a descriptor summarises (m); 0 = derived. Too small a radius describes noise and
   /// every keypoint looks alike, the usual reason for few correspondences.
   double descriptor_radius = 0.0;
+  /// FPFH / PFH: spacing of the points the histograms are built from (m); 0 = voxel_size (all points).
+  /// Their cost grows with the neighbours per radius: 2 * voxel_size is about 3x faster, but on the milk
+  /// test it cost two thirds of the inliers.
+  double descriptor_spacing = 0.0;
   /// Camera model of the NARF range image; it is rescaled so one pixel spans about one voxel.
   CameraIntrinsics intrinsics;
   int num_threads = 2;
@@ -51,6 +55,7 @@ struct FeatureSettings
 /// The radii actually used for `settings` (the derived ones filled in).
 double keypointRadius(const FeatureSettings& settings);
 double descriptorRadius(const FeatureSettings& settings);
+double descriptorSpacing(const FeatureSettings& settings);
 
 struct FeatureSet
 {
@@ -58,7 +63,7 @@ struct FeatureSet
 
   KeypointType keypoint_type = KeypointType::Uniform;
   DescriptorType descriptor_type = DescriptorType::Fpfh;
-  /// In the cloud's frame.
+  /// In the cloud's frame. NARF descriptors repeat a keypoint once per dominant orientation of its patch.
   std::vector<Eigen::Vector3f> keypoints;
   /// One row per keypoint; keypoints whose descriptor could not be computed are dropped.
   Descriptors descriptors;

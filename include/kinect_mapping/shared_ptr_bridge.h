@@ -21,6 +21,10 @@ template <typename T>
 using PclPtr = boost::shared_ptr<T>;
 #endif
 
+/// What roscpp hands to subscriber callbacks.
+template <typename T>
+using RosConstPtr = boost::shared_ptr<const T>;
+
 template <typename T>
 PclPtr<T> toPcl(const boost::shared_ptr<T>& p)
 {

@@ -42,6 +42,15 @@ enum class SurfacePattern : uint8_t
   kStripes   ///< bands of `pattern_scale` m along the box's local x (posters, book spines)
 };
 
+/// Albedo and texture of a surface.
+struct SurfaceLook
+{
+  /// RGB albedo, 0..1.
+  Eigen::Vector3f color = Eigen::Vector3f::Constant(0.7f);
+  SurfacePattern pattern = SurfacePattern::kNoise;
+  double pattern_scale = 0.25;
+};
+
 /// An oriented box: the building block of the scene.
 struct SceneBox
 {
@@ -49,10 +58,10 @@ struct SceneBox
   Eigen::Vector3d half_extents = Eigen::Vector3d::Constant(0.5);
   /// Box-to-world rotation; identity for axis-aligned boxes.
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
-  /// RGB albedo, 0..1.
-  Eigen::Vector3f color = Eigen::Vector3f::Constant(0.7f);
-  SurfacePattern pattern = SurfacePattern::kNoise;
-  double pattern_scale = 0.25;
+  SurfaceLook look;
+  /// Optional per-face looks in the order -x, +x, -y, +y, -z, +z of the box frame (faces named
+  /// by their outward normal); empty = `look` everywhere.
+  std::vector<SurfaceLook> face_looks;
   /// Seen from inside (the room shell): rays start inside and hit the far faces.
   bool hollow = false;
 };
@@ -89,6 +98,9 @@ struct RenderedFrame
 /// Ray-casts the scene from camera pose `T_world_camera`; `frame_index` selects the noise sample.
 RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera,
                           const SimulatedCameraSettings& settings, unsigned frame_index = 0);
+/// Same, into `frame`, reusing its buffers (no allocation at a steady frame size).
+void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
+                 unsigned frame_index, RenderedFrame* frame);
 
 /// Distance along the ray (world frame, `direction` need not be unit) to the first surface, in
 /// units of |direction|; +inf when nothing is hit. The exact depth the noise-free render uses.

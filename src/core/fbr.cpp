@@ -81,7 +81,7 @@ void bruteForceNearest(const RowMatrix& queries, const RowMatrix& refs, int num_
   {
     std::vector<float> local_sq(nr, inf);
     std::vector<int> local_best(nr, -1);
-    Eigen::MatrixXf dots;
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> dots;
 #pragma omp for schedule(dynamic, 1)
     for (int b = 0; b < blocks; ++b)
     {
@@ -272,7 +272,7 @@ RegistrationResult alignFeatures(const FeatureSet& target, const FeatureSet& sou
 
   const float threshold_sq = static_cast<float>(threshold * threshold);
   const double log_miss = std::log(1.0 - settings.confidence);
-  constexpr int kBatch = 256;
+  constexpr int kBatch = 1024;
   std::vector<int> batch_inliers(kBatch);
   std::vector<Eigen::Matrix4f> batch_T(kBatch);
   int best_inliers = 0;
@@ -318,21 +318,28 @@ RegistrationResult alignFeatures(const FeatureSet& target, const FeatureSet& sou
   result.iterations = static_cast<int>(drawn);
   if (best_inliers < 3) return fail(result, "no consistent sample among " + std::to_string(n) + " correspondences", start);
 
-  // Refit on all inliers of the best sample until the inlier set settles; a refit that loses
-  // inliers is discarded.
+  // Refit on all inliers of the best sample until the inlier set settles, then again within a tighter
+  // distance: a wide RANSAC threshold admits correspondences that are off by most of it, and on a small
+  // object those tilt the fit by degrees. A refit that loses inliers is discarded.
   Eigen::Matrix4d T = best_T.cast<double>();
-  std::vector<int> inliers = inliersOf(correspondences, T, threshold);
-  for (int round = 0; round < 10 && inliers.size() >= 3; ++round)
+  std::vector<int> inliers;
+  for (const double distance : {threshold, 0.6 * threshold})
   {
-    const Eigen::Matrix4d fitted = fit(correspondences, inliers);
-    if (!fitted.allFinite()) break;
-    std::vector<int> refitted = inliersOf(correspondences, fitted, threshold);
-    if (refitted.size() < inliers.size()) break;
-    T = fitted;
-    const bool settled = refitted == inliers;
-    inliers = std::move(refitted);
-    if (settled) break;
+    inliers = inliersOf(correspondences, T, distance);
+    for (int round = 0; round < 10 && inliers.size() >= 3; ++round)
+    {
+      const Eigen::Matrix4d fitted = fit(correspondences, inliers);
+      if (!fitted.allFinite()) break;
+      std::vector<int> refitted = inliersOf(correspondences, fitted, distance);
+      if (refitted.size() < inliers.size()) break;
+      T = fitted;
+      const bool settled = refitted == inliers;
+      inliers = std::move(refitted);
+      if (settled) break;
+    }
   }
+  // Inliers, fitness and rms are reported at the RANSAC threshold, comparable across settings.
+  inliers = inliersOf(correspondences, T, threshold);
 
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
   const Eigen::Vector3d t = T.topRightCorner<3, 1>();

@@ -53,8 +53,8 @@ pcl::Indices nearestIndices(const Tree& tree, const CloudNormal& cloud, const st
 }
 
 /// A range image of the cloud through a pinhole camera at the origin, rescaled so one pixel spans
-/// about one voxel at the cloud's median depth: finer pixels would leave holes between downsampled
-/// points, and NARF reads every hole as a border.
+/// about one voxel at the near end (10th percentile) of the cloud's depths: finer pixels would leave
+/// holes between downsampled points, and NARF reads every hole as a border.
 std::unique_ptr<pcl::RangeImagePlanar> makeRangeImage(const CloudNormal& cloud, const FeatureSettings& settings)
 {
   std::vector<float> depths;
@@ -62,11 +62,12 @@ std::unique_ptr<pcl::RangeImagePlanar> makeRangeImage(const CloudNormal& cloud, 
   for (const auto& p : cloud)
     if (p.z > 0.0f) depths.push_back(p.z);
   if (depths.empty() || !settings.intrinsics.valid()) return nullptr;
-  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-  const double median_depth = depths[depths.size() / 2];
+  const std::size_t near = depths.size() / 10;
+  std::nth_element(depths.begin(), depths.begin() + near, depths.end());
+  const double near_depth = depths[near];
 
   const CameraIntrinsics& k = settings.intrinsics;
-  const double scale = std::min(1.0, median_depth / (settings.voxel_size * 0.5 * (k.fx + k.fy)));
+  const double scale = std::min(1.0, near_depth / (settings.voxel_size * 0.5 * (k.fx + k.fy)));
   const int width = std::max(1, static_cast<int>(std::lround(k.width * scale)));
   const int height = std::max(1, static_cast<int>(std::lround(k.height * scale)));
 
@@ -145,12 +146,38 @@ void copyHistograms(const pcl::PointCloud<Signature>& signatures, const float (S
     for (int j = 0; j < N; ++j) (*rows)(static_cast<Eigen::Index>(i), j) = (signatures[i].*histogram)[j];
 }
 
-FeatureSet::Descriptors fpfhDescriptors(const CloudNormal::ConstPtr& cloud, const Tree::Ptr& tree,
+/// The points a histogram descriptor is built from, and their search tree.
+struct Surface
+{
+  CloudNormal::ConstPtr cloud;
+  Tree::Ptr tree;
+};
+
+/// Thins the cloud to about `spacing` for the descriptors' neighbourhoods: a histogram needs a few dozen
+/// neighbours, not the hundreds a fine cloud has within a wide radius, and the pair features and
+/// radius searches are what the descriptors cost.
+Surface descriptorSurface(const CloudNormal::ConstPtr& cloud, const Tree::Ptr& tree, double spacing,
+                          double voxel_size)
+{
+  if (!(spacing > 1.2 * voxel_size)) return {cloud, tree};
+  pcl::UniformSampling<PointNormal> sampling;
+  sampling.setInputCloud(cloud);
+  sampling.setRadiusSearch(spacing);
+  auto thinned = std::make_shared<CloudNormal>();
+  sampling.filter(*thinned);
+  auto thinned_tree = std::make_shared<Tree>(false);
+  thinned_tree->setInputCloud(thinned);
+  return {thinned, thinned_tree};
+}
+
+FeatureSet::Descriptors fpfhDescriptors(const CloudNormal::ConstPtr& cloud, const Surface& surface,
                                         const pcl::Indices& indices, const FeatureSettings& settings, double radius)
 {
   pcl::FPFHEstimationOMP<PointNormal, PointNormal, pcl::FPFHSignature33> fpfh;
   fpfh.setInputCloud(cloud);
-  fpfh.setInputNormals(cloud);
+  fpfh.setSearchSurface(surface.cloud);
+  fpfh.setInputNormals(surface.cloud);
+  const Tree::Ptr& tree = surface.tree;
   fpfh.setIndices(std::make_shared<pcl::Indices>(indices));
   fpfh.setSearchMethod(tree);
   fpfh.setRadiusSearch(radius);
@@ -164,9 +191,10 @@ FeatureSet::Descriptors fpfhDescriptors(const CloudNormal::ConstPtr& cloud, cons
 
 /// PCL has no OpenMP PFH: one estimator per thread over a slice of the keypoints, all sharing the
 /// kd-tree (searches are const) but each with its own pair-feature cache.
-FeatureSet::Descriptors pfhDescriptors(const CloudNormal::ConstPtr& cloud, const Tree::Ptr& tree,
+FeatureSet::Descriptors pfhDescriptors(const CloudNormal::ConstPtr& cloud, const Surface& surface,
                                        const pcl::Indices& indices, const FeatureSettings& settings, double radius)
 {
+  const Tree::Ptr& tree = surface.tree;
   const int threads = std::max(1, std::min<int>(settings.num_threads, static_cast<int>(indices.size())));
   FeatureSet::Descriptors rows(static_cast<Eigen::Index>(indices.size()), 125);
 #pragma omp parallel for num_threads(threads) schedule(static, 1)
@@ -177,7 +205,8 @@ FeatureSet::Descriptors pfhDescriptors(const CloudNormal::ConstPtr& cloud, const
     if (begin == end) continue;
     pcl::PFHEstimation<PointNormal, PointNormal, pcl::PFHSignature125> pfh;
     pfh.setInputCloud(cloud);
-    pfh.setInputNormals(cloud);
+    pfh.setSearchSurface(surface.cloud);
+    pfh.setInputNormals(surface.cloud);
     pfh.setIndices(std::make_shared<pcl::Indices>(indices.begin() + begin, indices.begin() + end));
     pfh.setSearchMethod(tree);
     pfh.setRadiusSearch(radius);
@@ -189,24 +218,38 @@ FeatureSet::Descriptors pfhDescriptors(const CloudNormal::ConstPtr& cloud, const
   return rows;
 }
 
+/// One row per dominant orientation of each keypoint's patch about its normal, `owner` naming the
+/// keypoint of each row: with only the single best orientation, patches with two similar orientations
+/// (the corner of a box) pick different ones in the two clouds and never match.
 FeatureSet::Descriptors narfDescriptors(const pcl::RangeImagePlanar& image, const CloudNormal& cloud,
                                         const pcl::Indices& indices, const FeatureSettings& settings,
-                                        double support_size)
+                                        double support_size, std::vector<int>* owner)
 {
-  FeatureSet::Descriptors rows(static_cast<Eigen::Index>(indices.size()), kNarfDescriptorSize);
   const int n = static_cast<int>(indices.size());
+  std::vector<std::vector<Eigen::VectorXf>> per_keypoint(indices.size());
 #pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(dynamic, 16)
   for (int i = 0; i < n; ++i)
   {
-    pcl::Narf narf;
-    // The dominant orientation of the patch about its normal makes the descriptor independent of the
-    // camera's roll.
-    if (narf.extractFromRangeImageWithBestRotation(image, cloud[indices[i]].getVector3fMap(), kNarfDescriptorSize,
-                                                   static_cast<float>(support_size)))
-      rows.row(i) = Eigen::Map<const Eigen::RowVectorXf>(narf.getDescriptor(), kNarfDescriptorSize);
-    else
-      rows.row(i).setConstant(std::numeric_limits<float>::quiet_NaN());
+    std::vector<pcl::Narf*> narfs;
+    pcl::Narf::extractFromRangeImageAndAddToList(image, cloud[indices[i]].getVector3fMap(), kNarfDescriptorSize,
+                                                 static_cast<float>(support_size), true, narfs);
+    for (pcl::Narf* narf : narfs)
+    {
+      per_keypoint[i].push_back(Eigen::Map<const Eigen::VectorXf>(narf->getDescriptor(), kNarfDescriptorSize));
+      delete narf;
+    }
   }
+  std::size_t total = 0;
+  for (const auto& d : per_keypoint) total += d.size();
+  FeatureSet::Descriptors rows(static_cast<Eigen::Index>(total), kNarfDescriptorSize);
+  owner->clear();
+  owner->reserve(total);
+  for (int i = 0; i < n; ++i)
+    for (const auto& d : per_keypoint[i])
+    {
+      rows.row(static_cast<Eigen::Index>(owner->size())) = d.transpose();
+      owner->push_back(i);
+    }
   return rows;
 }
 }  // namespace
@@ -281,9 +324,15 @@ double descriptorRadius(const FeatureSettings& settings)
   {
     case DescriptorType::Fpfh: return 5.0 * settings.voxel_size;
     case DescriptorType::Pfh: return 5.0 * settings.voxel_size;
-    case DescriptorType::Narf: return 10.0 * settings.voxel_size;
+    case DescriptorType::Narf: return 15.0 * settings.voxel_size;
   }
   return 5.0 * settings.voxel_size;
+}
+
+double descriptorSpacing(const FeatureSettings& settings)
+{
+  if (settings.descriptor_spacing > 0.0) return settings.descriptor_spacing;
+  return settings.voxel_size;
 }
 
 FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& settings)
@@ -322,24 +371,33 @@ FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& sett
 
   const double descriptor_radius = descriptorRadius(settings);
   FeatureSet::Descriptors rows;
+  std::vector<int> owner;
+  Surface surface;
+  if (settings.descriptor_type != DescriptorType::Narf)
+    surface = descriptorSurface(cloud, tree, descriptorSpacing(settings), settings.voxel_size);
   switch (settings.descriptor_type)
   {
-    case DescriptorType::Fpfh: rows = fpfhDescriptors(cloud, tree, indices, settings, descriptor_radius); break;
-    case DescriptorType::Pfh: rows = pfhDescriptors(cloud, tree, indices, settings, descriptor_radius); break;
-    case DescriptorType::Narf: rows = narfDescriptors(*image, *cloud, indices, settings, descriptor_radius); break;
+    case DescriptorType::Fpfh: rows = fpfhDescriptors(cloud, surface, indices, settings, descriptor_radius); break;
+    case DescriptorType::Pfh: rows = pfhDescriptors(cloud, surface, indices, settings, descriptor_radius); break;
+    case DescriptorType::Narf: rows = narfDescriptors(*image, *cloud, indices, settings, descriptor_radius, &owner); break;
+  }
+  if (owner.empty())
+  {
+    owner.resize(static_cast<std::size_t>(rows.rows()));
+    for (std::size_t i = 0; i < owner.size(); ++i) owner[i] = static_cast<int>(i);
   }
 
   // A keypoint with too few neighbours gets a NaN histogram; dropping it keeps every row usable.
   std::vector<Eigen::Index> keep;
   keep.reserve(indices.size());
-  for (Eigen::Index i = 0; i < rows.rows() && i < static_cast<Eigen::Index>(indices.size()); ++i)
+  for (Eigen::Index i = 0; i < rows.rows(); ++i)
     if (rows.row(i).allFinite() && rows.row(i).squaredNorm() > 0.0f) keep.push_back(i);
 
   features.keypoints.reserve(keep.size());
   features.descriptors.resize(static_cast<Eigen::Index>(keep.size()), rows.cols());
   for (std::size_t k = 0; k < keep.size(); ++k)
   {
-    features.keypoints.push_back((*cloud)[indices[keep[k]]].getVector3fMap());
+    features.keypoints.push_back((*cloud)[indices[owner[keep[k]]]].getVector3fMap());
     features.descriptors.row(static_cast<Eigen::Index>(k)) = rows.row(keep[k]);
   }
   return features;

@@ -32,17 +32,34 @@ uint64_t mix64(uint64_t x)
 
 double uniformFromKey(uint64_t key) { return (mix64(key) >> 11) * (1.0 / 9007199254740992.0); }
 
-// Standard normal sample from a key (Box-Muller on two derived uniforms).
+// Approximately standard normal sample from a key: the sum of four 16-bit uniforms (Irwin-Hall),
+// bounded at +-3.46 sigma and several times cheaper than Box-Muller.
 double gaussianFromKey(uint64_t key)
 {
-  const double u1 = std::max(uniformFromKey(key), 1e-300);
-  const double u2 = uniformFromKey(key ^ 0xD6E8FEB86659FD93ull);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+  const uint64_t bits = mix64(key);
+  const double sum = static_cast<double>((bits & 0xffff) + ((bits >> 16) & 0xffff) + ((bits >> 32) & 0xffff) +
+                                         (bits >> 48)) *
+                     (1.0 / 65536.0);
+  return (sum - 2.0) * 1.7320508075688772;
 }
 
-uint64_t pixelKey(unsigned seed, unsigned frame, size_t pixel, uint64_t stream)
+uint64_t frameKey(unsigned seed, unsigned frame) { return mix64(mix64(seed) ^ frame); }
+
+// Keys of one pixel's samples; mix64 inside uniformFromKey / gaussianFromKey does the hashing.
+uint64_t pixelKey(uint64_t frame_key, size_t pixel, uint64_t stream)
 {
-  return mix64(mix64(mix64(seed) ^ frame) ^ pixel) ^ (stream * 0x632BE59BD9B4E019ull);
+  return frame_key ^ (static_cast<uint64_t>(pixel) << 8 | stream) * 0x632BE59BD9B4E019ull;
+}
+
+// Three approximately normal samples (triangular, unit variance) for the color channels.
+void colorNoise(uint64_t key, double* samples)
+{
+  const uint64_t bits = mix64(key);
+  for (int c = 0; c < 3; ++c)
+  {
+    const double a = static_cast<double>((bits >> (20 * c)) & 0x3ff), b = static_cast<double>((bits >> (20 * c + 10)) & 0x3ff);
+    samples[c] = ((a + b) * (1.0 / 1024.0) - 1.0) * 2.449489742783178;
+  }
 }
 
 // Deterministic generator for building scenes: same seed, same room on every platform
@@ -58,68 +75,137 @@ private:
   uint64_t state_;
 };
 
+// Cheap 32-bit lattice hash for the textures; quality only has to fool the eye and a detector.
 float hashUnit(int64_t ix, int64_t iy, uint64_t salt)
 {
-  const uint64_t key = mix64(static_cast<uint64_t>(ix) * 0x8CB92BA72F3D8DD7ull ^
-                             static_cast<uint64_t>(iy) * 0x9E3779B97F4A7C15ull ^ salt);
-  return static_cast<float>((key >> 40) * (1.0 / 16777216.0));
+  uint32_t h = static_cast<uint32_t>(ix) * 0x8DA6B343u ^ static_cast<uint32_t>(iy) * 0xD8163841u ^
+               static_cast<uint32_t>(salt ^ (salt >> 32));
+  h ^= h >> 16;
+  h *= 0x7FEB352Du;
+  h ^= h >> 15;
+  h *= 0x846CA68Bu;
+  h ^= h >> 16;
+  return static_cast<float>(h >> 8) * (1.0f / 16777216.0f);
 }
 
-float valueNoise(double x, double y, uint64_t salt)
+// std::floor is a library call on baseline x86-64 (no SSE4.1 round instruction).
+int64_t floorToInt(double x)
 {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const int64_t ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
-  const float tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy);
+  const int64_t truncated = static_cast<int64_t>(x);
+  return truncated - (x < static_cast<double>(truncated));
+}
+
+// Random lattice values for the value noise, wrapped every kNoiseSize cells; a salt shifts the
+// lattice so that faces do not share a texture.
+constexpr int kNoiseSize = 256;
+
+const float* noiseLattice()
+{
+  static const std::vector<float> lattice = [] {
+    std::vector<float> values(kNoiseSize * kNoiseSize);
+    for (int i = 0; i < kNoiseSize * kNoiseSize; ++i)
+      values[i] = static_cast<float>(uniformFromKey(0xA5A5A5A5ull + i));
+    return values;
+  }();
+  return lattice.data();
+}
+
+float valueNoise(const float* lattice, double x, double y, uint64_t salt)
+{
+  const int64_t ix = floorToInt(x), iy = floorToInt(y);
+  const float tx = static_cast<float>(x - ix), ty = static_cast<float>(y - iy);
   const float sx = tx * tx * (3.f - 2.f * tx), sy = ty * ty * (3.f - 2.f * ty);
-  const float a = hashUnit(ix, iy, salt), b = hashUnit(ix + 1, iy, salt);
-  const float c = hashUnit(ix, iy + 1, salt), d = hashUnit(ix + 1, iy + 1, salt);
-  return (a + (b - a) * sx) + ((c + (d - c) * sx) - (a + (b - a) * sx)) * sy;
+  const int x0 = static_cast<int>((ix + static_cast<int64_t>(salt & 0xff)) & (kNoiseSize - 1));
+  const int y0 = static_cast<int>((iy + static_cast<int64_t>((salt >> 8) & 0xff)) & (kNoiseSize - 1));
+  const int x1 = (x0 + 1) & (kNoiseSize - 1), y1 = (y0 + 1) & (kNoiseSize - 1);
+  const float a = lattice[y0 * kNoiseSize + x0], b = lattice[y0 * kNoiseSize + x1];
+  const float c = lattice[y1 * kNoiseSize + x0], d = lattice[y1 * kNoiseSize + x1];
+  const float top = a + (b - a) * sx, bottom = c + (d - c) * sx;
+  return top + (bottom - top) * sy;
 }
 
 struct Hit
 {
   double t = kInfinity;
   int box = -1;
-  int axis = 0;  // local axis of the face's normal
-  double normal_sign = 1.0;
+  int face = 0;  // -x, +x, -y, +y, -z, +z face of the box frame: 2 * axis + (on the + side)
 };
 
-// Per-frame, per-box data: the camera origin in the box frame and the box's image footprint.
+// Per-frame, per-box data: the camera origin in the box frame, the box's image footprint, its
+// distance from the camera (a lower bound on any hit's range, for early exit) and per-face
+// constants of the shading.
 struct PreparedBox
 {
   const SceneBox* box = nullptr;
   Eigen::Matrix3d world_to_box;
-  Eigen::Vector3d origin_local;
+  double origin_local[3];
+  double half[3];
   bool axis_aligned = true;
+  bool hollow = false;
+  double distance = 0.0;
   int u_min = 0, u_max = -1, v_min = 0, v_max = -1;
+  Eigen::Vector3d face_normal[6];
+  float face_shade[6];
+  uint64_t face_salt[6];
 };
 
-PreparedBox prepareBox(const SceneBox& box, const Eigen::Vector3d& origin)
+PreparedBox prepareBox(const SceneBox& box, const Eigen::Vector3d& origin, int index = 0, unsigned texture_seed = 0)
 {
   PreparedBox prepared;
   prepared.box = &box;
   prepared.world_to_box = box.rotation.transpose();
   prepared.axis_aligned = box.rotation.isIdentity(1e-12);
-  prepared.origin_local = prepared.world_to_box * (origin - box.center);
+  prepared.hollow = box.hollow;
+  const Eigen::Vector3d origin_local = prepared.world_to_box * (origin - box.center);
+  for (int a = 0; a < 3; ++a)
+  {
+    prepared.origin_local[a] = origin_local[a];
+    prepared.half[a] = box.half_extents[a];
+  }
+  if (!box.hollow)
+    prepared.distance = (origin_local.cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
+  static const Eigen::Vector3d light = Eigen::Vector3d(0.3, 0.2, 0.93).normalized();
+  for (int face = 0; face < 6; ++face)
+  {
+    Eigen::Vector3d normal_local = Eigen::Vector3d::Zero();
+    // Outward for solids; a hollow box is seen from inside.
+    normal_local[face / 2] = ((face & 1) ? 1.0 : -1.0) * (box.hollow ? -1.0 : 1.0);
+    prepared.face_normal[face] = box.rotation * normal_local;
+    prepared.face_shade[face] = static_cast<float>(0.5 + 0.5 * std::max(0.0, prepared.face_normal[face].dot(light)));
+    prepared.face_salt[face] = mix64(static_cast<uint64_t>(index) * 6 + face + (static_cast<uint64_t>(texture_seed) << 32));
+  }
   return prepared;
 }
 
-// Slab test in the box frame. Solid boxes are hit where the ray enters, hollow ones where it leaves.
-void intersect(const PreparedBox& prepared, int index, const Eigen::Vector3d& direction_world, Hit* hit)
+inline double safeInverse(double d) { return 1.0 / (std::abs(d) < 1e-12 ? (d < 0 ? -1e-12 : 1e-12) : d); }
+
+// Slab test in the box frame. Solid boxes are hit where the ray enters, hollow ones where it
+// leaves. `inverse_world` is the
+// per-component inverse of the world direction, shared by all axis-aligned boxes.
+inline void intersect(const PreparedBox& prepared, int index, const double* direction_world,
+                      const double* inverse_world, Hit* hit)
 {
-  const SceneBox& box = *prepared.box;
-  const Eigen::Vector3d direction =
-      prepared.axis_aligned ? direction_world : Eigen::Vector3d(prepared.world_to_box * direction_world);
+  double rotated[3], rotated_inverse[3];
+  const double* direction = direction_world;
+  const double* inverse = inverse_world;
+  if (!prepared.axis_aligned)
+  {
+    for (int a = 0; a < 3; ++a)
+    {
+      rotated[a] = prepared.world_to_box(a, 0) * direction_world[0] + prepared.world_to_box(a, 1) * direction_world[1] +
+                   prepared.world_to_box(a, 2) * direction_world[2];
+      rotated_inverse[a] = safeInverse(rotated[a]);
+    }
+    direction = rotated;
+    inverse = rotated_inverse;
+  }
   double t_enter = -kInfinity, t_exit = kInfinity;
   int enter_axis = 0, exit_axis = 0;
   for (int a = 0; a < 3; ++a)
   {
-    const double d = std::abs(direction[a]) < 1e-12 ? (direction[a] < 0 ? -1e-12 : 1e-12) : direction[a];
-    const double inverse = 1.0 / d;
-    double t_near = (-box.half_extents[a] - prepared.origin_local[a]) * inverse;
-    double t_far = (box.half_extents[a] - prepared.origin_local[a]) * inverse;
-    if (t_near > t_far)
-      std::swap(t_near, t_far);
+    const double t_low = (-prepared.half[a] - prepared.origin_local[a]) * inverse[a];
+    const double t_high = (prepared.half[a] - prepared.origin_local[a]) * inverse[a];
+    const double t_near = std::min(t_low, t_high), t_far = std::max(t_low, t_high);
     if (t_near > t_enter)
     {
       t_enter = t_near;
@@ -135,7 +221,7 @@ void intersect(const PreparedBox& prepared, int index, const Eigen::Vector3d& di
     return;
   double t;
   int axis;
-  if (box.hollow)
+  if (prepared.hollow)
   {
     if (t_enter > 0.0 || t_exit <= 0.0)
       return;
@@ -153,66 +239,63 @@ void intersect(const PreparedBox& prepared, int index, const Eigen::Vector3d& di
   {
     hit->t = t;
     hit->box = index;
-    hit->axis = axis;
-    // Both faces types face against the ray: entering a solid, or the inside of a hollow box.
-    hit->normal_sign = direction[axis] > 0 ? -1.0 : 1.0;
+    // A ray moving along +axis enters a solid through its - face and leaves through the + face.
+    hit->face = 2 * axis + ((direction[axis] > 0) == prepared.hollow ? 1 : 0);
   }
 }
 
-float patternFactor(const SceneBox& box, double u, double v, uint64_t salt, float* channel_tint)
+float patternFactor(const float* lattice, const SurfaceLook& look, double u, double v, uint64_t salt,
+                    float* channel_tint)
 {
   channel_tint[0] = channel_tint[1] = channel_tint[2] = 1.f;
-  const double s = std::max(box.pattern_scale, 1e-3);
-  switch (box.pattern)
+  const double inverse_scale = 1.0 / std::max(look.pattern_scale, 1e-3);
+  switch (look.pattern)
   {
     case SurfacePattern::kPlain:
-      return 0.9f + 0.1f * valueNoise(u / 0.3, v / 0.3, salt);
+      return 0.9f + 0.1f * valueNoise(lattice, u * 3.3, v * 3.3, salt);
     case SurfacePattern::kNoise:
-      return 0.55f + 0.3f * valueNoise(u / s, v / s, salt) + 0.15f * valueNoise(u / (0.23 * s), v / (0.23 * s), salt + 1);
+      return 0.55f + 0.3f * valueNoise(lattice, u * inverse_scale, v * inverse_scale, salt) +
+             0.15f * valueNoise(lattice, u * 4.3 * inverse_scale, v * 4.3 * inverse_scale, salt >> 16);
     case SurfacePattern::kChecker:
     {
-      const int64_t iu = static_cast<int64_t>(std::floor(u / s)), iv = static_cast<int64_t>(std::floor(v / s));
+      const int64_t iu = floorToInt(u * inverse_scale), iv = floorToInt(v * inverse_scale);
       const float parity = ((iu + iv) & 1) ? 0.62f : 1.0f;
-      return parity * (0.85f + 0.15f * hashUnit(iu, iv, salt)) * (0.92f + 0.08f * valueNoise(u / 0.05, v / 0.05, salt + 2));
+      return parity * (0.85f + 0.15f * hashUnit(iu, iv, salt)) *
+             (0.92f + 0.08f * valueNoise(lattice, u * 20.0, v * 20.0, salt >> 16));
     }
     case SurfacePattern::kStripes:
     {
-      const int64_t band = static_cast<int64_t>(std::floor(u / s));
+      const int64_t band = floorToInt(u * inverse_scale);
       for (int c = 0; c < 3; ++c)
         channel_tint[c] = 0.35f + 0.65f * hashUnit(band, c, salt);
-      return 0.9f + 0.1f * valueNoise(u / 0.04, v / 0.04, salt + 3);
+      return 0.9f + 0.1f * valueNoise(lattice, u * 25.0, v * 25.0, salt >> 16);
     }
   }
   return 1.f;
 }
 
-Eigen::Vector3f shadeHit(const SimulatedScene& scene, const PreparedBox& prepared, const Hit& hit,
-                         const Eigen::Vector3d& origin, const Eigen::Vector3d& direction)
+Eigen::Vector3f shadeHit(const float* lattice, const PreparedBox& prepared, const Hit& hit,
+                         const Eigen::Vector3d& direction)
 {
   const SceneBox& box = *prepared.box;
-  const Eigen::Vector3d point_local = prepared.world_to_box * (origin + hit.t * direction - box.center);
+  const SurfaceLook& look = box.face_looks.size() == 6 ? box.face_looks[hit.face] : box.look;
+  const int axis = hit.face / 2;
   // Face coordinates: horizontal then vertical for walls; on horizontal faces x then y.
-  const int u_axis = hit.axis == 0 ? 1 : 0;
-  const int v_axis = hit.axis == 2 ? 1 : 2;
-  const double u = point_local[u_axis] + box.half_extents[u_axis];
-  const double v = point_local[v_axis] + box.half_extents[v_axis];
-  const uint64_t salt = mix64(static_cast<uint64_t>(hit.box) * 6 + hit.axis * 2 + (hit.normal_sign > 0) +
-                              (static_cast<uint64_t>(scene.texture_seed) << 32));
+  const int u_axis = axis == 0 ? 1 : 0;
+  const int v_axis = axis == 2 ? 1 : 2;
+  const Eigen::Vector3d local_direction =
+      prepared.axis_aligned ? direction : Eigen::Vector3d(prepared.world_to_box * direction);
+  const double u = prepared.origin_local[u_axis] + hit.t * local_direction[u_axis] + prepared.half[u_axis];
+  const double v = prepared.origin_local[v_axis] + hit.t * local_direction[v_axis] + prepared.half[v_axis];
   float tint[3];
-  const float factor = patternFactor(box, u, v, salt, tint);
-
-  Eigen::Vector3d normal_local = Eigen::Vector3d::Zero();
-  normal_local[hit.axis] = hit.normal_sign;
-  const Eigen::Vector3d normal = box.rotation * normal_local;
-  static const Eigen::Vector3d light = Eigen::Vector3d(0.3, 0.2, 0.93).normalized();
-  const float shade = static_cast<float>(0.5 + 0.5 * std::max(0.0, normal.dot(light)));
-  Eigen::Vector3f color;
-  for (int c = 0; c < 3; ++c)
-    color[c] = box.color[c] * tint[c] * factor * shade;
-  return color;
+  const float factor = patternFactor(lattice, look, u, v, prepared.face_salt[hit.face], tint) *
+                       prepared.face_shade[hit.face];
+  return Eigen::Vector3f(look.color[0] * tint[0] * factor, look.color[1] * tint[1] * factor,
+                         look.color[2] * tint[2] * factor);
 }
 
-// Image rectangle that can contain the box; the full image when a corner is behind the camera.
+// Image rectangle that can contain the box: the projection of the box clipped to the space in
+// front of the camera (its corners there, and where its edges cross the near plane).
 void computeFootprint(PreparedBox* prepared, const Isometry& T_camera_world, const CameraIntrinsics& intrinsics)
 {
   const SceneBox& box = *prepared->box;
@@ -222,37 +305,48 @@ void computeFootprint(PreparedBox* prepared, const Isometry& T_camera_world, con
   prepared->v_max = intrinsics.height - 1;
   if (box.hollow)
     return;
-  double u_low = kInfinity, u_high = -kInfinity, v_low = kInfinity, v_high = -kInfinity;
-  int behind = 0;
+  constexpr double kNear = 0.05;
+  Eigen::Vector3d corners[8];
   for (int corner = 0; corner < 8; ++corner)
   {
     const Eigen::Vector3d local((corner & 1 ? 1 : -1) * box.half_extents.x(),
                                 (corner & 2 ? 1 : -1) * box.half_extents.y(),
                                 (corner & 4 ? 1 : -1) * box.half_extents.z());
-    const Eigen::Vector3d p = T_camera_world * (box.center + box.rotation * local);
-    if (p.z() < 1e-3)
-    {
-      ++behind;
-      continue;
-    }
+    corners[corner] = T_camera_world * (box.center + box.rotation * local);
+  }
+  double u_low = kInfinity, u_high = -kInfinity, v_low = kInfinity, v_high = -kInfinity;
+  auto include = [&](const Eigen::Vector3d& p) {
     const double u = intrinsics.fx * p.x() / p.z() + intrinsics.cx;
     const double v = intrinsics.fy * p.y() / p.z() + intrinsics.cy;
     u_low = std::min(u_low, u);
     u_high = std::max(u_high, u);
     v_low = std::min(v_low, v);
     v_high = std::max(v_high, v);
+  };
+  for (int corner = 0; corner < 8; ++corner)
+  {
+    if (corners[corner].z() >= kNear)
+      include(corners[corner]);
+    for (int bit = 1; bit < 8; bit <<= 1)
+    {
+      const int other = corner | bit;
+      if (other == corner)
+        continue;
+      const Eigen::Vector3d& a = corners[corner];
+      const Eigen::Vector3d& b = corners[other];
+      if ((a.z() < kNear) != (b.z() < kNear))
+        include(a + (kNear - a.z()) / (b.z() - a.z()) * (b - a));
+    }
   }
-  if (behind == 8)
+  if (!(u_low <= u_high))
   {
     prepared->u_max = prepared->v_max = -1;
     return;
   }
-  if (behind > 0)
-    return;
-  prepared->u_min = std::max(0, static_cast<int>(std::floor(std::max(u_low, -1e6))) - 1);
-  prepared->v_min = std::max(0, static_cast<int>(std::floor(std::max(v_low, -1e6))) - 1);
-  prepared->u_max = std::min(intrinsics.width - 1, static_cast<int>(std::ceil(std::min(u_high, 1e6))) + 1);
-  prepared->v_max = std::min(intrinsics.height - 1, static_cast<int>(std::ceil(std::min(v_high, 1e6))) + 1);
+  prepared->u_min = std::max(0, static_cast<int>(std::max(u_low, -1e6)) - 1);
+  prepared->v_min = std::max(0, static_cast<int>(std::max(v_low, -1e6)) - 1);
+  prepared->u_max = std::min(intrinsics.width - 1, static_cast<int>(std::min(u_high, 1e6)) + 1);
+  prepared->v_max = std::min(intrinsics.height - 1, static_cast<int>(std::min(v_high, 1e6)) + 1);
 }
 
 void addBox(SimulatedScene* scene, const Eigen::Vector3d& center, const Eigen::Vector3d& half_extents,
@@ -261,9 +355,9 @@ void addBox(SimulatedScene* scene, const Eigen::Vector3d& center, const Eigen::V
   SceneBox box;
   box.center = center;
   box.half_extents = half_extents;
-  box.color = color;
-  box.pattern = pattern;
-  box.pattern_scale = pattern_scale;
+  box.look.color = color;
+  box.look.pattern = pattern;
+  box.look.pattern_scale = pattern_scale;
   if (yaw_deg != 0.0)
     box.rotation = Eigen::AngleAxisd(yaw_deg * kDegToRad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   scene->boxes.push_back(box);
@@ -383,24 +477,24 @@ SimulatedScene makeIndoorRoom(unsigned seed)
   SimulatedScene scene;
   scene.texture_seed = seed;
   SceneRandom random(seed);
-  const double hx = 3.0, hy = 2.5, hz = 1.3, skin = 0.005;
+  const double hx = 3.0, hy = 2.5, hz = 1.3;
 
   SceneBox shell;
   shell.center = Eigen::Vector3d(0, 0, hz);
   shell.half_extents = Eigen::Vector3d(hx, hy, hz);
-  shell.color = Eigen::Vector3f(0.85f, 0.83f, 0.78f);
-  shell.pattern = SurfacePattern::kNoise;
-  shell.pattern_scale = 0.4;
   shell.hollow = true;
+  // Faces by outward normal: the west wall is the -x face, the floor the -z face.
+  shell.face_looks = {
+    {{0.90f, 0.85f, 0.70f}, SurfacePattern::kNoise, 0.45},   // west wall
+    {{0.80f, 0.85f, 0.90f}, SurfacePattern::kNoise, 0.35},   // east wall
+    {{0.92f, 0.80f, 0.78f}, SurfacePattern::kNoise, 0.5},    // south wall
+    {{0.78f, 0.88f, 0.78f}, SurfacePattern::kNoise, 0.3},    // north wall
+    {{0.70f, 0.62f, 0.50f}, SurfacePattern::kChecker, 0.5},  // floor tiles
+    {{0.95f, 0.95f, 0.93f}, SurfacePattern::kNoise, 0.6},    // ceiling
+  };
+  shell.look = shell.face_looks.front();
   scene.boxes.push_back(shell);
 
-  // Floor tiles, ceiling and differently painted walls, as thin panels on the shell.
-  addBox(&scene, {0, 0, skin}, {hx, hy, skin}, {0.70f, 0.62f, 0.50f}, SurfacePattern::kChecker, 0.5);
-  addBox(&scene, {0, 0, 2 * hz - skin}, {hx, hy, skin}, {0.95f, 0.95f, 0.93f}, SurfacePattern::kNoise, 0.6);
-  addBox(&scene, {hx - skin, 0, hz}, {skin, hy, hz}, {0.80f, 0.85f, 0.90f}, SurfacePattern::kNoise, 0.35);
-  addBox(&scene, {-hx + skin, 0, hz}, {skin, hy, hz}, {0.90f, 0.85f, 0.70f}, SurfacePattern::kNoise, 0.45);
-  addBox(&scene, {0, hy - skin, hz}, {hx, skin, hz}, {0.78f, 0.88f, 0.78f}, SurfacePattern::kNoise, 0.3);
-  addBox(&scene, {0, -hy + skin, hz}, {hx, skin, hz}, {0.92f, 0.80f, 0.78f}, SurfacePattern::kNoise, 0.5);
   // Skirting boards: a step between floor and wall along every wall.
   const Eigen::Vector3f skirting(0.35f, 0.30f, 0.28f);
   addBox(&scene, {hx - 0.01, 0, 0.05}, {0.01, hy, 0.05}, skirting, SurfacePattern::kPlain, 0.1);
@@ -520,79 +614,105 @@ Isometry scriptedCameraPose(double t_seconds)
 double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction)
 {
   Hit hit;
+  const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
   for (size_t i = 0; i < scene.boxes.size(); ++i)
-    intersect(prepareBox(scene.boxes[i], origin), static_cast<int>(i), direction, &hit);
+    intersect(prepareBox(scene.boxes[i], origin), static_cast<int>(i), direction.data(), inverse, &hit);
   return hit.t;
 }
 
 RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera,
                           const SimulatedCameraSettings& settings, unsigned frame_index)
 {
-  const CameraIntrinsics& intrinsics = settings.intrinsics;
-  const int width = intrinsics.width, height = intrinsics.height;
   RenderedFrame frame;
+  renderFrame(scene, T_world_camera, settings, frame_index, &frame);
+  return frame;
+}
+
+void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
+                 unsigned frame_index, RenderedFrame* output)
+{
+  const CameraIntrinsics& intrinsics = settings.intrinsics;
+  const int width = std::max(intrinsics.width, 0), height = std::max(intrinsics.height, 0);
+  RenderedFrame& frame = *output;
   frame.width = width;
   frame.height = height;
-  frame.depth_mm.assign(static_cast<size_t>(width) * height, 0);
-  frame.rgb.assign(static_cast<size_t>(width) * height * 3, 0);
+  const size_t pixels = static_cast<size_t>(width) * height;
+  frame.depth_mm.assign(pixels, 0);
+  frame.rgb.assign(pixels * 3, 0);
   if (!intrinsics.valid())
-    return frame;
+    return;
 
   const Eigen::Vector3d origin = T_world_camera.translation();
   const Eigen::Matrix3d rotation = T_world_camera.linear();
   const Isometry T_camera_world = T_world_camera.inverse();
   std::vector<PreparedBox> boxes;
   boxes.reserve(scene.boxes.size());
-  for (const SceneBox& box : scene.boxes)
+  for (size_t i = 0; i < scene.boxes.size(); ++i)
   {
-    PreparedBox prepared = prepareBox(box, origin);
+    PreparedBox prepared = prepareBox(scene.boxes[i], origin, static_cast<int>(i), scene.texture_seed);
     computeFootprint(&prepared, T_camera_world, intrinsics);
     if (prepared.u_max >= prepared.u_min && prepared.v_max >= prepared.v_min)
       boxes.push_back(prepared);
   }
+  // Nearest boxes first: once a hit is closer than the next box, the rest of the list can't win.
+  std::sort(boxes.begin(), boxes.end(),
+            [](const PreparedBox& a, const PreparedBox& b) { return a.distance < b.distance; });
+  constexpr int kTile = 16;
+  const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+  std::vector<std::vector<int>> tile_boxes(static_cast<size_t>(tiles_x) * tiles_y);
+  for (size_t b = 0; b < boxes.size(); ++b)
+    for (int ty = boxes[b].v_min / kTile; ty <= boxes[b].v_max / kTile; ++ty)
+      for (int tx = boxes[b].u_min / kTile; tx <= boxes[b].u_max / kTile; ++tx)
+        tile_boxes[static_cast<size_t>(ty) * tiles_x + tx].push_back(static_cast<int>(b));
 
-  const size_t pixels = static_cast<size_t>(width) * height;
   // Noise-free depth (m) and cosine of incidence, kept for the discontinuity test of pass two.
-  std::vector<float> clean_depth(pixels, 0.f), incidence_cos(pixels, 0.f);
+  // Reused between calls: fresh multi-megabyte buffers cost page faults on every frame.
+  // (Worker threads must see the caller's buffers, hence the plain references.)
+  thread_local std::vector<float> depth_scratch, incidence_scratch;
+  std::vector<float>& clean_depth = depth_scratch;
+  std::vector<float>& incidence_cos = incidence_scratch;
+  clean_depth.assign(pixels, 0.f);
+  incidence_cos.resize(pixels);
   const int threads = settings.num_threads > 0 ? settings.num_threads : omp_get_max_threads();
+  const uint64_t frame_key = frameKey(settings.seed, frame_index);
+  const float* lattice = noiseLattice();
 
 #pragma omp parallel num_threads(threads)
   {
-    std::vector<int> row_boxes;
-    row_boxes.reserve(boxes.size());
-#pragma omp for schedule(dynamic, 8)
+#pragma omp for schedule(dynamic, 4)
     for (int v = 0; v < height; ++v)
     {
-      row_boxes.clear();
-      for (size_t b = 0; b < boxes.size(); ++b)
-        if (boxes[b].v_min <= v && v <= boxes[b].v_max)
-          row_boxes.push_back(static_cast<int>(b));
-      const double y = (v - intrinsics.cy) / intrinsics.fy;
+      const Eigen::Vector3d row_start =
+          rotation * Eigen::Vector3d(-intrinsics.cx / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
+      const Eigen::Vector3d column_step = rotation.col(0) / intrinsics.fx;
       for (int u = 0; u < width; ++u)
       {
-        const Eigen::Vector3d ray_camera((u - intrinsics.cx) / intrinsics.fx, y, 1.0);
-        const Eigen::Vector3d direction = rotation * ray_camera;
+        const Eigen::Vector3d direction = row_start + u * column_step;
+        const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
+        const double direction_norm = direction.norm();
         Hit hit;
-        for (const int b : row_boxes)
-          if (boxes[b].u_min <= u && u <= boxes[b].u_max)
-            intersect(boxes[b], b, direction, &hit);
+        for (const int b : tile_boxes[static_cast<size_t>(v / kTile) * tiles_x + u / kTile])
+        {
+          if (boxes[b].distance > hit.t * direction_norm)
+            break;
+          intersect(boxes[b], b, direction.data(), inverse, &hit);
+        }
         if (hit.box < 0)
           continue;
         const size_t pixel = static_cast<size_t>(v) * width + u;
         const PreparedBox& prepared = boxes[hit.box];
         // The ray's camera z component is 1, so t is the depth along the optical axis.
         clean_depth[pixel] = static_cast<float>(hit.t);
-        Eigen::Vector3d normal_local = Eigen::Vector3d::Zero();
-        normal_local[hit.axis] = hit.normal_sign;
-        incidence_cos[pixel] = static_cast<float>(
-            std::abs((prepared.box->rotation * normal_local).dot(direction)) / direction.norm());
-        const Eigen::Vector3f color = shadeHit(scene, prepared, hit, origin, direction);
+        incidence_cos[pixel] =
+            static_cast<float>(std::abs(prepared.face_normal[hit.face].dot(direction)) / direction_norm);
+        const Eigen::Vector3f color = shadeHit(lattice, prepared, hit, direction);
+        double noise[3] = {0.0, 0.0, 0.0};
+        if (settings.noise)
+          colorNoise(pixelKey(frame_key, pixel, 10), noise);
         for (int c = 0; c < 3; ++c)
         {
-          double value = 255.0 * color[c];
-          if (settings.noise)
-            value += 2.0 * gaussianFromKey(pixelKey(settings.seed, frame_index, pixel, 10 + c));
-          frame.rgb[3 * pixel + c] = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+          const double value = 255.0 * color[c] + 2.0 * noise[c] + 0.5;
+          frame.rgb[3 * pixel + c] = static_cast<uint8_t>(std::clamp(value, 0.0, 255.0));
         }
       }
     }
@@ -617,7 +737,7 @@ RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_c
           if (cos_incidence < cos_dropout_start)
           {
             const double loss = (cos_dropout_start - cos_incidence) / (cos_dropout_start - cos_dropout_full);
-            if (uniformFromKey(pixelKey(settings.seed, frame_index, pixel, 1)) < loss)
+            if (uniformFromKey(pixelKey(frame_key, pixel, 1)) < loss)
               continue;
           }
           // The background just beside a foreground edge is shadowed from the projector.
@@ -632,18 +752,17 @@ RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_c
             const float neighbour = clean_depth[static_cast<size_t>(nv) * width + nu];
             behind_edge = neighbour > 0.f && z - neighbour > jump;
           }
-          if (behind_edge && uniformFromKey(pixelKey(settings.seed, frame_index, pixel, 2)) < 0.8)
+          if (behind_edge && uniformFromKey(pixelKey(frame_key, pixel, 2)) < 0.8)
             continue;
-          z += kinectDepthSigma(z) * gaussianFromKey(pixelKey(settings.seed, frame_index, pixel, 3));
+          z += kinectDepthSigma(z) * gaussianFromKey(pixelKey(frame_key, pixel, 3));
           const double disparity = kIrFocal * kBaseline / std::max(z, 1e-3);
-          z = kIrFocal * kBaseline / (std::round(disparity * kSubpixel) / kSubpixel);
+          z = kIrFocal * kBaseline / (floorToInt(disparity * kSubpixel + 0.5) / kSubpixel);
         }
         if (z < settings.min_depth || z > settings.max_depth)
           continue;
-        frame.depth_mm[pixel] = static_cast<uint16_t>(std::min(std::lround(z * 1000.0), 65535L));
+        frame.depth_mm[pixel] = static_cast<uint16_t>(std::min(z * 1000.0 + 0.5, 65535.0));
       }
     }
   }
-  return frame;
 }
 }  // namespace kinect_mapping

@@ -38,9 +38,10 @@ const km::CloudNormal& scene()
   return *cloud;
 }
 
-km::FeatureSet features(km::KeypointType keypoints, km::DescriptorType descriptors)
+km::FeatureSet features(km::KeypointType keypoints, km::DescriptorType descriptors, double keypoint_radius = 0.0)
 {
   km::FeatureSettings settings;
+  settings.keypoint_radius = keypoint_radius;
   settings.voxel_size = kVoxel;
   settings.keypoint_type = keypoints;
   settings.descriptor_type = descriptors;
@@ -153,7 +154,8 @@ TEST(Features, PfhAndNarfDescriptors)
   ASSERT_FALSE(scene().empty());
   for (auto descriptor : {km::DescriptorType::Pfh, km::DescriptorType::Narf})
   {
-    const auto set = features(km::KeypointType::Uniform, descriptor);
+    // A coarse grid: PFH costs O(k^2) per keypoint, seconds for the default one.
+    const auto set = features(km::KeypointType::Uniform, descriptor, 0.05);
     expectWellFormed(set, km::KeypointType::Uniform, descriptor);
     EXPECT_GT(set.keypoints.size(), 300u);
   }

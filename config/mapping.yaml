@@ -1,0 +1,61 @@
+# Parameters of the mapping chain, one section per nodelet (the nodelet's name). map_bag reads the
+# same file with --config. Every name is documented in the README's parameter table.
+depth_to_cloud:
+  min_depth: 0.3            # m; nearer readings become NaN
+  max_depth: 8.0            # m; farther readings become NaN
+  use_color: false          # color the cloud from rgb/image (registered to the depth image)
+  max_color_delay: 0.02     # s; farthest color stamp from the depth stamp that is still used
+  queue_size: 5
+
+downsample:
+  leaf_size: 0.01           # m; voxel grid edge (the paper: 0.005, 0.007, 0.01)
+  min_range: 0.3            # m
+  max_range: 4.5            # m; Kinect v1 noise grows with the square of the range
+  min_points_per_voxel: 1
+
+features:
+  leaf_size: 0.01           # m; the downsampling resolution, from which radii derive
+  normal_neighbours: 16
+  keypoint_type: uniform    # narf | iss | uniform
+  descriptor_type: fpfh     # fpfh | pfh | narf
+  keypoint_radius: 0.0      # m; 0 = derived from leaf_size
+  descriptor_radius: 0.0    # m; 0 = derived from leaf_size
+  num_threads: 2
+
+registration:
+  method: icp               # icp | fbr | fbr_icp
+  leaf_size: 0.01           # m; the downsampling resolution (FBR's inlier distance derives from it)
+  odom_frame: odom
+  publish_tf: true
+  keyframe_translation: 0.10   # m
+  keyframe_rotation_deg: 10.0
+  keyframe_min_fitness: 0.7    # a frame overlapping the keyframe less becomes the keyframe
+  max_translation: 0.3         # m per frame; more is rejected as a jump
+  max_rotation_deg: 30.0       # per frame
+  min_fitness: 0.3             # a registration with less is rejected
+  constant_velocity: true
+  num_threads: 2
+  icp:
+    variant: point_to_plane    # point_to_plane | generalized
+    max_iterations: 30
+    max_correspondence_distance: 0.10   # m, at the first iteration
+    min_correspondence_distance: 0.02   # m, the bound shrinks towards this
+    translation_tolerance: 1.0e-4       # m
+    rotation_tolerance: 1.0e-4          # rad
+    robust_kernel_scale: 0.02           # m; 0 = no robust kernel
+    coarse_levels: [0.04]               # m; voxel sizes solved before the input resolution
+    degeneracy_threshold: 0.01
+    min_inliers: 30
+  fbr:
+    mutual_check: true
+    ratio_test: 0.9
+    ransac_iterations: 20000
+    confidence: 0.999
+    inlier_distance: 0.0                # m; 0 = 2.5 x leaf_size
+    edge_length_similarity: 0.9
+    min_inliers: 10
+
+map_accumulator:
+  leaf_size: 0.01           # m; map voxel edge
+  map_frame: map
+  publish_rate: 1.0         # Hz; the map is published only while subscribed and changed

@@ -1,0 +1,90 @@
+#pragma once
+/// Frame-to-keyframe camera odometry with ICP, feature-based registration, or FBR followed by ICP.
+#include <memory>
+#include <string>
+
+#include <kinect_mapping/fbr.h>
+#include <kinect_mapping/icp.h>
+
+namespace kinect_mapping
+{
+enum class RegistrationMethod
+{
+  Icp,     ///< ICP from a constant-velocity guess
+  Fbr,     ///< feature-based registration alone
+  FbrIcp   ///< FBR gives the initial guess, ICP refines it
+};
+
+/// "icp" | "fbr" | "fbr_icp".
+bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method);
+std::string toString(RegistrationMethod method);
+
+struct OdometrySettings
+{
+  RegistrationMethod method = RegistrationMethod::Icp;
+  IcpSettings icp;
+  FbrSettings fbr;
+  /// A frame becomes the new keyframe once it is this far from the current one (m, deg) or
+  /// overlaps it less than this (ICP fitness).
+  double keyframe_translation = 0.10;
+  double keyframe_rotation_deg = 10.0;
+  double keyframe_min_fitness = 0.7;
+  /// A registration that moves the camera more than this in one frame is rejected as a jump.
+  double max_translation = 0.3;
+  double max_rotation_deg = 30.0;
+  /// A registration with a lower fitness is rejected.
+  double min_fitness = 0.3;
+  /// Predict each frame from the previous frame's motion.
+  bool constant_velocity = true;
+};
+
+/// One frame to track: the cloud in the camera frame, and its features for fbr and fbr_icp.
+struct OdometryFrame
+{
+  double stamp = 0.0;
+  CloudNormal::ConstPtr cloud;
+  std::shared_ptr<const FeatureSet> features;
+};
+
+struct OdometryUpdate
+{
+  /// The pose was updated from this frame; otherwise it is the previous pose.
+  bool tracked = false;
+  /// The frame became the new keyframe.
+  bool keyframe = false;
+  /// Time went backwards (a looping bag): the odometry restarted at the identity.
+  bool restarted = false;
+  Isometry T_odom_camera = Isometry::Identity();
+  /// The registration against the keyframe: T_target_source is T_keyframe_frame.
+  RegistrationResult registration;
+  /// Why the frame was not tracked.
+  std::string reason;
+};
+
+class Odometry
+{
+public:
+  explicit Odometry(const OdometrySettings& settings);
+  ~Odometry();
+
+  OdometryUpdate track(const OdometryFrame& frame);
+  /// Forgets the keyframe and the motion; the next frame starts at `T_odom_camera`.
+  void reset(const Isometry& T_odom_camera = Isometry::Identity());
+
+  const Isometry& pose() const { return T_odom_camera_; }
+  const OdometrySettings& settings() const { return settings_; }
+
+private:
+  void setKeyframe(const OdometryFrame& frame);
+  RegistrationResult registerToKeyframe(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
+
+  OdometrySettings settings_;
+  std::unique_ptr<IcpTarget> keyframe_target_;
+  std::shared_ptr<const FeatureSet> keyframe_features_;
+  Isometry T_odom_keyframe_ = Isometry::Identity();
+  Isometry T_odom_camera_ = Isometry::Identity();
+  Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current
+  double last_stamp_ = 0.0;
+  bool has_keyframe_ = false;
+};
+}  // namespace kinect_mapping

@@ -1,0 +1,37 @@
+#pragma once
+/// One reader per algorithm's settings, shared by the nodelets (ROS parameters) and the offline
+/// tools (YAML files), so every parameter has one name everywhere.
+#include <string>
+#include <vector>
+
+#include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/downsample.h>
+#include <kinect_mapping/features.h>
+#include <kinect_mapping/normals.h>
+#include <kinect_mapping/odometry.h>
+#include <kinect_mapping/voxel_map.h>
+
+namespace kinect_mapping
+{
+/// Where parameters come from. `get` leaves the value untouched and returns false when the name
+/// is not set; nested names use '/' ("icp/max_iterations").
+class ParameterSource
+{
+public:
+  virtual ~ParameterSource() = default;
+  virtual bool get(const std::string& name, double* value) const = 0;
+  virtual bool get(const std::string& name, int* value) const = 0;
+  virtual bool get(const std::string& name, bool* value) const = 0;
+  virtual bool get(const std::string& name, std::string* value) const = 0;
+  virtual bool get(const std::string& name, std::vector<double>* value) const = 0;
+};
+
+/// Each reader keeps the defaults for unset names and returns one message per invalid value
+/// (which is replaced by its default).
+std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source, DepthToCloudSettings* settings);
+std::vector<std::string> readDownsampleSettings(const ParameterSource& source, DownsampleSettings* settings);
+std::vector<std::string> readNormalSettings(const ParameterSource& source, NormalSettings* settings);
+std::vector<std::string> readFeatureSettings(const ParameterSource& source, FeatureSettings* settings);
+std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* settings);
+std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* settings);
+}  // namespace kinect_mapping

@@ -1,0 +1,36 @@
+<!-- The mapping chain as nodelets in one manager: depth image to cloud, downsample, features,
+     registration, map. Topics are relative to the namespace that includes this file. -->
+<launch>
+  <arg name="manager" doc="Name of the nodelet manager to load into (already running)"/>
+  <arg name="depth_image" doc="Depth image topic (16UC1 mm or 32FC1 m)"/>
+  <arg name="depth_camera_info" doc="camera_info of the depth image"/>
+  <arg name="rgb_image" default="rgb/image" doc="Color image registered to the depth image (used with use_color)"/>
+  <arg name="use_color" default="false" doc="Color the clouds and the map from rgb_image"/>
+  <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
+  <arg name="leaf_size" default="" doc="Voxel size for downsampling, features and registration (m); empty = the config file's"/>
+  <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
+  <arg name="odom_frame" default="odom" doc="Frame of the odometry"/>
+  <arg name="map_frame" default="map" doc="Frame of the map"/>
+  <arg name="bond" default="" doc="Pass --no-bond to keep nodelets alive when their loader dies"/>
+
+  <rosparam command="load" file="$(arg config)"/>
+  <param name="registration/method" value="$(arg method)"/>
+  <param name="registration/odom_frame" value="$(arg odom_frame)"/>
+  <param name="map_accumulator/map_frame" value="$(arg map_frame)"/>
+  <param name="depth_to_cloud/use_color" value="$(arg use_color)"/>
+  <group if="$(eval arg('leaf_size') != '')">
+    <param name="downsample/leaf_size" value="$(arg leaf_size)"/>
+    <param name="features/leaf_size" value="$(arg leaf_size)"/>
+    <param name="registration/leaf_size" value="$(arg leaf_size)"/>
+  </group>
+
+  <node pkg="nodelet" type="nodelet" name="depth_to_cloud" args="load kinect_mapping/DepthToCloud $(arg manager) $(arg bond)">
+    <remap from="depth/image" to="$(arg depth_image)"/>
+    <remap from="depth/camera_info" to="$(arg depth_camera_info)"/>
+    <remap from="rgb/image" to="$(arg rgb_image)"/>
+  </node>
+  <node pkg="nodelet" type="nodelet" name="downsample" args="load kinect_mapping/Downsample $(arg manager) $(arg bond)"/>
+  <node pkg="nodelet" type="nodelet" name="features" args="load kinect_mapping/Features $(arg manager) $(arg bond)"/>
+  <node pkg="nodelet" type="nodelet" name="registration" args="load kinect_mapping/Registration $(arg manager) $(arg bond)"/>
+  <node pkg="nodelet" type="nodelet" name="map_accumulator" args="load kinect_mapping/MapAccumulator $(arg manager) $(arg bond)"/>
+</launch>

@@ -1,0 +1,142 @@
+#include <kinect_mapping/odometry.h>
+
+#include <cmath>
+
+namespace kinect_mapping
+{
+namespace
+{
+double rotationDeg(const Isometry& T)
+{
+  return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI;
+}
+}  // namespace
+
+bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method)
+{
+  if (name == "icp") *method = RegistrationMethod::Icp;
+  else if (name == "fbr") *method = RegistrationMethod::Fbr;
+  else if (name == "fbr_icp") *method = RegistrationMethod::FbrIcp;
+  else return false;
+  return true;
+}
+
+std::string toString(RegistrationMethod method)
+{
+  switch (method)
+  {
+    case RegistrationMethod::Icp: return "icp";
+    case RegistrationMethod::Fbr: return "fbr";
+    case RegistrationMethod::FbrIcp: return "fbr_icp";
+  }
+  return "icp";
+}
+
+Odometry::Odometry(const OdometrySettings& settings) : settings_(settings) {}
+
+Odometry::~Odometry() = default;
+
+void Odometry::reset(const Isometry& T_odom_camera)
+{
+  keyframe_target_.reset();
+  keyframe_features_.reset();
+  has_keyframe_ = false;
+  velocity_ = Isometry::Identity();
+  T_odom_camera_ = T_odom_camera;
+  T_odom_keyframe_ = T_odom_camera;
+}
+
+void Odometry::setKeyframe(const OdometryFrame& frame)
+{
+  keyframe_target_ = std::make_unique<IcpTarget>(frame.cloud, settings_.icp);
+  keyframe_features_ = frame.features;
+  T_odom_keyframe_ = T_odom_camera_;
+  has_keyframe_ = true;
+}
+
+RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, const Isometry& guess)
+{
+  const bool needs_features = settings_.method != RegistrationMethod::Icp;
+  if (needs_features && (!frame.features || !keyframe_features_))
+  {
+    RegistrationResult missing;
+    missing.reason = "no features for " + toString(settings_.method);
+    return missing;
+  }
+  if (settings_.method == RegistrationMethod::Icp)
+    return alignIcp(*keyframe_target_, *frame.cloud, guess, settings_.icp);
+
+  RegistrationResult fbr = alignFeatures(*keyframe_features_, *frame.features, settings_.fbr);
+  if (settings_.method == RegistrationMethod::Fbr) return fbr;
+
+  // A failed FBR still leaves ICP its constant-velocity guess.
+  RegistrationResult refined =
+      alignIcp(*keyframe_target_, *frame.cloud, fbr.converged ? fbr.T_target_source : guess, settings_.icp);
+  refined.time_ms += fbr.time_ms;
+  return refined;
+}
+
+OdometryUpdate Odometry::track(const OdometryFrame& frame)
+{
+  OdometryUpdate update;
+  if (has_keyframe_ && frame.stamp < last_stamp_)
+  {
+    reset();
+    update.restarted = true;
+  }
+  update.T_odom_camera = T_odom_camera_;
+  if (!frame.cloud || frame.cloud->empty())
+  {
+    update.reason = "empty cloud";
+    return update;
+  }
+  if (!has_keyframe_)
+  {
+    last_stamp_ = frame.stamp;
+    setKeyframe(frame);
+    update.tracked = update.keyframe = true;
+    update.registration.converged = true;
+    update.registration.fitness = 1.0;
+    return update;
+  }
+
+  const Isometry predicted = settings_.constant_velocity ? T_odom_camera_ * velocity_ : T_odom_camera_;
+  const Isometry guess = T_odom_keyframe_.inverse() * predicted;
+  update.registration = registerToKeyframe(frame, guess);
+  const RegistrationResult& r = update.registration;
+
+  const Isometry T_odom_frame = T_odom_keyframe_ * r.T_target_source;
+  const Isometry step = T_odom_camera_.inverse() * T_odom_frame;
+  if (!r.converged)
+    update.reason = r.reason.empty() ? "registration did not converge" : r.reason;
+  else if (r.degenerate)
+    update.reason = "degenerate geometry (smallest eigenvalue " + std::to_string(r.min_eigenvalue) + ")";
+  else if (settings_.method != RegistrationMethod::Fbr && r.fitness < settings_.min_fitness)
+    update.reason = "fitness " + std::to_string(r.fitness) + " below " + std::to_string(settings_.min_fitness);
+  else if (step.translation().norm() > settings_.max_translation || rotationDeg(step) > settings_.max_rotation_deg)
+    update.reason = "jump of " + std::to_string(step.translation().norm()) + " m, " +
+                    std::to_string(rotationDeg(step)) + " deg in one frame";
+  if (!update.reason.empty())
+  {
+    // A lost frame says nothing about the motion; predicting from stale velocity would drift.
+    velocity_ = Isometry::Identity();
+    return update;
+  }
+
+  velocity_ = step;
+  T_odom_camera_ = T_odom_frame;
+  last_stamp_ = frame.stamp;
+  update.tracked = true;
+  update.T_odom_camera = T_odom_camera_;
+
+  const Isometry from_keyframe = r.T_target_source;
+  const bool overlap_low = settings_.method != RegistrationMethod::Fbr && r.fitness < settings_.keyframe_min_fitness;
+  if (from_keyframe.translation().norm() > settings_.keyframe_translation ||
+      rotationDeg(from_keyframe) > settings_.keyframe_rotation_deg || overlap_low)
+  {
+    setKeyframe(frame);
+    update.keyframe = true;
+  }
+  return update;
+}
+}  // namespace kinect_mapping

@@ -1,0 +1,127 @@
+#include <kinect_mapping/parameters.h>
+
+namespace kinect_mapping
+{
+namespace
+{
+// Reads `name` into `value` if set; an out-of-range value is reported and the default kept.
+template <typename T>
+void read(const ParameterSource& source, const std::string& name, T* value, T min, T max,
+          std::vector<std::string>* problems)
+{
+  T candidate = *value;
+  if (!source.get(name, &candidate)) return;
+  if (!(candidate >= min && candidate <= max))
+  {
+    problems->push_back("parameter " + name + " = " + std::to_string(candidate) + " is outside [" +
+                        std::to_string(min) + ", " + std::to_string(max) + "]: using " + std::to_string(*value));
+    return;
+  }
+  *value = candidate;
+}
+
+void read(const ParameterSource& source, const std::string& name, bool* value) { source.get(name, value); }
+
+template <typename Enum, typename Parse>
+void readEnum(const ParameterSource& source, const std::string& name, Enum* value, Parse parse,
+              const std::string& choices, std::vector<std::string>* problems)
+{
+  std::string text;
+  if (!source.get(name, &text)) return;
+  if (!parse(text, value))
+    problems->push_back("parameter " + name + " = '" + text + "' is not one of " + choices);
+}
+
+constexpr double kHuge = 1e9;
+}  // namespace
+
+std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source, DepthToCloudSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "min_depth", &s->min_depth, 0.0, kHuge, &problems);
+  read(source, "max_depth", &s->max_depth, 0.0, kHuge, &problems);
+  return problems;
+}
+
+std::vector<std::string> readDownsampleSettings(const ParameterSource& source, DownsampleSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  read(source, "min_range", &s->min_range, 0.0, kHuge, &problems);
+  read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
+  read(source, "min_points_per_voxel", &s->min_points_per_voxel, 1, 1000000, &problems);
+  return problems;
+}
+
+std::vector<std::string> readNormalSettings(const ParameterSource& source, NormalSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "normal_neighbours", &s->neighbours, 3, 1000, &problems);
+  read(source, "num_threads", &s->num_threads, 1, 256, &problems);
+  return problems;
+}
+
+std::vector<std::string> readFeatureSettings(const ParameterSource& source, FeatureSettings* s)
+{
+  std::vector<std::string> problems;
+  readEnum(source, "keypoint_type", &s->keypoint_type, parseKeypointType, "narf | iss | uniform", &problems);
+  readEnum(source, "descriptor_type", &s->descriptor_type, parseDescriptorType, "fpfh | pfh | narf", &problems);
+  read(source, "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
+  read(source, "keypoint_radius", &s->keypoint_radius, 0.0, 10.0, &problems);
+  read(source, "descriptor_radius", &s->descriptor_radius, 0.0, 10.0, &problems);
+  read(source, "num_threads", &s->num_threads, 1, 256, &problems);
+  return problems;
+}
+
+std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* s)
+{
+  std::vector<std::string> problems;
+  readEnum(source, "method", &s->method, parseRegistrationMethod, "icp | fbr | fbr_icp", &problems);
+  read(source, "keyframe_translation", &s->keyframe_translation, 0.0, kHuge, &problems);
+  read(source, "keyframe_rotation_deg", &s->keyframe_rotation_deg, 0.0, 360.0, &problems);
+  read(source, "keyframe_min_fitness", &s->keyframe_min_fitness, 0.0, 1.0, &problems);
+  read(source, "max_translation", &s->max_translation, 0.0, kHuge, &problems);
+  read(source, "max_rotation_deg", &s->max_rotation_deg, 0.0, 360.0, &problems);
+  read(source, "min_fitness", &s->min_fitness, 0.0, 1.0, &problems);
+  read(source, "constant_velocity", &s->constant_velocity);
+
+  IcpSettings& icp = s->icp;
+  readEnum(source, "icp/variant", &icp.variant, parseIcpVariant, "point_to_plane | generalized", &problems);
+  read(source, "icp/max_iterations", &icp.max_iterations, 1, 10000, &problems);
+  read(source, "icp/max_correspondence_distance", &icp.max_correspondence_distance, 1e-4, kHuge, &problems);
+  read(source, "icp/min_correspondence_distance", &icp.min_correspondence_distance, 1e-4, kHuge, &problems);
+  read(source, "icp/translation_tolerance", &icp.translation_tolerance, 0.0, 1.0, &problems);
+  read(source, "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0, &problems);
+  read(source, "icp/robust_kernel_scale", &icp.robust_kernel_scale, 0.0, kHuge, &problems);
+  read(source, "icp/degeneracy_threshold", &icp.degeneracy_threshold, 0.0, 1.0, &problems);
+  read(source, "icp/min_inliers", &icp.min_inliers, 0, 100000000, &problems);
+  read(source, "num_threads", &icp.num_threads, 1, 256, &problems);
+  std::vector<double> levels;
+  if (source.get("icp/coarse_levels", &levels))
+  {
+    bool valid = true;
+    for (double level : levels) valid = valid && level > 0.0 && level < 10.0;
+    if (valid) icp.coarse_levels = levels;
+    else problems.push_back("parameter icp/coarse_levels must list voxel sizes in (0, 10) m");
+  }
+
+  FbrSettings& fbr = s->fbr;
+  read(source, "fbr/mutual_check", &fbr.mutual_check);
+  read(source, "fbr/ratio_test", &fbr.ratio_test, 0.0, 1.0, &problems);
+  read(source, "fbr/ransac_iterations", &fbr.ransac_iterations, 1, 100000000, &problems);
+  read(source, "fbr/confidence", &fbr.confidence, 0.0, 1.0, &problems);
+  read(source, "fbr/inlier_distance", &fbr.inlier_distance, 0.0, kHuge, &problems);
+  read(source, "fbr/edge_length_similarity", &fbr.edge_length_similarity, 0.0, 1.0, &problems);
+  read(source, "fbr/min_inliers", &fbr.min_inliers, 3, 100000000, &problems);
+  read(source, "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
+  fbr.num_threads = icp.num_threads;
+  return problems;
+}
+
+std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  return problems;
+}
+}  // namespace kinect_mapping

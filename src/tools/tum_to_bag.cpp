@@ -1,0 +1,579 @@
+// Converts a dataset in the TUM RGB-D layout into a rosbag with the topics of the TUM benchmark
+// bags and openni2_launch, so the mapping pipeline can replay it.
+//
+// Layout read: DIR/rgb.txt and DIR/depth.txt ("timestamp filename" lines, '#' comments, file
+// names relative to DIR), optional DIR/groundtruth.txt ("timestamp tx ty tz qx qy qz qw").
+// Depth files are 16-bit PNG or binary PGM; raw values 0 and 65535 mean "no reading".
+//
+// Bag written (each depth image is paired with the color image closest in time, within
+// --max-difference; both messages of a pair carry the depth image's stamp so that exact-time
+// synchronizers pair them):
+//   /camera/depth/image        sensor_msgs/Image 32FC1, metres, NaN = no reading (as TUM bags)
+//     or /camera/depth/image_raw  16UC1, millimetres, 0 = no reading (--depth-encoding 16UC1)
+//   /camera/rgb/image_color    sensor_msgs/Image rgb8
+//   /camera/rgb/camera_info, /camera/depth/camera_info   identical: depth is registered to color
+//   /tf                        tf2_msgs/TFMessage, ground truth `world` -> `camera_groundtruth`
+// All images use frame_id `camera_rgb_optical_frame` (z forward, x right, y down).
+// Frames: the ground truth goes to its own child frame `camera_groundtruth` (same optical-frame
+// convention as TUM's groundtruth.txt) rather than to `camera_rgb_optical_frame`, so a mapping node
+// that publishes its estimate as world -> camera_rgb_optical_frame does not conflict with it and
+// rviz can show both. The bag is written to OUT.bag.tmp and renamed to OUT.bag only on success.
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <sys/stat.h>
+
+#include <geometry_msgs/TransformStamped.h>
+#include <rosbag/bag.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <kinect_mapping/image_io.h>
+#include <kinect_mapping/trajectory.h>
+
+using namespace kinect_mapping;
+
+namespace
+{
+const char* const kUsage =
+    "Usage: tum_to_bag --dataset DIR --output OUT.bag [options]\n"
+    "\n"
+    "Reads a TUM RGB-D layout: DIR/rgb.txt and DIR/depth.txt ('timestamp filename' per line, '#'\n"
+    "comments, timestamps increasing, names relative to DIR; depth as 16-bit PNG or binary PGM)\n"
+    "and, when present, DIR/groundtruth.txt (TUM trajectory). Writes a rosbag with\n"
+    "  /camera/depth/image (32FC1 m)  or  /camera/depth/image_raw (16UC1 mm, --depth-encoding 16UC1)\n"
+    "  /camera/rgb/image_color (rgb8), /camera/rgb/camera_info, /camera/depth/camera_info\n"
+    "  /tf: ground truth as world -> camera_groundtruth\n"
+    "all images in frame camera_rgb_optical_frame (depth registered to color, as in TUM).\n"
+    "\n"
+    "Options:\n"
+    "  --dataset DIR          dataset directory (required)\n"
+    "  --output OUT.bag       bag to write (required); written as OUT.bag.tmp, renamed on success\n"
+    "  --depth-scale S        raw depth units per metre (default 5000, TUM; 1000 for millimetres)\n"
+    "  --fx F --fy F --cx C --cy C\n"
+    "                         intrinsics (default TUM freiburg1: 517.3 516.5 318.6 255.3)\n"
+    "  --camera-file FILE     intrinsics as 'key: value' lines (a YAML subset, '#' comments), keys\n"
+    "                         fx, fy, cx, cy, depth_scale, and optionally width, height (checked\n"
+    "                         against the images); flags on the command line override the file\n"
+    "  --depth-encoding E     32FC1 (default) or 16UC1\n"
+    "  --depth-topic T        depth image topic (default /camera/depth/image, or\n"
+    "                         /camera/depth/image_raw for 16UC1)\n"
+    "  --groundtruth FILE     ground truth trajectory (default DIR/groundtruth.txt if it exists)\n"
+    "  --no-groundtruth       do not write /tf\n"
+    "  --max-difference S     largest depth/color stamp difference of a pair (default 0.02 s)\n"
+    "  --max-frames N         stop after N frames (default: all)\n"
+    "  --compression C        none (default), lz4 or bz2\n"
+    "  -h, --help             this help\n"
+    "\n"
+    "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line.\n";
+
+struct UsageError : std::runtime_error
+{
+  using std::runtime_error::runtime_error;
+};
+
+struct Options
+{
+  std::string dataset;
+  std::string output;
+  std::string camera_file;
+  std::string depth_encoding = "32FC1";
+  std::string depth_topic;
+  std::string groundtruth;
+  bool no_groundtruth = false;
+  double max_difference = 0.02;
+  long max_frames = -1;
+  std::string compression = "none";
+  // Set from the command line; NaN = not given.
+  double depth_scale = std::numeric_limits<double>::quiet_NaN();
+  double fx = std::numeric_limits<double>::quiet_NaN();
+  double fy = std::numeric_limits<double>::quiet_NaN();
+  double cx = std::numeric_limits<double>::quiet_NaN();
+  double cy = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct Camera
+{
+  double fx = 517.3, fy = 516.5, cx = 318.6, cy = 255.3;
+  double depth_scale = 5000.0;
+  int width = 0, height = 0;  // 0 = taken from the images
+};
+
+bool parseDouble(const std::string& text, double* value)
+{
+  char* end = nullptr;
+  *value = std::strtod(text.c_str(), &end);
+  return !text.empty() && *end == '\0' && std::isfinite(*value);
+}
+
+double numberFlag(const std::string& flag, const char* text)
+{
+  double value;
+  if (!parseDouble(text, &value))
+    throw UsageError(flag + " expects a number, got '" + text + "'");
+  return value;
+}
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string arg = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc)
+        throw UsageError(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "-h" || arg == "--help")
+    {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    else if (arg == "--dataset")
+      options.dataset = value();
+    else if (arg == "--output")
+      options.output = value();
+    else if (arg == "--camera-file")
+      options.camera_file = value();
+    else if (arg == "--depth-encoding")
+      options.depth_encoding = value();
+    else if (arg == "--depth-topic")
+      options.depth_topic = value();
+    else if (arg == "--groundtruth")
+      options.groundtruth = value();
+    else if (arg == "--no-groundtruth")
+      options.no_groundtruth = true;
+    else if (arg == "--compression")
+      options.compression = value();
+    else if (arg == "--max-difference")
+      options.max_difference = numberFlag(arg, value());
+    else if (arg == "--max-frames")
+    {
+      const double frames = numberFlag(arg, value());
+      if (frames < 1 || frames != std::floor(frames))
+        throw UsageError("--max-frames expects a positive integer");
+      options.max_frames = static_cast<long>(frames);
+    }
+    else if (arg == "--depth-scale")
+      options.depth_scale = numberFlag(arg, value());
+    else if (arg == "--fx")
+      options.fx = numberFlag(arg, value());
+    else if (arg == "--fy")
+      options.fy = numberFlag(arg, value());
+    else if (arg == "--cx")
+      options.cx = numberFlag(arg, value());
+    else if (arg == "--cy")
+      options.cy = numberFlag(arg, value());
+    else
+      throw UsageError("unknown argument " + arg);
+  }
+  if (options.dataset.empty())
+    throw UsageError("--dataset DIR is required");
+  if (options.output.empty())
+    throw UsageError("--output OUT.bag is required");
+  if (options.depth_encoding != "32FC1" && options.depth_encoding != "16UC1")
+    throw UsageError("--depth-encoding must be 32FC1 or 16UC1");
+  if (options.compression != "none" && options.compression != "lz4" && options.compression != "bz2")
+    throw UsageError("--compression must be none, lz4 or bz2");
+  if (options.max_difference <= 0.0)
+    throw UsageError("--max-difference must be positive");
+  if (!std::isnan(options.depth_scale) && options.depth_scale <= 0.0)
+    throw UsageError("--depth-scale must be positive");
+  for (const double focal : {options.fx, options.fy})
+    if (!std::isnan(focal) && focal <= 0.0)
+      throw UsageError("--fx and --fy must be positive");
+  if (options.depth_topic.empty())
+    options.depth_topic = options.depth_encoding == "32FC1" ? "/camera/depth/image" : "/camera/depth/image_raw";
+  return options;
+}
+
+[[noreturn]] void failAt(const std::string& path, size_t line, const std::string& what)
+{
+  throw std::runtime_error(path + ":" + std::to_string(line) + ": " + what);
+}
+
+std::string stripComment(std::string line)
+{
+  const size_t comment = line.find('#');
+  if (comment != std::string::npos)
+    line.erase(comment);
+  return line;
+}
+
+Camera readCameraFile(const std::string& path, Camera camera)
+{
+  std::ifstream in(path);
+  if (!in)
+    throw std::runtime_error(path + ": cannot open for reading: " + std::strerror(errno));
+  std::string line;
+  size_t line_number = 0;
+  while (std::getline(in, line))
+  {
+    ++line_number;
+    line = stripComment(line);
+    if (line.find_first_not_of(" \t\r") == std::string::npos)
+      continue;
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos)
+      failAt(path, line_number, "expected 'key: value'");
+    auto trim = [](std::string text) {
+      const size_t first = text.find_first_not_of(" \t\r\"'");
+      const size_t last = text.find_last_not_of(" \t\r\"'");
+      return first == std::string::npos ? std::string() : text.substr(first, last - first + 1);
+    };
+    const std::string key = trim(line.substr(0, colon));
+    const std::string text = trim(line.substr(colon + 1));
+    double value;
+    if (!parseDouble(text, &value))
+      failAt(path, line_number, "value of '" + key + "' is not a number: '" + text + "'");
+    if (key == "fx")
+      camera.fx = value;
+    else if (key == "fy")
+      camera.fy = value;
+    else if (key == "cx")
+      camera.cx = value;
+    else if (key == "cy")
+      camera.cy = value;
+    else if (key == "depth_scale")
+      camera.depth_scale = value;
+    else if (key == "width")
+      camera.width = static_cast<int>(value);
+    else if (key == "height")
+      camera.height = static_cast<int>(value);
+    else
+      failAt(path, line_number, "unknown key '" + key + "' (expected fx, fy, cx, cy, depth_scale, width, height)");
+    const bool must_be_positive = key == "fx" || key == "fy" || key == "depth_scale" || key == "width" ||
+                                  key == "height";
+    if (must_be_positive && value <= 0.0)
+      failAt(path, line_number, "'" + key + "' must be positive");
+  }
+  return camera;
+}
+
+struct ListEntry
+{
+  double timestamp = 0.0;
+  std::string path;  // resolved against the dataset directory
+  std::string list_file;
+  size_t line = 0;
+
+  std::string where() const { return list_file + ":" + std::to_string(line); }
+};
+
+std::vector<ListEntry> readFileList(const std::string& dataset, const std::string& name)
+{
+  const std::string list_path = dataset + "/" + name;
+  std::ifstream in(list_path);
+  if (!in)
+    throw std::runtime_error(list_path + ": cannot open for reading: " + std::strerror(errno));
+  std::vector<ListEntry> entries;
+  std::string line;
+  size_t line_number = 0;
+  while (std::getline(in, line))
+  {
+    ++line_number;
+    std::istringstream tokens(stripComment(line));
+    std::string stamp_text, file_name, extra;
+    if (!(tokens >> stamp_text))
+      continue;
+    if (!(tokens >> file_name))
+      failAt(list_path, line_number, "expected 'timestamp filename'");
+    if (tokens >> extra)
+      failAt(list_path, line_number, "unexpected '" + extra + "' after the file name");
+    ListEntry entry;
+    if (!parseDouble(stamp_text, &entry.timestamp))
+      failAt(list_path, line_number, "timestamp is not a number: '" + stamp_text + "'");
+    if (entry.timestamp <= 0.0)
+      failAt(list_path, line_number, "timestamp must be positive (rosbag cannot store time 0)");
+    if (!entries.empty() && entry.timestamp <= entries.back().timestamp)
+      failAt(list_path, line_number,
+             "timestamps out of order: " + stamp_text + " does not follow line " + std::to_string(entries.back().line));
+    entry.path = file_name[0] == '/' ? file_name : dataset + "/" + file_name;
+    entry.list_file = list_path;
+    entry.line = line_number;
+    entries.push_back(entry);
+  }
+  if (entries.empty())
+    throw std::runtime_error(list_path + ": no entries");
+  return entries;
+}
+
+bool fileExists(const std::string& path)
+{
+  struct stat info;
+  return ::stat(path.c_str(), &info) == 0;
+}
+
+sensor_msgs::CameraInfo makeCameraInfo(const Camera& camera, int width, int height, const std_msgs::Header& header)
+{
+  sensor_msgs::CameraInfo info;
+  info.header = header;
+  info.width = static_cast<uint32_t>(width);
+  info.height = static_cast<uint32_t>(height);
+  info.distortion_model = "plumb_bob";
+  info.D.assign(5, 0.0);
+  info.K = {camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0};
+  info.R = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+  info.P = {camera.fx, 0.0, camera.cx, 0.0, 0.0, camera.fy, camera.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
+  return info;
+}
+
+sensor_msgs::Image makeDepthImage(const Image16& raw, const Camera& camera, const std::string& encoding,
+                                  const std_msgs::Header& header)
+{
+  sensor_msgs::Image image;
+  image.header = header;
+  image.width = static_cast<uint32_t>(raw.width);
+  image.height = static_cast<uint32_t>(raw.height);
+  image.encoding = encoding;
+  image.is_bigendian = 0;
+  const size_t pixels = raw.data.size();
+  if (encoding == "32FC1")
+  {
+    image.step = image.width * sizeof(float);
+    image.data.resize(pixels * sizeof(float));
+    float* out = reinterpret_cast<float*>(image.data.data());
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (size_t i = 0; i < pixels; ++i)
+      out[i] = (raw.data[i] == 0 || raw.data[i] == 65535) ? nan : static_cast<float>(raw.data[i] / camera.depth_scale);
+  }
+  else
+  {
+    image.step = image.width * sizeof(uint16_t);
+    image.data.resize(pixels * sizeof(uint16_t));
+    uint16_t* out = reinterpret_cast<uint16_t*>(image.data.data());
+    const double to_mm = 1000.0 / camera.depth_scale;
+    for (size_t i = 0; i < pixels; ++i)
+    {
+      if (raw.data[i] == 0 || raw.data[i] == 65535)
+      {
+        out[i] = 0;
+        continue;
+      }
+      const double mm = std::round(raw.data[i] * to_mm);
+      // Depth beyond 65.5 m cannot be stored in millimetres; such a reading is no reading.
+      out[i] = mm >= 65535.0 ? 0 : static_cast<uint16_t>(std::max(mm, 1.0));
+    }
+  }
+  return image;
+}
+
+sensor_msgs::Image makeColorImage(const Image8& rgb, const std_msgs::Header& header)
+{
+  sensor_msgs::Image image;
+  image.header = header;
+  image.width = static_cast<uint32_t>(rgb.width);
+  image.height = static_cast<uint32_t>(rgb.height);
+  image.encoding = "rgb8";
+  image.is_bigendian = 0;
+  image.step = image.width * 3;
+  image.data = rgb.data;
+  return image;
+}
+
+geometry_msgs::TransformStamped makeTransform(const StampedPose& pose, const std::string& parent,
+                                              const std::string& child)
+{
+  geometry_msgs::TransformStamped transform;
+  transform.header.stamp = ros::Time(pose.timestamp);
+  transform.header.frame_id = parent;
+  transform.child_frame_id = child;
+  const Eigen::Vector3d t = pose.pose.translation();
+  const Eigen::Quaterniond q(pose.pose.rotation());
+  transform.transform.translation.x = t.x();
+  transform.transform.translation.y = t.y();
+  transform.transform.translation.z = t.z();
+  transform.transform.rotation.x = q.x();
+  transform.transform.rotation.y = q.y();
+  transform.transform.rotation.z = q.z();
+  transform.transform.rotation.w = q.w();
+  return transform;
+}
+
+struct Summary
+{
+  size_t frames = 0;
+  size_t depth_entries = 0;
+  size_t rgb_entries = 0;
+  size_t groundtruth_poses = 0;
+  int width = 0;
+  int height = 0;
+};
+
+Summary convert(const Options& options, const std::string& bag_path)
+{
+  Camera camera;
+  if (!options.camera_file.empty())
+    camera = readCameraFile(options.camera_file, camera);
+  if (!std::isnan(options.depth_scale))
+    camera.depth_scale = options.depth_scale;
+  if (!std::isnan(options.fx))
+    camera.fx = options.fx;
+  if (!std::isnan(options.fy))
+    camera.fy = options.fy;
+  if (!std::isnan(options.cx))
+    camera.cx = options.cx;
+  if (!std::isnan(options.cy))
+    camera.cy = options.cy;
+
+  const std::vector<ListEntry> rgb_list = readFileList(options.dataset, "rgb.txt");
+  const std::vector<ListEntry> depth_list = readFileList(options.dataset, "depth.txt");
+  std::vector<double> rgb_stamps, depth_stamps;
+  for (const ListEntry& entry : rgb_list)
+    rgb_stamps.push_back(entry.timestamp);
+  for (const ListEntry& entry : depth_list)
+    depth_stamps.push_back(entry.timestamp);
+  std::vector<Match> pairs = associateTimestamps(depth_stamps, rgb_stamps, options.max_difference);
+  if (pairs.empty())
+    throw std::runtime_error(options.dataset + ": no depth image has a color image within " +
+                             std::to_string(options.max_difference) + " s");
+  if (options.max_frames > 0 && pairs.size() > static_cast<size_t>(options.max_frames))
+    pairs.resize(static_cast<size_t>(options.max_frames));
+
+  Trajectory groundtruth;
+  if (!options.no_groundtruth)
+  {
+    const std::string path = options.groundtruth.empty() ? options.dataset + "/groundtruth.txt" : options.groundtruth;
+    if (!options.groundtruth.empty() || fileExists(path))
+    {
+      groundtruth = readTumTrajectory(path);
+      for (size_t k = 0; k < groundtruth.size(); ++k)
+      {
+        if (groundtruth[k].timestamp <= 0.0)
+          throw std::runtime_error(path + ": pose " + std::to_string(k + 1) + " has a non-positive timestamp");
+        if (k > 0 && groundtruth[k].timestamp <= groundtruth[k - 1].timestamp)
+          throw std::runtime_error(path + ": timestamps out of order at pose " + std::to_string(k + 1));
+      }
+    }
+  }
+  // Ground truth only around the frames: replaying the bag should not start seconds early.
+  const double first_stamp = depth_list[pairs.front().first].timestamp - 1.0;
+  const double last_stamp = depth_list[pairs.back().first].timestamp + 1.0;
+
+  rosbag::Bag bag;
+  bag.open(bag_path, rosbag::bagmode::Write);
+  if (options.compression == "lz4")
+    bag.setCompression(rosbag::compression::LZ4);
+  else if (options.compression == "bz2")
+    bag.setCompression(rosbag::compression::BZ2);
+
+  Summary summary;
+  summary.depth_entries = depth_list.size();
+  summary.rgb_entries = rgb_list.size();
+  const std::string frame_id = "camera_rgb_optical_frame";
+  size_t next_pose = 0;
+  auto writeGroundTruthUntil = [&](double stamp) {
+    for (; next_pose < groundtruth.size() && groundtruth[next_pose].timestamp <= stamp; ++next_pose)
+    {
+      const StampedPose& pose = groundtruth[next_pose];
+      if (pose.timestamp < first_stamp || pose.timestamp > last_stamp)
+        continue;
+      tf2_msgs::TFMessage message;
+      message.transforms.push_back(makeTransform(pose, "world", "camera_groundtruth"));
+      bag.write("/tf", ros::Time(pose.timestamp), message);
+      ++summary.groundtruth_poses;
+    }
+  };
+
+  for (const Match& pair : pairs)
+  {
+    const ListEntry& depth_entry = depth_list[pair.first];
+    const ListEntry& rgb_entry = rgb_list[pair.second];
+    Image16 depth;
+    Image8 rgb;
+    try
+    {
+      depth = readDepthImage(depth_entry.path);
+    }
+    catch (const std::exception& error)
+    {
+      throw std::runtime_error(depth_entry.where() + ": " + error.what());
+    }
+    try
+    {
+      rgb = readPng8(rgb_entry.path, 3);
+    }
+    catch (const std::exception& error)
+    {
+      throw std::runtime_error(rgb_entry.where() + ": " + error.what());
+    }
+    if (depth.width != rgb.width || depth.height != rgb.height)
+      throw std::runtime_error(depth_entry.where() + ": depth " + depth_entry.path + " is " +
+                               std::to_string(depth.width) + "x" + std::to_string(depth.height) + " but color " +
+                               rgb_entry.path + " (" + rgb_entry.where() + ") is " + std::to_string(rgb.width) +
+                               "x" + std::to_string(rgb.height));
+    if (summary.frames == 0)
+    {
+      summary.width = depth.width;
+      summary.height = depth.height;
+      if ((camera.width > 0 && camera.width != depth.width) || (camera.height > 0 && camera.height != depth.height))
+        throw std::runtime_error(options.camera_file + ": camera is " + std::to_string(camera.width) + "x" +
+                                 std::to_string(camera.height) + " but " + depth_entry.path + " is " +
+                                 std::to_string(depth.width) + "x" + std::to_string(depth.height));
+    }
+    else if (depth.width != summary.width || depth.height != summary.height)
+      throw std::runtime_error(depth_entry.where() + ": " + depth_entry.path + " is " + std::to_string(depth.width) +
+                               "x" + std::to_string(depth.height) + ", earlier frames are " +
+                               std::to_string(summary.width) + "x" + std::to_string(summary.height));
+
+    const ros::Time stamp(depth_entry.timestamp);
+    writeGroundTruthUntil(depth_entry.timestamp);
+    std_msgs::Header header;
+    header.stamp = stamp;
+    header.frame_id = frame_id;
+    header.seq = static_cast<uint32_t>(summary.frames);
+    const sensor_msgs::CameraInfo info = makeCameraInfo(camera, depth.width, depth.height, header);
+    bag.write(options.depth_topic, stamp, makeDepthImage(depth, camera, options.depth_encoding, header));
+    bag.write("/camera/depth/camera_info", stamp, info);
+    bag.write("/camera/rgb/image_color", stamp, makeColorImage(rgb, header));
+    bag.write("/camera/rgb/camera_info", stamp, info);
+    ++summary.frames;
+  }
+  writeGroundTruthUntil(last_stamp);
+  bag.close();
+  return summary;
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options options;
+  try
+  {
+    options = parseOptions(argc, argv);
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "tum_to_bag: %s\n\n%s", error.what(), kUsage);
+    return 2;
+  }
+  const std::string temporary = options.output + ".tmp";
+  try
+  {
+    const Summary summary = convert(options, temporary);
+    if (std::rename(temporary.c_str(), options.output.c_str()) != 0)
+      throw std::runtime_error(options.output + ": cannot rename " + temporary + ": " + std::strerror(errno));
+    std::printf("%s: %zu frames %dx%d (of %zu depth, %zu color images), %zu ground-truth poses, depth %s on %s\n",
+                options.output.c_str(), summary.frames, summary.width, summary.height, summary.depth_entries,
+                summary.rgb_entries, summary.groundtruth_poses, options.depth_encoding.c_str(),
+                options.depth_topic.c_str());
+  }
+  catch (const std::exception& error)
+  {
+    std::remove(temporary.c_str());
+    std::fprintf(stderr, "tum_to_bag: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}
