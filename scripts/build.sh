@@ -14,4 +14,6 @@ if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ]; then
     -DCATKIN_DEVEL_PREFIX="$KM_WS/devel" -DCATKIN_ENABLE_TESTING=ON \
     -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 fi
+# Picks up source files added since the last configure (the globs are CONFIGURE_DEPENDS).
+make cmake_check_build_system >/dev/null
 make -j"${JOBS:-2}" "$@"

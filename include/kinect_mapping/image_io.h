@@ -79,12 +79,13 @@ public:
   /// Inclusive corners, in either order.
   void fillRect(int x0, int y0, int x1, int y1, Rgb color);
   void rectOutline(int x0, int y0, int x1, int y1, Rgb color);
-  /// Draws `text` with the built-in 5x7 font (ASCII 32..126), top-left at (x, y), each font
-  /// pixel a `scale` x `scale` block; returns the x just past the last glyph.
+  /// Draws `text` with the built-in 5x7 font (ASCII 32..126; descenders use an 8th row),
+  /// top-left at (x, y), each font pixel a `scale` x `scale` block; returns the x just past the
+  /// last glyph.
   int text(int x, int y, const std::string& text, Rgb color, int scale = 1);
   /// Width in pixels that text() would use.
   static int textWidth(const std::string& text, int scale = 1);
-  static int textHeight(int scale = 1) { return 7 * scale; }
+  static int textHeight(int scale = 1) { return 8 * scale; }
 
   const Image8& image() const { return image_; }
   void writePng(const std::string& path) const;

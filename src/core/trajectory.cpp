@@ -220,9 +220,12 @@ AteResult computeAte(const Trajectory& ground_truth, const Trajectory& estimate,
   result.matches = associateTimestamps(stampsOf(ground_truth), stampsOf(estimate), settings.max_difference,
                                        settings.offset);
   if (result.matches.size() < 3)
-    throw std::runtime_error("ATE: only " + std::to_string(result.matches.size()) +
-                             " poses match in time (need 3; max difference " +
-                             std::to_string(settings.max_difference) + " s)");
+  {
+    char message[160];
+    std::snprintf(message, sizeof(message), "ATE: only %zu poses match in time (need 3; max difference %g s)",
+                  result.matches.size(), settings.max_difference);
+    throw std::runtime_error(message);
+  }
   std::vector<Eigen::Vector3d> gt_positions, est_positions;
   for (const Match& match : result.matches)
   {
@@ -284,9 +287,12 @@ RpeResult computeRpe(const Trajectory& ground_truth, const Trajectory& estimate,
     result.rotation_errors.push_back(rotationAngle(error));
   }
   if (result.pairs.size() < 2)
-    throw std::runtime_error("RPE: only " + std::to_string(result.pairs.size()) +
-                             " pose pairs " + std::to_string(settings.delta) +
-                             " s apart overlap the ground truth (need 2)");
+  {
+    char message[160];
+    std::snprintf(message, sizeof(message), "RPE: only %zu pose pairs %g s apart overlap the ground truth (need 2)",
+                  result.pairs.size(), settings.delta);
+    throw std::runtime_error(message);
+  }
 
   constexpr double kDegreesPerRadian = 180.0 / M_PI;
   result.translation_rmse = rootMeanSquare(result.translation_errors);

@@ -145,6 +145,8 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       return;
     }
     pcl_conversions::toPCL(depth->header, cloud->header);
+    // tf2 rejects frame ids with a leading slash, which the 2011 TUM RGB-D bags still use.
+    if (!cloud->header.frame_id.empty() && cloud->header.frame_id[0] == '/') cloud->header.frame_id.erase(0, 1);
     cloud_pub_.publish(toBoost(cloud));
   }
 

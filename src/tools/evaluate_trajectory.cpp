@@ -188,13 +188,13 @@ void plotTopView(const std::string& path, const std::string& axes_option, const 
     return h;
   }();
   const double gt_extent = std::max((gt_high - gt_low).maxCoeff(), 0.1);
-  low = low.cwiseMax(gt_low.array() - 2.0 * gt_extent);
-  high = high.cwiseMin(gt_high.array() + 2.0 * gt_extent);
+  low = low.cwiseMax((gt_low.array() - 2.0 * gt_extent).matrix());
+  high = high.cwiseMin((gt_high.array() + 2.0 * gt_extent).matrix());
   const Eigen::Vector2d center = 0.5 * (low + high);
   const double extent = std::max((high - low).maxCoeff(), 0.1) * 1.08;
 
   const int width = 900, height = 760;
-  const int left = 70, right = width - 20, top = 40, bottom = height - 50;
+  const int left = 84, right = width - 20, top = 40, bottom = height - 50;
   const double scale = std::min((right - left) / extent, (bottom - top) / extent);
   const Eigen::Vector2d view_low = center - 0.5 * Eigen::Vector2d((right - left) / scale, (bottom - top) / scale);
   const Eigen::Vector2d view_high = center + 0.5 * Eigen::Vector2d((right - left) / scale, (bottom - top) / scale);
@@ -353,7 +353,7 @@ int main(int argc, char** argv)
   }
   catch (const UsageError& error)
   {
-    std::fprintf(stderr, "evaluate_trajectory: %s\n\n%s", error.what(), kUsage);
+    std::fprintf(stderr, "evaluate_trajectory: %s (see --help)\n", error.what());
     return 2;
   }
   try

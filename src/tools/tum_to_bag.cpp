@@ -555,7 +555,7 @@ int main(int argc, char** argv)
   }
   catch (const UsageError& error)
   {
-    std::fprintf(stderr, "tum_to_bag: %s\n\n%s", error.what(), kUsage);
+    std::fprintf(stderr, "tum_to_bag: %s (see --help)\n", error.what());
     return 2;
   }
   const std::string temporary = options.output + ".tmp";

@@ -97,10 +97,10 @@ TEST(ImageIo, Pgm16RoundTripIsBigEndian)
   {
     std::ifstream in(path, std::ios::binary);
     std::string header((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ASSERT_EQ(header.compare(0, 16, "P5\n20 10\n65535\n"), 0);
+    ASSERT_EQ(header.compare(0, 15, "P5\n20 10\n65535\n"), 0);
     // Pixel (2, 0) = 256: high byte first.
-    EXPECT_EQ(static_cast<uint8_t>(header[16 + 4]), 1);
-    EXPECT_EQ(static_cast<uint8_t>(header[16 + 5]), 0);
+    EXPECT_EQ(static_cast<uint8_t>(header[15 + 4]), 1);
+    EXPECT_EQ(static_cast<uint8_t>(header[15 + 5]), 0);
   }
   EXPECT_EQ(readPgm16(path).data, original.data);
   EXPECT_EQ(readDepthImage(path).data, original.data);

@@ -1,0 +1,33 @@
+<!-- Mapping from a recorded bag: a TUM RGB-D benchmark bag, one written by tum_to_bag, or a
+     recording of the camera topics. Plays on the simulated clock. -->
+<launch>
+  <arg name="bag" doc="Path of the bag to play"/>
+  <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
+  <arg name="rate" default="1.0" doc="Playback rate (1 = recorded speed)"/>
+  <arg name="start" default="0" doc="Seconds into the bag to start at"/>
+  <arg name="loop" default="false" doc="Play the bag in a loop (time jumps back at every loop)"/>
+  <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
+  <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
+  <arg name="leaf_size" default="" doc="Voxel size (m) for downsampling, features and registration; empty = config's"/>
+  <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
+  <arg name="depth_image" default="/camera/depth/image" doc="Depth image topic in the bag (TUM bags: /camera/depth/image)"/>
+  <arg name="depth_camera_info" default="/camera/depth/camera_info" doc="camera_info of the depth image in the bag"/>
+  <arg name="rgb_image" default="/camera/rgb/image_color" doc="Color image topic in the bag"/>
+  <arg name="use_color" default="false" doc="Color the map from rgb_image"/>
+
+  <param name="use_sim_time" value="true"/>
+  <node pkg="rosbag" type="play" name="player" required="false"
+        args="--clock --quiet -r $(arg rate) -s $(arg start) $(eval '--loop' if arg('loop') else '') $(arg bag)"/>
+
+  <include file="$(find kinect_mapping)/launch/mapping.launch">
+    <arg name="namespace" value="$(arg namespace)"/>
+    <arg name="method" value="$(arg method)"/>
+    <arg name="leaf_size" value="$(arg leaf_size)"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="depth_image" value="$(arg depth_image)"/>
+    <arg name="depth_camera_info" value="$(arg depth_camera_info)"/>
+    <arg name="rgb_image" value="$(arg rgb_image)"/>
+    <arg name="use_color" value="$(arg use_color)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+  </include>
+</launch>
