@@ -14,4 +14,7 @@
   <class name="kinect_mapping/MapAccumulator" type="kinect_mapping::MapAccumulatorNodelet" base_class_type="nodelet::Nodelet">
     <description>Inserts registered keyframes into a voxel map; publishes the merged cloud and the path.</description>
   </class>
+  <class name="kinect_mapping/SimulatedCamera" type="kinect_mapping::SimulatedCameraNodelet" base_class_type="nodelet::Nodelet">
+    <description>A simulated Kinect v1 in a procedurally built room, on the topics of openni2_launch, with the ground-truth pose as tf.</description>
+  </class>
 </library>

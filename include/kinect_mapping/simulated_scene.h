@@ -20,6 +20,7 @@ struct SimulatedCameraSettings
   bool noise = true;
   /// Noise is a pure function of (seed, frame index, pixel): runs repeat exactly.
   unsigned seed = 1;
+  /// Rate at which a driver should publish frames (Hz); rendering itself has no clock.
   double rate_hz = 30.0;
   /// Depth dropped where the ray meets the surface at more than this angle from its normal (deg).
   double max_incidence_deg = 78.0;
@@ -39,7 +40,7 @@ enum class SurfacePattern : uint8_t
   kPlain,    ///< base color with faint value noise
   kNoise,    ///< blotchy multi-scale value noise (plaster, wood)
   kChecker,  ///< tiles of `pattern_scale` m with per-tile brightness (floor)
-  kStripes   ///< bands of `pattern_scale` m along the box's local x (posters, book spines)
+  kStripes   ///< vertical color bands `pattern_scale` m wide across each face (posters, crates)
 };
 
 /// Albedo and texture of a surface.

@@ -719,7 +719,7 @@ void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, co
 
     const double cos_dropout_start = std::cos((settings.max_incidence_deg - 6.0) * kDegToRad);
     const double cos_dropout_full = std::cos(settings.max_incidence_deg * kDegToRad);
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 8)
     for (int v = 0; v < height; ++v)
     {
       for (int u = 0; u < width; ++u)

@@ -122,7 +122,7 @@ TEST_F(ChainTest, OdometryRecoversTheKnownMotionAndTheMapAndTfComeOut)
     const Isometry truth = scriptedCameraPose(k * frame_period);
     // Microsecond stamps, as the capture and simulated camera nodelets make them: PCL headers
     // keep no finer resolution, and tf lookups at the image stamp then match exactly.
-    last_stamp.fromNSec(static_cast<uint64_t>(std::llround((1000.0 + k * frame_period) * 1e6)) * 1000);
+    last_stamp = microsecondStamp(1000.0 + k * frame_period);
     const nav_msgs::OdometryConstPtr odom = track(truth, last_stamp, k);
     ASSERT_TRUE(odom) << "no odometry for frame " << k;
     EXPECT_LT(odom->pose.covariance[0], 1.0) << "frame " << k << " was not tracked";

@@ -1,0 +1,107 @@
+// A simulated Kinect v1 in a procedurally built room, publishing what openni2_launch publishes,
+// plus the ground-truth pose as tf: the data source when no camera is attached.
+#include <mutex>
+
+#include <geometry_msgs/TransformStamped.h>
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <ros/ros.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include <kinect_mapping/simulated_scene.h>
+
+#include "image_messages.h"
+
+namespace kinect_mapping
+{
+class SimulatedCameraNodelet : public nodelet::Nodelet
+{
+  void onInit() override
+  {
+    ros::NodeHandle& nh = getNodeHandle();
+    ros::NodeHandle& pnh = getPrivateNodeHandle();
+    int seed = 1;
+    pnh.param("rate", settings_.rate_hz, settings_.rate_hz);
+    pnh.param("seed", seed, seed);
+    pnh.param("noise", settings_.noise, settings_.noise);
+    pnh.param("loop", loop_, true);
+    pnh.param<std::string>("frame_id", frame_id_, "camera_rgb_optical_frame");
+    pnh.param<std::string>("world_frame", world_frame_, "world");
+    pnh.param<std::string>("groundtruth_frame", groundtruth_frame_, frame_id_ + "_groundtruth");
+    pnh.param<std::string>("align_groundtruth_to", align_to_, "map");
+    if (!(settings_.rate_hz > 0.0 && settings_.rate_hz <= 1000.0))
+    {
+      NODELET_ERROR("~rate must be in (0, 1000] Hz, got %f: using 30", settings_.rate_hz);
+      settings_.rate_hz = 30.0;
+    }
+    settings_.seed = static_cast<unsigned>(seed);
+    scene_ = makeIndoorRoom(settings_.seed);
+
+    depth_pub_ = nh.advertise<sensor_msgs::Image>("depth/image_raw", 2);
+    depth_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("depth/camera_info", 2);
+    color_pub_ = nh.advertise<sensor_msgs::Image>("rgb/image_rect_color", 2);
+    color_info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("rgb/camera_info", 2);
+
+    if (!align_to_.empty())
+    {
+      // The estimate starts at the identity in the map frame: put the world where that makes the
+      // ground truth start on top of it.
+      geometry_msgs::TransformStamped T_map_world = tf2::eigenToTransform(scriptedCameraPose(0.0).inverse());
+      T_map_world.header.stamp = ros::Time::now();
+      T_map_world.header.frame_id = align_to_;
+      T_map_world.child_frame_id = world_frame_;
+      static_broadcaster_.sendTransform(T_map_world);
+    }
+    timer_ = nh.createWallTimer(ros::WallDuration(1.0 / settings_.rate_hz), &SimulatedCameraNodelet::tick, this);
+  }
+
+  void tick(const ros::WallTimerEvent&)
+  {
+    const double path_time = frame_index_ / settings_.rate_hz;
+    if (!loop_ && path_time > scriptedPathDuration())
+    {
+      NODELET_INFO_ONCE("The simulated path is complete (loop is off): no more frames");
+      return;
+    }
+    const Isometry T_world_camera = scriptedCameraPose(path_time);
+    std_msgs::Header header;
+    header.stamp = microsecondStamp(ros::Time::now().toSec());
+    header.frame_id = frame_id_;
+    if (!(header.stamp > last_stamp_)) return;  // a paused or slow simulated clock
+    last_stamp_ = header.stamp;
+
+    geometry_msgs::TransformStamped truth = tf2::eigenToTransform(T_world_camera);
+    truth.header.stamp = header.stamp;
+    truth.header.frame_id = world_frame_;
+    truth.child_frame_id = groundtruth_frame_;
+    tf_broadcaster_.sendTransform(truth);
+
+    const bool wanted = depth_pub_.getNumSubscribers() + color_pub_.getNumSubscribers() > 0;
+    if (wanted)
+    {
+      const RenderedFrame frame = renderFrame(scene_, T_world_camera, settings_, frame_index_);
+      const auto info = toCameraInfo(settings_.intrinsics, header);
+      depth_info_pub_.publish(info);
+      color_info_pub_.publish(info);
+      if (color_pub_.getNumSubscribers() > 0) color_pub_.publish(toColorMessage(frame, header));
+      depth_pub_.publish(toDepthMessage(frame, header));
+    }
+    ++frame_index_;
+  }
+
+  SimulatedCameraSettings settings_;
+  SimulatedScene scene_;
+  bool loop_ = true;
+  std::string frame_id_, world_frame_, groundtruth_frame_, align_to_;
+  unsigned frame_index_ = 0;
+  ros::Time last_stamp_;
+  ros::Publisher depth_pub_, depth_info_pub_, color_pub_, color_info_pub_;
+  ros::WallTimer timer_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+};
+}  // namespace kinect_mapping
+
+PLUGINLIB_EXPORT_CLASS(kinect_mapping::SimulatedCameraNodelet, nodelet::Nodelet)

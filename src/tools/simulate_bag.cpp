@@ -1,0 +1,269 @@
+// Renders the simulated Kinect (the procedural room and the scripted hand-held path of
+// simulated_scene.h) into a rosbag with the topics tum_to_bag writes, so map_bag, replay.launch
+// and evaluate_trajectory can be exercised with exact ground truth and no dataset download.
+//
+// Bag written (every message of a frame carries the same stamp, a whole number of microseconds:
+// PCL headers keep microseconds, so tf looked up at a cloud's stamp matches the image stamp):
+//   /camera/depth/image_raw    sensor_msgs/Image 16UC1, millimetres, 0 = no reading
+//     or /camera/depth/image   32FC1, metres, NaN = no reading (--depth-encoding 32FC1, as TUM)
+//   /camera/rgb/image_color    sensor_msgs/Image rgb8, registered to the depth image
+//   /camera/rgb/camera_info, /camera/depth/camera_info   identical
+//   /tf                        tf2_msgs/TFMessage, ground truth `world` -> `camera_groundtruth`
+// All images use frame_id `camera_rgb_optical_frame`. The layout is tum_to_bag's; the message
+// conversions are the simulated camera nodelet's (src/nodelets/image_messages.h).
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <rosbag/bag.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/trajectory.h>
+
+#include "../nodelets/image_messages.h"
+
+using namespace kinect_mapping;
+
+namespace
+{
+const char* const kUsage =
+    "Usage: simulate_bag --output OUT.bag [options]\n"
+    "\n"
+    "Renders the simulated Kinect v1 (procedural room, scripted hand-held loop) into a rosbag in\n"
+    "the layout tum_to_bag writes:\n"
+    "  /camera/depth/image_raw (16UC1 mm)  or  /camera/depth/image (32FC1 m, --depth-encoding 32FC1)\n"
+    "  /camera/rgb/image_color (rgb8), /camera/rgb/camera_info, /camera/depth/camera_info\n"
+    "  /tf: ground truth as world -> camera_groundtruth\n"
+    "all images in frame camera_rgb_optical_frame, stamps in whole microseconds from t = 1 s.\n"
+    "\n"
+    "Options:\n"
+    "  --output OUT.bag       bag to write (required); written as OUT.bag.tmp, renamed on success\n"
+    "  --duration S           seconds of the path to render (default: one loop, 30 s)\n"
+    "  --rate HZ              frame rate (default 30)\n"
+    "  --seed N               room and noise seed (default 1)\n"
+    "  --no-noise             exact depth and color (no Kinect noise model)\n"
+    "  --every N              keep every Nth frame: larger motion between frames (default 1)\n"
+    "  --depth-encoding E     16UC1 (default) or 32FC1\n"
+    "  --groundtruth FILE     also write the ground truth as a TUM trajectory\n"
+    "  -h, --help             this help\n"
+    "\n"
+    "Exit status: 0 success, 1 failure (cannot write), 2 bad command line.\n";
+
+// rosbag cannot store time 0; starting at 1 s keeps the stamps small and readable.
+constexpr int64_t kFirstStampUs = 1000000;
+
+struct UsageError : std::runtime_error
+{
+  using std::runtime_error::runtime_error;
+};
+
+struct Options
+{
+  std::string output;
+  std::string groundtruth;
+  std::string depth_encoding = "16UC1";
+  double duration = scriptedPathDuration();
+  double rate = 30.0;
+  long seed = 1;
+  bool noise = true;
+  long every = 1;
+};
+
+double numberFlag(const std::string& flag, const char* text)
+{
+  char* end = nullptr;
+  const double value = std::strtod(text, &end);
+  if (*text == '\0' || *end != '\0' || !std::isfinite(value))
+    throw UsageError(flag + " expects a number, got '" + text + "'");
+  return value;
+}
+
+long integerFlag(const std::string& flag, const char* text, long min)
+{
+  const double value = numberFlag(flag, text);
+  if (value != std::floor(value) || value < min || value > std::numeric_limits<int>::max())
+    throw UsageError(flag + " expects an integer >= " + std::to_string(min) + ", got '" + text + "'");
+  return static_cast<long>(value);
+}
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string arg = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw UsageError(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "-h" || arg == "--help")
+    {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    else if (arg == "--output")
+      options.output = value();
+    else if (arg == "--groundtruth")
+      options.groundtruth = value();
+    else if (arg == "--depth-encoding")
+      options.depth_encoding = value();
+    else if (arg == "--duration")
+      options.duration = numberFlag(arg, value());
+    else if (arg == "--rate")
+      options.rate = numberFlag(arg, value());
+    else if (arg == "--seed")
+      options.seed = integerFlag(arg, value(), 0);
+    else if (arg == "--no-noise")
+      options.noise = false;
+    else if (arg == "--every")
+      options.every = integerFlag(arg, value(), 1);
+    else
+      throw UsageError("unknown argument " + arg);
+  }
+  if (options.output.empty()) throw UsageError("--output OUT.bag is required");
+  if (options.depth_encoding != "16UC1" && options.depth_encoding != "32FC1")
+    throw UsageError("--depth-encoding must be 16UC1 or 32FC1");
+  if (!(options.duration > 0.0)) throw UsageError("--duration must be positive");
+  if (!(options.rate > 0.0 && options.rate <= 1000.0)) throw UsageError("--rate must be in (0, 1000] Hz");
+  return options;
+}
+
+// The TUM bags' depth: metres as float, NaN where the sensor has no reading.
+sensor_msgs::ImagePtr toMetresMessage(const RenderedFrame& frame, const std_msgs::Header& header)
+{
+  auto image = boost::make_shared<sensor_msgs::Image>();
+  image->header = header;
+  image->width = frame.width;
+  image->height = frame.height;
+  image->encoding = sensor_msgs::image_encodings::TYPE_32FC1;
+  image->step = sizeof(float) * frame.width;
+  image->data.resize(static_cast<size_t>(image->step) * frame.height);
+  float* out = reinterpret_cast<float*>(image->data.data());
+  for (size_t i = 0; i < frame.depth_mm.size(); ++i)
+    out[i] = frame.depth_mm[i] == 0 ? std::numeric_limits<float>::quiet_NaN() : frame.depth_mm[i] * 1e-3f;
+  return image;
+}
+
+void renameOrThrow(const std::string& from, const std::string& to)
+{
+  if (std::rename(from.c_str(), to.c_str()) != 0)
+    throw std::runtime_error(to + ": cannot rename " + from + ": " + std::strerror(errno));
+}
+
+struct Summary
+{
+  size_t frames = 0;
+  int width = 0;
+  int height = 0;
+};
+
+Summary simulate(const Options& options, const std::string& bag_path, Trajectory* groundtruth)
+{
+  SimulatedCameraSettings camera;
+  camera.noise = options.noise;
+  camera.seed = static_cast<unsigned>(options.seed);
+  camera.rate_hz = options.rate;
+  const SimulatedScene scene = makeIndoorRoom(camera.seed);
+  const std::string frame_id = "camera_rgb_optical_frame";
+  const bool metres = options.depth_encoding == "32FC1";
+  const std::string depth_topic = metres ? "/camera/depth/image" : "/camera/depth/image_raw";
+
+  rosbag::Bag bag;
+  bag.open(bag_path, rosbag::bagmode::Write);
+
+  // Frames at t = i / rate, i < duration * rate; the small slack keeps "3 s at 30 Hz" at 90.
+  const long total = static_cast<long>(std::ceil(options.duration * options.rate - 1e-6));
+  Summary summary;
+  RenderedFrame frame;
+  auto last_report = std::chrono::steady_clock::now();
+  for (long i = 0; i < total; i += options.every)
+  {
+    // The pose is rendered at the rounded stamp, so the ground truth is exact at that stamp.
+    const int64_t stamp_us = kFirstStampUs + std::llround(i * 1e6 / options.rate);
+    const double path_time = (stamp_us - kFirstStampUs) * 1e-6;
+    const Isometry T_world_camera = scriptedCameraPose(path_time);
+    renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(i), &frame);
+
+    std_msgs::Header header;
+    header.stamp.fromNSec(static_cast<uint64_t>(stamp_us) * 1000);
+    header.frame_id = frame_id;
+    header.seq = static_cast<uint32_t>(summary.frames);
+
+    tf2_msgs::TFMessage tf;
+    tf.transforms.push_back(tf2::eigenToTransform(T_world_camera));
+    tf.transforms.back().header.stamp = header.stamp;
+    tf.transforms.back().header.frame_id = "world";
+    tf.transforms.back().child_frame_id = "camera_groundtruth";
+    bag.write("/tf", header.stamp, tf);
+
+    CameraIntrinsics intrinsics = camera.intrinsics;
+    intrinsics.width = frame.width;
+    intrinsics.height = frame.height;
+    const sensor_msgs::CameraInfoPtr info = toCameraInfo(intrinsics, header);
+    bag.write(depth_topic, header.stamp, metres ? toMetresMessage(frame, header) : toDepthMessage(frame, header));
+    bag.write("/camera/depth/camera_info", header.stamp, info);
+    bag.write("/camera/rgb/image_color", header.stamp, toColorMessage(frame, header));
+    bag.write("/camera/rgb/camera_info", header.stamp, info);
+
+    groundtruth->push_back({header.stamp.toSec(), T_world_camera});
+    summary.width = frame.width;
+    summary.height = frame.height;
+    ++summary.frames;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_report > std::chrono::seconds(2))
+    {
+      std::fprintf(stderr, "simulate_bag: %ld / %ld frames rendered\n", i + 1, total);
+      last_report = now;
+    }
+  }
+  bag.close();
+  return summary;
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options options;
+  try
+  {
+    options = parseOptions(argc, argv);
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "simulate_bag: %s (see --help)\n", error.what());
+    return 2;
+  }
+  const std::string temporary = options.output + ".tmp";
+  const std::string groundtruth_temporary = options.groundtruth + ".tmp";
+  try
+  {
+    Trajectory groundtruth;
+    const Summary summary = simulate(options, temporary, &groundtruth);
+    if (!options.groundtruth.empty())
+    {
+      writeTumTrajectory(groundtruth_temporary, groundtruth);
+      renameOrThrow(groundtruth_temporary, options.groundtruth);
+    }
+    renameOrThrow(temporary, options.output);
+    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path, depth %s%s%s\n",
+                options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
+                options.duration, options.depth_encoding.c_str(), options.noise ? "" : ", no noise",
+                options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());
+  }
+  catch (const std::exception& error)
+  {
+    std::remove(temporary.c_str());
+    if (!options.groundtruth.empty()) std::remove(groundtruth_temporary.c_str());
+    std::fprintf(stderr, "simulate_bag: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}
