@@ -21,6 +21,7 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints r
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(PNG REQUIRED)
+find_package(yaml-cpp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENNI2 libopenni2)
 
@@ -61,6 +62,7 @@ file(GLOB TOOL_SOURCES CONFIGURE_DEPENDS src/tools/*.cpp)
 foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   add_executable(${tool} ${tool_source})
+  list(APPEND TOOL_TARGETS ${tool})
   target_link_libraries(${tool} kinect_mapping_core ${catkin_LIBRARIES})
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)
@@ -69,6 +71,9 @@ foreach(tool_source ${TOOL_SOURCES})
   endif()
   install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
+
+# map_bag reads --config FILE.yaml (src/tools/yaml_parameters.h).
+target_link_libraries(map_bag yaml-cpp)
 
 install(TARGETS kinect_mapping_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -100,5 +105,7 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(${test_name} kinect_mapping_core ${catkin_LIBRARIES})
     add_dependencies(${test_name} ${PROJECT_NAME}_generate_messages_cpp)
     target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
+    # Rostests start the nodelets and run the tools.
+    add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
   endforeach()
 endif()

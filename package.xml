@@ -34,6 +34,7 @@
   <depend>eigen</depend>
   <depend>libopenni2-dev</depend>
   <depend>libpng-dev</depend>
+  <depend>yaml-cpp</depend>
 
   <exec_depend>topic_tools</exec_depend>
   <exec_depend>rviz</exec_depend>

@@ -12,10 +12,11 @@ downsample:
   min_range: 0.3            # m
   max_range: 4.5            # m; Kinect v1 noise grows with the square of the range
   min_points_per_voxel: 1
+  normal_pixel_step: 2      # pixels between the image neighbours that span each normal
+  normal_max_depth_change: 0.05  # fraction of depth; neighbours across a larger depth step are not used
 
 features:
   leaf_size: 0.01           # m; the downsampling resolution, from which radii derive
-  normal_neighbours: 16
   keypoint_type: uniform    # narf | iss | uniform
   descriptor_type: fpfh     # fpfh | pfh | narf
   keypoint_radius: 0.0      # m; 0 = derived from leaf_size
@@ -34,18 +35,22 @@ registration:
   max_rotation_deg: 30.0       # per frame
   min_fitness: 0.3             # a registration with less is rejected
   constant_velocity: true
+  max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
   num_threads: 2
   icp:
     variant: point_to_plane    # point_to_plane | generalized
     max_iterations: 30
     max_correspondence_distance: 0.10   # m, at the first iteration
     min_correspondence_distance: 0.02   # m, the bound shrinks towards this
-    translation_tolerance: 1.0e-4       # m
-    rotation_tolerance: 1.0e-4          # rad
+    translation_tolerance: 5.0e-4       # m
+    rotation_tolerance: 5.0e-4          # rad
+    depth_noise_weighting: true         # weight points by the inverse variance of Kinect depth noise
     robust_kernel_scale: 0.02           # m; 0 = no robust kernel
-    coarse_levels: [0.04]               # m; voxel sizes solved before the input resolution
+    coarse_levels: []                   # m; voxel sizes solved before the input resolution, coarsest first
     degeneracy_threshold: 0.01
     min_inliers: 30
+    target_plane_radius: 0.04           # m; the keyframe's planes are refitted over it; 0 = keep its normals
+    max_source_points: 6000             # source points used at the input resolution; 0 = all
   fbr:
     mutual_check: true
     ratio_test: 0.9

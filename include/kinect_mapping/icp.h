@@ -28,15 +28,29 @@ struct IcpSettings
   /// iteration towards the minimum (never below twice a level's voxel size).
   double max_correspondence_distance = 0.10;
   double min_correspondence_distance = 0.02;
-  /// Converged once an update moves less than this (m, rad).
-  double translation_tolerance = 1e-4;
-  double rotation_tolerance = 1e-4;
+  /// Converged once an update moves less than this (m, rad). Much tighter and sensor noise keeps
+  /// the inlier set, and so the estimate, jittering above the bound.
+  double translation_tolerance = 5e-4;
+  double rotation_tolerance = 5e-4;
+  /// Weight each source point by the inverse variance of a Kinect's depth noise at its depth (the
+  /// source's z axis is the optical axis): noise grows with the square of depth, so far points
+  /// would otherwise pull the estimate as hard as near ones.
+  bool depth_noise_weighting = true;
   /// Scale of the Geman-McClure kernel on the residuals (m); 0 turns the kernel off.
   double robust_kernel_scale = 0.02;
   /// Coarse resolutions (voxel sizes, m) solved before the input resolution, coarsest first.
-  std::vector<double> coarse_levels = {0.04};
+  /// None by default: between frames of a 30 Hz camera the motion is within the fine level's
+  /// basin, and a coarse level of a noisy Kinect frame measured less accurate and slower.
+  std::vector<double> coarse_levels;
   /// Below this smallest eigenvalue of the normalized normal matrix the result is degenerate.
   double degeneracy_threshold = 0.01;
+  /// The target's planes are refitted over this radius (m) when it is prepared, with its points
+  /// moved onto them; 0 keeps the cloud's own normals. Per-pixel normals of a Kinect frame are
+  /// too noisy to register against, and a noisy target biases ICP towards its initial guess.
+  double target_plane_radius = 0.04;
+  /// At most this many source points, evenly spread over the cloud, take part at the input
+  /// resolution (0 = all): a few thousand constrain a rigid motion as well as a hundred thousand.
+  int max_source_points = 6000;
   /// Fewer inliers than this is a failure rather than a result.
   int min_inliers = 30;
   int num_threads = 2;

@@ -36,6 +36,9 @@ struct OdometrySettings
   double min_fitness = 0.3;
   /// Predict each frame from the previous frame's motion.
   bool constant_velocity = true;
+  /// After this many frames in a row fail against the keyframe, the current frame becomes the
+  /// keyframe at the last good pose, so that tracking resumes (with a jump) instead of staying lost.
+  int max_lost_frames = 3;
 };
 
 /// One frame to track: the cloud in the camera frame, and its features for fbr and fbr_icp.
@@ -86,5 +89,6 @@ private:
   Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current
   double last_stamp_ = 0.0;
   bool has_keyframe_ = false;
+  int lost_frames_ = 0;
 };
 }  // namespace kinect_mapping

@@ -31,6 +31,7 @@ public:
 std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source, DepthToCloudSettings* settings);
 std::vector<std::string> readDownsampleSettings(const ParameterSource& source, DownsampleSettings* settings);
 std::vector<std::string> readNormalSettings(const ParameterSource& source, NormalSettings* settings);
+std::vector<std::string> readOrganizedNormalSettings(const ParameterSource& source, OrganizedNormalSettings* settings);
 std::vector<std::string> readFeatureSettings(const ParameterSource& source, FeatureSettings* settings);
 std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* settings);
 std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* settings);

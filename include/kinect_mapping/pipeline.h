@@ -19,7 +19,7 @@ struct PipelineSettings
 {
   DepthToCloudSettings depth_to_cloud;
   DownsampleSettings downsample;
-  NormalSettings normals;
+  OrganizedNormalSettings normals;
   FeatureSettings features;
   OdometrySettings odometry;
   VoxelMapSettings map;

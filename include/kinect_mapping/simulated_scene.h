@@ -76,11 +76,13 @@ struct SimulatedScene
 };
 
 /// The default room: walls, floor, ceiling, two bookshelves with books, tables with boxes, a
-/// cabinet, crates (some rotated), a pillar, posters and a door. Same seed, same room.
+/// cabinet, crates (some rotated), a pillar, posters, a door, and turned clutter (a folding screen,
+/// chairs, an armchair, plants, cushions, a bench) so that every view of the scripted path
+/// constrains all six degrees of freedom. Same seed, same room.
 SimulatedScene makeIndoorRoom(unsigned seed = 1);
 
 /// Camera-to-world pose at time t (s) on the scripted hand-held path: a smooth closed loop
-/// around the room's center looking outwards, periodic with scriptedPathDuration().
+/// around the room's center looking outwards and down, periodic with scriptedPathDuration().
 Isometry scriptedCameraPose(double t_seconds);
 /// Period of the scripted path (s).
 double scriptedPathDuration();
@@ -106,4 +108,15 @@ void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, co
 /// Distance along the ray (world frame, `direction` need not be unit) to the first surface, in
 /// units of |direction|; +inf when nothing is hit. The exact depth the noise-free render uses.
 double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction);
+/// Same, also writing the unit normal of the surface hit to `normal` (left unchanged on a miss).
+double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+               Eigen::Vector3d* normal);
+
+/// How well a view constrains a rigid motion under point-to-plane ICP: the smallest eigenvalue of
+/// H = mean(J J^T), J = [((p - c) / L) x n, n], over the noise-free hits p (normals n) of every
+/// `pixel_step`-th pixel within the depth range, c their centroid and L their RMS distance from c.
+/// The same measure as the ICP's degeneracy check: ~0 for a single plane, ~0.1 and more for a
+/// box corner; 0 when fewer than 6 pixels hit.
+double viewConditioning(const SimulatedScene& scene, const Isometry& T_world_camera,
+                        const SimulatedCameraSettings& settings, int pixel_step = 8);
 }  // namespace kinect_mapping

@@ -8,7 +8,10 @@
 #include <nanoflann.hpp>
 #include <omp.h>
 
+#include <pcl/common/io.h>
+
 #include <kinect_mapping/downsample.h>
+#include <kinect_mapping/normals.h>
 
 namespace kinect_mapping
 {
@@ -93,6 +96,15 @@ Vec3 centroid(const std::vector<Vec3>& points, const Isometry& T)
   return (T * (sum / std::max<size_t>(1, points.size()))).cast<float>();
 }
 
+// Inverse variance of Kinect v1 axial noise (Nguyen et al. 2012), 1 at 1 m.
+double depthNoiseWeight(float depth)
+{
+  const auto sigma = [](double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); };
+  const double s = sigma(std::max(0.5, static_cast<double>(depth)));
+  const double s1 = sigma(1.0);
+  return (s1 * s1) / (s * s);
+}
+
 // Squared-residual weight of the Geman-McClure kernel; 1 without a kernel.
 double robustWeight(double squared_residual, double scale)
 {
@@ -173,7 +185,18 @@ IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) :
     coarse.max_range = 1e6;
     levels_.push_back(std::make_unique<Level>(*downsample(*cloud_, coarse), voxel, with_covariances));
   }
-  levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, with_covariances));
+  if (settings.target_plane_radius > 0.0)
+  {
+    Cloud positions;
+    pcl::copyPointCloud(*cloud_, positions);
+    NormalSettings planes;
+    planes.radius = settings.target_plane_radius;
+    planes.smooth_positions = true;
+    planes.num_threads = settings.num_threads;
+    levels_.push_back(std::make_unique<Level>(*computeNormals(positions, planes), 0.0, with_covariances));
+  }
+  else
+    levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, with_covariances));
 }
 
 IcpTarget::~IcpTarget() = default;
@@ -188,7 +211,8 @@ struct SourceLevel
   std::vector<Vec3> normals;
 };
 
-SourceLevel sourceLevel(const CloudNormal& cloud)
+// The valid points of `cloud`, thinned by an even stride to at most `max_points` (0 = all).
+SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
 {
   SourceLevel level;
   level.points.reserve(cloud.size());
@@ -198,6 +222,18 @@ SourceLevel sourceLevel(const CloudNormal& cloud)
     if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
     level.points.push_back(p.getVector3fMap());
     level.normals.push_back(p.getNormalVector3fMap());
+  }
+  if (max_points > 0 && level.points.size() > static_cast<size_t>(max_points))
+  {
+    const double stride = static_cast<double>(level.points.size()) / max_points;
+    for (int k = 0; k < max_points; ++k)
+    {
+      const size_t from = static_cast<size_t>(k * stride);
+      level.points[k] = level.points[from];
+      level.normals[k] = level.normals[from];
+    }
+    level.points.resize(max_points);
+    level.normals.resize(max_points);
   }
   return level;
 }
@@ -209,6 +245,10 @@ SourceLevel sourceLevel(const CloudNormal& cloud)
 Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
                       const Vec3& pivot, double max_distance, const IcpSettings& settings)
 {
+  // A kernel much narrower than the correspondence bound down-weights exactly the large residuals
+  // that carry an uncorrected motion, and Gauss-Newton crawls; so it widens with the bound.
+  const double kernel_scale =
+      settings.robust_kernel_scale > 0.0 ? std::max(settings.robust_kernel_scale, max_distance / 2.0) : 0.0;
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Vec3 t = T.translation().cast<float>();
   const float max_sq = static_cast<float>(max_distance * max_distance);
@@ -231,7 +271,8 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
-    const double w = robustWeight(squared, settings.robust_kernel_scale);
+    const double w = robustWeight(squared, kernel_scale) *
+                     (settings.depth_noise_weighting ? depthNoiseWeight(source.points[i].z()) : 1.0);
 
     if (!generalized)
     {
@@ -322,7 +363,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   if (target.size() < 6)
     return failure("target has " + std::to_string(target.size()) + " valid points", init_T_target_source);
 
-  const SourceLevel full_source = sourceLevel(source);
+  const SourceLevel full_source = sourceLevel(source, settings.max_source_points);
   if (full_source.points.size() < 6)
     return failure("source has " + std::to_string(full_source.points.size()) + " valid points",
                    init_T_target_source);
@@ -345,7 +386,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
       down.leaf_size = level.voxel_size;
       down.min_range = 0.0;
       down.max_range = 1e6;
-      coarse = sourceLevel(*downsample(source, down));
+      coarse = sourceLevel(*downsample(source, down), settings.max_source_points);
       src = &coarse;
     }
     const bool finest = level_index + 1 == levels.size();

@@ -1,40 +1,180 @@
 #include <kinect_mapping/normals.h>
 
 #include <cmath>
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
 
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/search/kdtree.h>
+#include <Eigen/Eigenvalues>
 
 namespace kinect_mapping
 {
+namespace
+{
+struct CellKey
+{
+  int x, y, z;
+  bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+
+struct CellHash
+{
+  size_t operator()(const CellKey& k) const
+  {
+    return (static_cast<size_t>(k.x) * 73856093u) ^ (static_cast<size_t>(k.y) * 19349669u) ^
+           (static_cast<size_t>(k.z) * 83492791u);
+  }
+};
+}  // namespace
+
+CloudNormal::Ptr computeOrganizedNormals(const Cloud& organized, const OrganizedNormalSettings& settings)
+{
+  auto out = std::make_shared<CloudNormal>();
+  out->header = organized.header;
+  out->width = organized.width;
+  out->height = organized.height;
+  out->is_dense = false;
+  out->points.resize(organized.points.size());
+  const int width = static_cast<int>(organized.width), height = static_cast<int>(organized.height);
+  const int k = std::max(1, settings.pixel_step);
+  const float max_change = static_cast<float>(settings.max_depth_change);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (height <= 1) return out;
+
+  const auto at = [&](int u, int v) -> const Eigen::Vector3f { return organized.points[v * width + u].getVector3fMap(); };
+  // The neighbour on one side, or on the other when that one is missing or across an edge.
+  const auto difference = [&](const Eigen::Vector3f& p, int u0, int v0, int u1, int v1, Eigen::Vector3f* d) {
+    const bool in0 = u0 >= 0 && v0 >= 0 && u0 < width && v0 < height;
+    const bool in1 = u1 >= 0 && v1 >= 0 && u1 < width && v1 < height;
+    const Eigen::Vector3f a = in0 ? at(u0, v0) : Eigen::Vector3f::Constant(nan);
+    const Eigen::Vector3f b = in1 ? at(u1, v1) : Eigen::Vector3f::Constant(nan);
+    const float limit = max_change * p.z();
+    const bool ok_a = a.allFinite() && std::abs(a.z() - p.z()) < limit;
+    const bool ok_b = b.allFinite() && std::abs(b.z() - p.z()) < limit;
+    if (ok_a && ok_b) *d = b - a;
+    else if (ok_b) *d = b - p;
+    else if (ok_a) *d = p - a;
+    else return false;
+    return true;
+  };
+
+#pragma omp parallel for num_threads(2) schedule(static)
+  for (int v = 0; v < height; ++v)
+  {
+    for (int u = 0; u < width; ++u)
+    {
+      const Point& source = organized.points[v * width + u];
+      PointNormal& q = out->points[v * width + u];
+      q.getVector3fMap() = source.getVector3fMap();
+      q.rgba = source.rgba;
+      q.normal_x = q.normal_y = q.normal_z = q.curvature = nan;
+      const Eigen::Vector3f p = source.getVector3fMap();
+      if (!p.allFinite()) continue;
+      Eigen::Vector3f du, dv;
+      if (!difference(p, u - k, v, u + k, v, &du) || !difference(p, u, v - k, u, v + k, &dv)) continue;
+      Eigen::Vector3f n = dv.cross(du);
+      const float norm = n.norm();
+      if (!(norm > 1e-12f)) continue;
+      n /= norm;
+      if (n.dot(p) > 0.0f) n = -n;
+      q.getNormalVector3fMap() = n;
+      q.curvature = 0.0f;
+    }
+  }
+  return out;
+}
+
 CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settings,
                                 const Eigen::Vector3f& viewpoint)
 {
   auto out = std::make_shared<CloudNormal>();
   out->header = cloud.header;
-  if (cloud.empty()) return out;
+  const float radius = static_cast<float>(settings.radius);
+  if (cloud.empty() || !(radius > 0.0f)) return out;
+  const float inv_cell = 1.0f / radius;
+  const float radius_sq = radius * radius;
 
-  // PCL's estimators take shared pointers; this one is never freed because the cloud is borrowed.
-  const Cloud::ConstPtr borrowed(&cloud, [](const Cloud*) {});
-  pcl::NormalEstimationOMP<Point, pcl::Normal> estimator(settings.num_threads);
-  estimator.setInputCloud(borrowed);
-  estimator.setSearchMethod(std::make_shared<pcl::search::KdTree<Point>>(false));
-  estimator.setKSearch(settings.neighbours);
-  estimator.setViewPoint(viewpoint.x(), viewpoint.y(), viewpoint.z());
-  pcl::PointCloud<pcl::Normal> normals;
-  estimator.compute(normals);
-
-  out->reserve(cloud.size());
-  for (size_t i = 0; i < cloud.size(); ++i)
+  // Cells as contiguous index ranges: sort point indices by cell, then map cell -> range.
+  const auto cellOf = [inv_cell](const Eigen::Vector3f& p) {
+    return CellKey{static_cast<int>(std::floor(p.x() * inv_cell)), static_cast<int>(std::floor(p.y() * inv_cell)),
+                   static_cast<int>(std::floor(p.z() * inv_cell))};
+  };
+  std::vector<uint32_t> valid;
+  valid.reserve(cloud.size());
+  for (uint32_t i = 0; i < cloud.size(); ++i)
+    if (cloud.points[i].getVector3fMap().allFinite()) valid.push_back(i);
+  std::unordered_map<CellKey, std::pair<uint32_t, uint32_t>, CellHash> cells;
+  cells.reserve(valid.size() / 4 + 16);
+  std::vector<uint32_t> count_per_point(valid.size());
+  for (size_t k = 0; k < valid.size(); ++k) ++cells[cellOf(cloud.points[valid[k]].getVector3fMap())].second;
+  uint32_t offset = 0;
+  for (auto& cell : cells)
   {
-    const pcl::Normal& n = normals.points[i];
-    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z))
-      continue;
+    cell.second.first = offset;
+    offset += cell.second.second;
+    cell.second.second = cell.second.first;  // becomes the fill cursor
+  }
+  std::vector<Eigen::Vector3f> sorted(valid.size());
+  for (size_t k = 0; k < valid.size(); ++k)
+  {
+    const Eigen::Vector3f p = cloud.points[valid[k]].getVector3fMap();
+    sorted[cells[cellOf(p)].second++] = p;
+  }
+
+  const int n = static_cast<int>(valid.size());
+  std::vector<Eigen::Vector4f> normals(n);  // xyz + curvature; NaN when there is no plane
+  std::vector<Eigen::Vector3f> means(settings.smooth_positions ? n : 0);
+#pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(dynamic, 512)
+  for (int k = 0; k < n; ++k)
+  {
+    const Eigen::Vector3f p = cloud.points[valid[k]].getVector3fMap();
+    const CellKey c = cellOf(p);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+    int neighbours = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+        {
+          const auto it = cells.find(CellKey{c.x + dx, c.y + dy, c.z + dz});
+          if (it == cells.end()) continue;
+          // After filling, .second is the end of the cell's range and .first its start.
+          for (uint32_t j = it->second.first; j < it->second.second; ++j)
+          {
+            const Eigen::Vector3f d = sorted[j] - p;
+            if (d.squaredNorm() > radius_sq) continue;
+            const Eigen::Vector3d q = d.cast<double>();
+            sum += q;
+            sum_sq.noalias() += q * q.transpose();
+            ++neighbours;
+          }
+        }
+    normals[k].setConstant(std::numeric_limits<float>::quiet_NaN());
+    if (neighbours < settings.min_neighbours) continue;
+    const Eigen::Vector3d mean = sum / neighbours;
+    const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    solver.computeDirect(covariance);
+    const Eigen::Vector3d eigenvalues = solver.eigenvalues();
+    const double total = eigenvalues.sum();
+    if (!(total > 0.0)) continue;
+    Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
+    if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
+    normals[k].head<3>() = normal;
+    normals[k][3] = static_cast<float>(eigenvalues[0] / total);
+    if (settings.smooth_positions) means[k] = p + mean.cast<float>();
+  }
+
+  out->reserve(n);
+  for (int k = 0; k < n; ++k)
+  {
+    if (!normals[k].allFinite()) continue;
+    const Point& source = cloud.points[valid[k]];
     PointNormal p;
-    p.getVector3fMap() = cloud.points[i].getVector3fMap();
-    p.rgba = cloud.points[i].rgba;
-    p.getNormalVector3fMap() = n.getNormalVector3fMap();
-    p.curvature = n.curvature;
+    p.getVector3fMap() = settings.smooth_positions ? means[k] : source.getVector3fMap();
+    p.rgba = source.rgba;
+    p.getNormalVector3fMap() = normals[k].head<3>();
+    p.curvature = normals[k][3];
     out->push_back(p);
   }
   out->is_dense = true;

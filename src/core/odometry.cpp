@@ -42,6 +42,7 @@ void Odometry::reset(const Isometry& T_odom_camera)
   keyframe_features_.reset();
   has_keyframe_ = false;
   velocity_ = Isometry::Identity();
+  lost_frames_ = 0;
   T_odom_camera_ = T_odom_camera;
   T_odom_keyframe_ = T_odom_camera;
 }
@@ -116,12 +117,31 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   else if (step.translation().norm() > settings_.max_translation || rotationDeg(step) > settings_.max_rotation_deg)
     update.reason = "jump of " + std::to_string(step.translation().norm()) + " m, " +
                     std::to_string(rotationDeg(step)) + " deg in one frame";
+  if (!update.reason.empty() && r.converged && r.degenerate && settings_.constant_velocity)
+  {
+    // Through a view that cannot constrain every direction (a wall), dead-reckon on the last
+    // motion rather than trust a registration that may have slid; the frame is not mapped.
+    T_odom_camera_ = predicted;
+    last_stamp_ = frame.stamp;
+    update.T_odom_camera = predicted;
+    update.reason += "; pose predicted from the last motion";
+    return update;
+  }
   if (!update.reason.empty())
   {
     // A lost frame says nothing about the motion; predicting from stale velocity would drift.
     velocity_ = Isometry::Identity();
+    last_stamp_ = frame.stamp;
+    if (++lost_frames_ >= settings_.max_lost_frames)
+    {
+      setKeyframe(frame);
+      update.keyframe = true;
+      update.reason += "; lost for " + std::to_string(lost_frames_) + " frames, restarting from this frame";
+      lost_frames_ = 0;
+    }
     return update;
   }
+  lost_frames_ = 0;
 
   velocity_ = step;
   T_odom_camera_ = T_odom_frame;

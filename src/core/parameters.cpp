@@ -56,8 +56,17 @@ std::vector<std::string> readDownsampleSettings(const ParameterSource& source, D
 std::vector<std::string> readNormalSettings(const ParameterSource& source, NormalSettings* s)
 {
   std::vector<std::string> problems;
-  read(source, "normal_neighbours", &s->neighbours, 3, 1000, &problems);
+  read(source, "normal_radius", &s->radius, 1e-4, 10.0, &problems);
+  read(source, "normal_min_neighbours", &s->min_neighbours, 3, 1000, &problems);
   read(source, "num_threads", &s->num_threads, 1, 256, &problems);
+  return problems;
+}
+
+std::vector<std::string> readOrganizedNormalSettings(const ParameterSource& source, OrganizedNormalSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "normal_pixel_step", &s->pixel_step, 1, 100, &problems);
+  read(source, "normal_max_depth_change", &s->max_depth_change, 0.0, 10.0, &problems);
   return problems;
 }
 
@@ -84,6 +93,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "max_rotation_deg", &s->max_rotation_deg, 0.0, 360.0, &problems);
   read(source, "min_fitness", &s->min_fitness, 0.0, 1.0, &problems);
   read(source, "constant_velocity", &s->constant_velocity);
+  read(source, "max_lost_frames", &s->max_lost_frames, 1, 1000000, &problems);
 
   IcpSettings& icp = s->icp;
   readEnum(source, "icp/variant", &icp.variant, parseIcpVariant, "point_to_plane | generalized", &problems);
@@ -92,9 +102,12 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "icp/min_correspondence_distance", &icp.min_correspondence_distance, 1e-4, kHuge, &problems);
   read(source, "icp/translation_tolerance", &icp.translation_tolerance, 0.0, 1.0, &problems);
   read(source, "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0, &problems);
+  read(source, "icp/depth_noise_weighting", &icp.depth_noise_weighting);
   read(source, "icp/robust_kernel_scale", &icp.robust_kernel_scale, 0.0, kHuge, &problems);
   read(source, "icp/degeneracy_threshold", &icp.degeneracy_threshold, 0.0, 1.0, &problems);
   read(source, "icp/min_inliers", &icp.min_inliers, 0, 100000000, &problems);
+  read(source, "icp/target_plane_radius", &icp.target_plane_radius, 0.0, 10.0, &problems);
+  read(source, "icp/max_source_points", &icp.max_source_points, 0, 100000000, &problems);
   read(source, "num_threads", &icp.num_threads, 1, 256, &problems);
   std::vector<double> levels;
   if (source.get("icp/coarse_levels", &levels))

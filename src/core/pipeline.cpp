@@ -54,7 +54,7 @@ std::vector<std::string> readPipelineSettings(const ParameterSource& source, Pip
   std::vector<std::string> problems;
   append(&problems, readDepthToCloudSettings(SectionParameters(source, "depth_to_cloud"), &settings->depth_to_cloud));
   append(&problems, readDownsampleSettings(SectionParameters(source, "downsample"), &settings->downsample));
-  append(&problems, readNormalSettings(SectionParameters(source, "features"), &settings->normals));
+  append(&problems, readOrganizedNormalSettings(SectionParameters(source, "downsample"), &settings->normals));
   append(&problems, readFeatureSettings(SectionParameters(source, "features"), &settings->features));
   append(&problems, readOdometrySettings(SectionParameters(source, "registration"), &settings->odometry));
   append(&problems, readVoxelMapSettings(SectionParameters(source, "map_accumulator"), &settings->map));
@@ -87,13 +87,11 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   result.times.depth_to_cloud = watch.lap();
   if (!organized) return skip(error);
 
-  const Cloud::Ptr downsampled = downsample(*organized, settings_.downsample);
-  result.times.downsample = watch.lap();
-  if (downsampled->empty()) return skip("no valid point in range");
-
-  const CloudNormal::Ptr with_normals = computeNormals(*downsampled, settings_.normals);
+  const CloudNormal::Ptr organized_normals = computeOrganizedNormals(*organized, settings_.normals);
   result.times.normals = watch.lap();
-  if (with_normals->size() < 3) return skip("too few points with a normal");
+  const CloudNormal::Ptr with_normals = downsample(*organized_normals, settings_.downsample);
+  result.times.downsample = watch.lap();
+  if (with_normals->size() < 3) return skip("no valid point with a normal in range");
 
   OdometryFrame frame;
   frame.stamp = stamp;

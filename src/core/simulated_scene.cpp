@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <omp.h>
+
+#include <Eigen/Eigenvalues>
 
 namespace kinect_mapping
 {
@@ -294,6 +297,16 @@ Eigen::Vector3f shadeHit(const float* lattice, const PreparedBox& prepared, cons
                          look.color[2] * tint[2] * factor);
 }
 
+// First hit along `direction` over all `boxes` (prepared for the ray's origin), no culling.
+Hit castPrepared(const std::vector<PreparedBox>& boxes, const Eigen::Vector3d& direction)
+{
+  Hit hit;
+  const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
+  for (size_t i = 0; i < boxes.size(); ++i)
+    intersect(boxes[i], static_cast<int>(i), direction.data(), inverse, &hit);
+  return hit;
+}
+
 // Image rectangle that can contain the box: the projection of the box clipped to the space in
 // front of the camera (its corners there, and where its edges cross the near plane).
 void computeFootprint(PreparedBox* prepared, const Isometry& T_camera_world, const CameraIntrinsics& intrinsics)
@@ -466,6 +479,75 @@ void addRestingBox(SimulatedScene* scene, double x, double y, double z, const Ei
 {
   addBox(scene, Eigen::Vector3d(x, y, z + 0.5 * size.z()), 0.5 * size, color, pattern, scale, yaw_deg);
 }
+
+// A folding screen of `panels` panels standing on the floor, starting at `start` and running
+// along `direction_deg`, each panel folded `fold_deg` alternately to either side of that line:
+// faces at two yaws, seen head-on from the room, pin down sliding along the wall behind.
+void addFoldingScreen(SimulatedScene* scene, const Eigen::Vector2d& start, double direction_deg, int panels,
+                      double panel_width, double height, double fold_deg, const Eigen::Vector3f& color)
+{
+  Eigen::Vector2d position = start;
+  for (int panel = 0; panel < panels; ++panel)
+  {
+    const double yaw = (direction_deg + (panel % 2 ? -fold_deg : fold_deg)) * kDegToRad;
+    const Eigen::Vector2d along(std::cos(yaw), std::sin(yaw));
+    const Eigen::Vector2d center = position + 0.5 * panel_width * along;
+    addBox(scene, {center.x(), center.y(), 0.02 + 0.5 * height}, {0.5 * panel_width, 0.015, 0.5 * height}, color,
+           SurfacePattern::kStripes, 0.09, yaw / kDegToRad);
+    position += panel_width * along;
+  }
+}
+
+// An office chair: a stem, a seat and a backrest on the seat's +x side (box frame turned by `yaw_deg`).
+void addChair(SimulatedScene* scene, const Eigen::Vector2d& center, double yaw_deg, const Eigen::Vector3f& color)
+{
+  addRestingBox(scene, center.x(), center.y(), 0.0, {0.06, 0.06, 0.44}, color * 0.5f, SurfacePattern::kPlain, 0.1,
+                yaw_deg);
+  addRestingBox(scene, center.x(), center.y(), 0.44, {0.45, 0.45, 0.06}, color, SurfacePattern::kNoise, 0.05, yaw_deg);
+  const Eigen::Vector2d back = center + Eigen::Rotation2Dd(yaw_deg * kDegToRad) * Eigen::Vector2d(0.21, 0.0);
+  addRestingBox(scene, back.x(), back.y(), 0.5, {0.04, 0.42, 0.45}, color, SurfacePattern::kNoise, 0.05, yaw_deg);
+}
+
+// An upholstered armchair on the floor at `center`, its seat facing `facing_deg` (world yaw).
+void addArmchair(SimulatedScene* scene, const Eigen::Vector2d& center, double facing_deg, const Eigen::Vector3f& color)
+{
+  const Eigen::Rotation2Dd rotation(facing_deg * kDegToRad);
+  auto part = [&](double forward, double left, double z, const Eigen::Vector3d& size, float shade) {
+    const Eigen::Vector2d offset = rotation * Eigen::Vector2d(forward, left);
+    addRestingBox(scene, center.x() + offset.x(), center.y() + offset.y(), z, size, color * shade,
+                  SurfacePattern::kNoise, 0.08, facing_deg);
+  };
+  part(0.05, 0.0, 0.0, {0.65, 0.56, 0.42}, 1.0f);      // seat
+  part(-0.3, 0.0, 0.0, {0.16, 0.8, 0.85}, 0.85f);      // back
+  part(0.02, 0.33, 0.0, {0.72, 0.14, 0.62}, 0.75f);    // arms
+  part(0.02, -0.33, 0.0, {0.72, 0.14, 0.62}, 0.75f);
+}
+
+// A potted plant: a square pot turned 45 degrees and leaves as thin boxes tilted every way, so
+// it shows surface normals in many directions.
+void addPlant(SimulatedScene* scene, SceneRandom* random, const Eigen::Vector2d& center, double height)
+{
+  addRestingBox(scene, center.x(), center.y(), 0.0, {0.3, 0.3, 0.32}, {0.7f, 0.35f, 0.2f}, SurfacePattern::kNoise,
+                0.05, 45.0);
+  addRestingBox(scene, center.x(), center.y(), 0.32, {0.03, 0.03, height - 0.5}, {0.35f, 0.25f, 0.12f},
+                SurfacePattern::kPlain, 0.1);
+  for (int leaf = 0; leaf < 7; ++leaf)
+  {
+    const double yaw = leaf * 2.4 + random->uniform(-0.3, 0.3);
+    const double z = 0.55 + (height - 0.6) * leaf / 6.0;
+    const double reach = random->uniform(0.1, 0.2);
+    SceneBox box;
+    box.center = Eigen::Vector3d(center.x() + reach * std::cos(yaw), center.y() + reach * std::sin(yaw), z);
+    box.half_extents = Eigen::Vector3d(random->uniform(0.1, 0.16), random->uniform(0.06, 0.1), 0.008);
+    box.rotation = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                    Eigen::AngleAxisd(random->uniform(-0.6, -0.25), Eigen::Vector3d::UnitY()))
+                       .toRotationMatrix();
+    box.look.color = Eigen::Vector3f(0.2f, 0.5f, 0.18f) * static_cast<float>(random->uniform(0.8, 1.2));
+    box.look.pattern = SurfacePattern::kNoise;
+    box.look.pattern_scale = 0.05;
+    scene->boxes.push_back(box);
+  }
+}
 }  // namespace
 
 double kinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
@@ -513,7 +595,7 @@ SimulatedScene makeIndoorRoom(unsigned seed)
     addBox(&scene, {hx - 0.52, 1.3, z}, {0.01, 0.42, 0.14}, {0.45f, 0.55f, 0.70f}, SurfacePattern::kPlain, 0.1);
     addBox(&scene, {hx - 0.545, 1.3, z + 0.06}, {0.015, 0.08, 0.012}, {0.2f, 0.2f, 0.2f}, SurfacePattern::kPlain, 0.1);
   }
-  addRestingBox(&scene, hx - 0.3, 1.2, 1.05, {0.3, 0.25, 0.35}, {0.85f, 0.35f, 0.15f}, SurfacePattern::kNoise, 0.05, 15);
+  addRestingBox(&scene, hx - 0.3, 1.2, 1.05, {0.3, 0.25, 0.35}, {0.85f, 0.35f, 0.15f}, SurfacePattern::kNoise, 0.05, 40);
   addRestingBox(&scene, hx - 0.25, 1.55, 1.05, {0.2, 0.2, 0.12}, {0.2f, 0.6f, 0.3f}, SurfacePattern::kPlain, 0.1);
 
   // North wall (y = +2.5): bookshelf, sofa, checker poster.
@@ -531,7 +613,7 @@ SimulatedScene makeIndoorRoom(unsigned seed)
   // West wall (x = -3): desk with clutter, window frame, chair (rotated).
   const Eigen::Vector3f desk(0.62f, 0.45f, 0.30f);
   addTable(&scene, {-hx + 0.45, 0.1, 0.75}, 0.4, 0.75, desk);
-  addRestingBox(&scene, -hx + 0.3, -0.3, 0.77, {0.08, 0.55, 0.35}, {0.1f, 0.1f, 0.12f}, SurfacePattern::kPlain, 0.1, -10);
+  addRestingBox(&scene, -hx + 0.35, -0.3, 0.77, {0.08, 0.55, 0.35}, {0.1f, 0.1f, 0.12f}, SurfacePattern::kPlain, 0.1, -35);
   addRestingBox(&scene, -hx + 0.5, 0.45, 0.77, {0.3, 0.22, 0.1}, {0.9f, 0.9f, 0.85f}, SurfacePattern::kStripes, 0.02, 25);
   addRestingBox(&scene, -hx + 0.55, 0.45, 0.87, {0.2, 0.16, 0.12}, {0.2f, 0.4f, 0.8f}, SurfacePattern::kNoise, 0.04, 5);
   addRestingBox(&scene, -hx + 0.35, 0.7, 0.77, {0.12, 0.12, 0.22}, {0.85f, 0.2f, 0.2f}, SurfacePattern::kPlain, 0.1);
@@ -543,17 +625,7 @@ SimulatedScene makeIndoorRoom(unsigned seed)
   addBox(&scene, {-hx + 0.03, 0.76, 1.65}, {0.03, 0.04, 0.45}, frame, SurfacePattern::kPlain, 0.1);
   addBox(&scene, {-hx + 0.02, 0.1, 1.65}, {0.02, 0.02, 0.41}, frame, SurfacePattern::kPlain, 0.1);
   addBox(&scene, {-hx + 0.008, 0.1, 1.65}, {0.008, 0.62, 0.41}, {0.55f, 0.75f, 0.95f}, SurfacePattern::kNoise, 0.3);
-  const double chair_yaw = 30.0;
-  const Eigen::AngleAxisd chair_rotation(chair_yaw * kDegToRad, Eigen::Vector3d::UnitZ());
-  const Eigen::Vector3d chair_center(-hx + 1.1, -0.6, 0.0);
-  const Eigen::Vector3f chair_color(0.25f, 0.3f, 0.35f);
-  addRestingBox(&scene, chair_center.x(), chair_center.y(), 0.0, {0.06, 0.06, 0.44}, chair_color * 0.5f,
-                SurfacePattern::kPlain, 0.1, chair_yaw);
-  addRestingBox(&scene, chair_center.x(), chair_center.y(), 0.44, {0.45, 0.45, 0.06}, chair_color,
-                SurfacePattern::kNoise, 0.05, chair_yaw);
-  const Eigen::Vector3d back_offset = chair_rotation * Eigen::Vector3d(0.21, 0.0, 0.0);
-  addRestingBox(&scene, chair_center.x() + back_offset.x(), chair_center.y() + back_offset.y(), 0.5,
-                {0.04, 0.42, 0.45}, chair_color, SurfacePattern::kNoise, 0.05, chair_yaw);
+  addChair(&scene, {-hx + 1.1, -0.6}, 30.0, {0.25f, 0.3f, 0.35f});
 
   // South wall (y = -2.5): door, table with boxes, wall shelf.
   addBox(&scene, {-1.6, -hy + 0.02, 1.0}, {0.45, 0.02, 1.0}, {0.6f, 0.42f, 0.28f}, SurfacePattern::kNoise, 0.12);
@@ -583,6 +655,33 @@ SimulatedScene makeIndoorRoom(unsigned seed)
   addRestingBox(&scene, -1.0, 2.1, 0.0, {0.5, 0.4, 0.35}, {0.7f, 0.6f, 0.4f}, SurfacePattern::kStripes, 0.05,
                 random.uniform(-30, 30));
 
+  // Clutter in front of the middle of each wall, where the path faces a wall squarely: without
+  // faces at other yaws such a view leaves sliding along the wall unconstrained.
+  addFoldingScreen(&scene, {-1.08, -hy + 0.1}, 0.0, 3, 0.38, 1.6, 38.0, {0.85f, 0.78f, 0.6f});
+  addRestingBox(&scene, -0.6, -hy + 0.6, 0.0, {0.9, 0.34, 0.42}, {0.4f, 0.28f, 0.2f}, SurfacePattern::kNoise, 0.1, 12);
+  addRestingBox(&scene, -0.8, -hy + 0.6, 0.42, {0.3, 0.22, 0.16}, {0.2f, 0.45f, 0.65f}, SurfacePattern::kChecker,
+                0.05, -20);
+  addArmchair(&scene, {2.3, 0.05}, 205.0, {0.3f, 0.5f, 0.45f});
+  addPlant(&scene, &random, {2.62, 0.62}, 1.3);
+  addPlant(&scene, &random, {-2.55, 1.1}, 1.5);
+  addRestingBox(&scene, -2.68, 1.65, 0.0, {0.45, 0.45, 0.5}, {0.6f, 0.5f, 0.35f}, SurfacePattern::kStripes, 0.06, 35);
+  addRestingBox(&scene, -2.68, 1.65, 0.5, {0.32, 0.28, 0.3}, {0.25f, 0.4f, 0.6f}, SurfacePattern::kNoise, 0.05, -10);
+  addChair(&scene, {0.9, -hy + 0.72}, 115.0, {0.5f, 0.2f, 0.2f});
+  // Loose cushions on the sofa, turned and leaning back against it.
+  const double cushion_yaw[] = {28.0, -32.0, 18.0};
+  for (int cushion = 0; cushion < 3; ++cushion)
+  {
+    SceneBox box;
+    box.center = Eigen::Vector3d(-0.2 + 0.55 * cushion, hy - 0.32, 0.62);
+    box.half_extents = Eigen::Vector3d(0.22, 0.07, 0.2);
+    box.rotation = (Eigen::AngleAxisd(cushion_yaw[cushion] * kDegToRad, Eigen::Vector3d::UnitZ()) *
+                    Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitX()))
+                       .toRotationMatrix();
+    box.look.color = randomSaturatedColor(&random);
+    box.look.pattern = SurfacePattern::kStripes;
+    box.look.pattern_scale = 0.06;
+    scene.boxes.push_back(box);
+  }
   return scene;
 }
 
@@ -595,9 +694,11 @@ Isometry scriptedCameraPose(double t_seconds)
   const double radius_y = 0.85 + 0.1 * std::sin(2.0 * theta + 1.0);
   const Eigen::Vector3d position(radius_x * std::cos(theta), radius_y * std::sin(theta),
                                  1.35 + 0.08 * std::sin(2.0 * theta));
-  // Looking roughly outwards, swaying in yaw and pitch like a hand-held sensor.
+  // Looking roughly outwards, swaying in yaw and pitch like a hand-held sensor. Pitched down
+  // enough that the floor fills the lower part of every view: a wall seen alone (with the
+  // camera's height unconstrained) is what makes ICP slide.
   const double yaw = theta + 0.25 * std::sin(2.0 * theta) + 0.15 * std::sin(5.0 * theta);
-  const double pitch = (-10.0 + 5.0 * std::sin(3.0 * theta + 0.5)) * kDegToRad;
+  const double pitch = (-22.0 + 5.0 * std::sin(3.0 * theta + 0.5)) * kDegToRad;
   const double roll = 3.0 * std::sin(5.0 * theta) * kDegToRad;
 
   const Eigen::Vector3d forward(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
@@ -613,11 +714,70 @@ Isometry scriptedCameraPose(double t_seconds)
 
 double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction)
 {
-  Hit hit;
-  const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
-  for (size_t i = 0; i < scene.boxes.size(); ++i)
-    intersect(prepareBox(scene.boxes[i], origin), static_cast<int>(i), direction.data(), inverse, &hit);
+  return castRay(scene, origin, direction, nullptr);
+}
+
+double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+               Eigen::Vector3d* normal)
+{
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(scene.boxes.size());
+  for (const SceneBox& box : scene.boxes)
+    boxes.push_back(prepareBox(box, origin));
+  const Hit hit = castPrepared(boxes, direction);
+  if (normal && hit.box >= 0)
+    *normal = boxes[hit.box].face_normal[hit.face];
   return hit.t;
+}
+
+double viewConditioning(const SimulatedScene& scene, const Isometry& T_world_camera,
+                        const SimulatedCameraSettings& settings, int pixel_step)
+{
+  const CameraIntrinsics& intrinsics = settings.intrinsics;
+  if (!intrinsics.valid() || pixel_step < 1)
+    return 0.0;
+  const Eigen::Vector3d origin = T_world_camera.translation();
+  const Eigen::Matrix3d rotation = T_world_camera.linear();
+  // Boxes prepared once for the view: a per-ray castRay would redo this thousands of times.
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(scene.boxes.size());
+  for (const SceneBox& box : scene.boxes)
+    boxes.push_back(prepareBox(box, origin));
+
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> hits;
+  for (int v = pixel_step / 2; v < intrinsics.height; v += pixel_step)
+    for (int u = pixel_step / 2; u < intrinsics.width; u += pixel_step)
+    {
+      const Eigen::Vector3d direction =
+          rotation * Eigen::Vector3d((u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
+      const Hit hit = castPrepared(boxes, direction);
+      // The ray's camera z component is 1, so t is the depth.
+      if (hit.box < 0 || hit.t < settings.min_depth || hit.t > settings.max_depth)
+        continue;
+      hits.emplace_back(origin + hit.t * direction, boxes[hit.box].face_normal[hit.face]);
+    }
+  if (hits.size() < 6)
+    return 0.0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& hit : hits)
+    centroid += hit.first;
+  centroid /= static_cast<double>(hits.size());
+  double spread = 0.0;
+  for (const auto& hit : hits)
+    spread += (hit.first - centroid).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(hits.size()));
+  if (!(spread > 1e-9))
+    return 0.0;
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const auto& hit : hits)
+  {
+    Eigen::Matrix<double, 6, 1> J;
+    J.head<3>() = ((hit.first - centroid) / spread).cross(hit.second);
+    J.tail<3>() = hit.second;
+    H.noalias() += J * J.transpose();
+  }
+  H /= static_cast<double>(hits.size());
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly).eigenvalues()(0);
 }
 
 RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera,

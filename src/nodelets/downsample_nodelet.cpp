@@ -1,4 +1,5 @@
-// Range / NaN filtering and a voxel grid on each organized cloud.
+// Normals from the organized image, then range / NaN filtering and a voxel grid that averages
+// positions, colors and normals.
 #include <mutex>
 
 #include <nodelet/nodelet.h>
@@ -7,6 +8,7 @@
 #include <ros/ros.h>
 
 #include <kinect_mapping/downsample.h>
+#include <kinect_mapping/normals.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
 #include "ros_parameters.h"
@@ -17,13 +19,14 @@ class DownsampleNodelet : public nodelet::Nodelet
 {
   void onInit() override
   {
-    ros::NodeHandle& pnh = getPrivateNodeHandle();
-    for (const std::string& problem : readDownsampleSettings(RosParameters(pnh), &settings_))
+    const RosParameters parameters(getPrivateNodeHandle());
+    for (const std::string& problem : readDownsampleSettings(parameters, &settings_)) NODELET_ERROR("%s", problem.c_str());
+    for (const std::string& problem : readOrganizedNormalSettings(parameters, &normal_settings_))
       NODELET_ERROR("%s", problem.c_str());
 
     std::lock_guard<std::mutex> lock(connect_mutex_);
     const auto connect = boost::bind(&DownsampleNodelet::connectCallback, this);
-    pub_ = getNodeHandle().advertise<Cloud>("cloud_downsampled", 2, connect, connect);
+    pub_ = getNodeHandle().advertise<CloudNormal>("cloud_downsampled", 2, connect, connect);
   }
 
   void connectCallback()
@@ -37,17 +40,23 @@ class DownsampleNodelet : public nodelet::Nodelet
 
   void cloudCallback(const RosConstPtr<Cloud>& cloud)
   {
-    Cloud::Ptr out = downsample(*cloud, settings_);
-    if (out->empty())
+    if (cloud->height <= 1)
     {
-      NODELET_WARN_THROTTLE(5, "Skipping a cloud of %zu points: none valid within %.2f-%.2f m", cloud->size(),
-                            settings_.min_range, settings_.max_range);
+      NODELET_WARN_THROTTLE(5, "Skipping an unorganized cloud: normals come from the depth image's pixel grid");
+      return;
+    }
+    CloudNormal::Ptr out = downsample(*computeOrganizedNormals(*cloud, normal_settings_), settings_);
+    if (out->size() < 3)
+    {
+      NODELET_WARN_THROTTLE(5, "Skipping a cloud of %zu points: %zu valid with a normal within %.2f-%.2f m",
+                            cloud->size(), out->size(), settings_.min_range, settings_.max_range);
       return;
     }
     pub_.publish(toBoost(out));
   }
 
   DownsampleSettings settings_;
+  OrganizedNormalSettings normal_settings_;
   std::mutex connect_mutex_;
   ros::Publisher pub_;
   ros::Subscriber sub_;

@@ -44,7 +44,9 @@ class MapAccumulatorNodelet : public nodelet::Nodelet
 
     map_pub_ = nh.advertise<Cloud>("map_cloud", 1, true);
     path_pub_ = nh.advertise<nav_msgs::Path>("path", 1, true);
-    odom_sub_ = nh.subscribe("odom", 10, &MapAccumulatorNodelet::odomCallback, this);
+    // On the multi-threaded queue: map -> odom must keep pace with the odometry while the timer
+    // is busy converting a large map.
+    odom_sub_ = getMTNodeHandle().subscribe("odom", 10, &MapAccumulatorNodelet::odomCallback, this);
     cloud_filter_.subscribe(nh, "keyframe_cloud", 10);
     odom_filter_.subscribe(nh, "odom", 10);
     sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(10), cloud_filter_, odom_filter_);

@@ -44,12 +44,12 @@ class RegistrationNodelet : public nodelet::Nodelet
 
     if (settings.method == RegistrationMethod::Icp)
     {
-      cloud_sub_ = nh.subscribe<CloudNormal>("cloud_normals", 2, [this](const RosConstPtr<CloudNormal>& cloud) {
+      cloud_sub_ = nh.subscribe<CloudNormal>("cloud_downsampled", 2, [this](const RosConstPtr<CloudNormal>& cloud) {
         process(cloud, nullptr);
       });
       return;
     }
-    cloud_filter_.subscribe(nh, "cloud_normals", 2);
+    cloud_filter_.subscribe(nh, "cloud_downsampled", 2);
     features_filter_.subscribe(nh, "features", 2);
     sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(5), cloud_filter_, features_filter_);
     sync_->registerCallback(&RegistrationNodelet::process, this);

@@ -29,7 +29,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     pnh.param("loop", loop_, true);
     pnh.param<std::string>("frame_id", frame_id_, "camera_rgb_optical_frame");
     pnh.param<std::string>("world_frame", world_frame_, "world");
-    pnh.param<std::string>("groundtruth_frame", groundtruth_frame_, frame_id_ + "_groundtruth");
+    pnh.param<std::string>("groundtruth_frame", groundtruth_frame_, "camera_groundtruth");
     pnh.param<std::string>("align_groundtruth_to", align_to_, "map");
     if (!(settings_.rate_hz > 0.0 && settings_.rate_hz <= 1000.0))
     {

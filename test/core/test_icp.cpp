@@ -75,6 +75,8 @@ TEST_F(MilkTest, RecoversKnownMotionsOfTheModel)
     IcpSettings settings;
     settings.variant = variant;
     settings.max_correspondence_distance = 0.15;
+    // Three voxels of this 5 mm cloud: the Kinect default (4 cm) would round off the carton.
+    settings.target_plane_radius = 0.015;
     const IcpTarget target(scene_, settings);
     for (const Isometry& T_moved_model : motions)
     {
@@ -94,7 +96,10 @@ TEST_F(MilkTest, RecoversKnownMotionsOfTheModel)
 
 TEST_F(MilkTest, StaysPutWhenSourceEqualsTarget)
 {
-  const RegistrationResult result = alignIcp(scene_, *scene_, Isometry::Identity(), IcpSettings());
+  IcpSettings settings;
+  // The solver's fixed point, without refitting the target's planes (which moves its points).
+  settings.target_plane_radius = 0.0;
+  const RegistrationResult result = alignIcp(scene_, *scene_, Isometry::Identity(), settings);
   EXPECT_TRUE(result.converged) << result.reason;
   EXPECT_LT(rotationErrorDeg(result.T_target_source, Isometry::Identity()), 0.01);
   EXPECT_LT(translationError(result.T_target_source, Isometry::Identity()), 1e-4);
@@ -119,7 +124,9 @@ TEST(IcpDegeneracy, SinglePlaneAndCorridorAreDegenerateABoxCornerIsNot)
   addPlane(*corner, Eigen::Vector3f(-1, 1, 1), z, x, 40);
 
   const Isometry nudge = motion(0.5, 0.5, 0.5, 0.01, 0.01, 0.01);
-  const IcpSettings settings;
+  IcpSettings settings;
+  // Exact normals on a 5 cm grid: nothing to refit.
+  settings.target_plane_radius = 0.0;
   const auto wall_result = alignIcp(wall, *transformed(*wall, nudge), Isometry::Identity(), settings);
   const auto corridor_result = alignIcp(corridor, *transformed(*corridor, nudge), Isometry::Identity(), settings);
   const auto corner_result = alignIcp(corner, *transformed(*corner, nudge), Isometry::Identity(), settings);

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 
@@ -43,6 +45,10 @@ SimulatedCameraSettings noiseFree()
   settings.noise = false;
   return settings;
 }
+
+// Lower bound on viewConditioning() along the scripted path: the measured minimum is 0.054
+// (the path before the clutter and the steeper pitch went down to 0.001).
+constexpr double kMinConditioning = 0.04;
 
 uint16_t depthAt(const RenderedFrame& frame, int u, int v) { return frame.depth_mm[v * frame.width + u]; }
 }  // namespace
@@ -234,6 +240,39 @@ TEST(SimulatedScene, EveryViewSeesStructureInRange)
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(normal_scatter / normal_scatter.trace());
     EXPECT_GT(solver.eigenvalues()[0], 0.01) << "t " << t;
   }
+}
+
+TEST(SimulatedScene, ViewConditioningSeparatesPlanesFromCorners)
+{
+  const SimulatedScene scene = emptyRoom();
+  const SimulatedCameraSettings settings = noiseFree();
+  // Facing the east wall from 2 m: one plane, sliding along it is unconstrained.
+  EXPECT_LT(viewConditioning(scene, lookingAlong({1.0, 0.0, 1.3}, {1.0, 0.0, 0.0}), settings), 1e-6);
+  // Into the north-east corner, tilted down to the floor: three planes constrain everything.
+  const Isometry corner = lookingAlong({1.0, 0.5, 1.3}, {1.0, 1.0, -0.9});
+  EXPECT_GT(viewConditioning(scene, corner, settings), 0.05);
+  // A view entirely beyond the depth range measures nothing.
+  SimulatedCameraSettings short_range = settings;
+  short_range.max_depth = 0.4;
+  EXPECT_EQ(viewConditioning(scene, corner, short_range), 0.0);
+}
+
+TEST(SimulatedScene, EveryViewConstrainsAllSixDegreesOfFreedom)
+{
+  const SimulatedScene scene = makeIndoorRoom(1);
+  const SimulatedCameraSettings settings = noiseFree();
+  std::vector<std::pair<double, double>> by_value;
+  for (int step = 0; step * 0.1 < scriptedPathDuration() - 1e-9; ++step)
+  {
+    const double t = step * 0.1;
+    by_value.emplace_back(viewConditioning(scene, scriptedCameraPose(t), settings), t);
+  }
+  std::sort(by_value.begin(), by_value.end());
+  std::printf("view conditioning along the path, worst views:");
+  for (size_t k = 0; k < std::min<size_t>(by_value.size(), 5); ++k)
+    std::printf(" %.3f@%.1fs", by_value[k].first, by_value[k].second);
+  std::printf("\n");
+  EXPECT_GE(by_value.front().first, kMinConditioning) << "at t " << by_value.front().second << " s";
 }
 
 TEST(SimulatedScene, RenderTime)

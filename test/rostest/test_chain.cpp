@@ -192,7 +192,7 @@ TEST_F(ChainTest, BadInputIsSkippedAndTheNextGoodFrameIsTracked)
     publish(test::depthMessage(good, stamp, kCameraFrame), small);
     rejected.emplace_back("size mismatch", stamp);
   }
-  for (const std::string topic : {"cloud", "cloud_normals"})
+  for (const std::string topic : {"cloud", "cloud_downsampled"})
   {  // empty clouds straight into downsample and registration
     stamp = next_stamp();
     auto empty = boost::make_shared<CloudNormal>();

@@ -75,17 +75,15 @@ TEST(ZeroCopy, CloudsReachTheNextNodeletAtTheSameAddress)
   std::vector<ros::Subscriber> subs = {
       log.listen<Cloud>(nh, "cloud", "cloud/a"),
       log.listen<Cloud>(nh, "cloud", "cloud/b"),
-      log.listen<Cloud>(nh, "cloud_downsampled", "cloud_downsampled/a"),
-      log.listen<Cloud>(nh, "cloud_downsampled", "cloud_downsampled/b"),
-      log.listen<CloudNormal>(nh, "cloud_normals", "cloud_normals"),
+      log.listen<CloudNormal>(nh, "cloud_downsampled", "cloud_downsampled/a"),
+      log.listen<CloudNormal>(nh, "cloud_downsampled", "cloud_downsampled/b"),
       log.listen<CloudNormal>(nh, "registered_cloud", "registered_cloud"),
-      log.listen<CloudNormal>(nh, "relayed_cloud_normals", "relayed"),
+      log.listen<CloudNormal>(nh, "relayed_cloud_downsampled", "relayed"),
   };
 
   nodelet::Loader loader(false);
   load(loader, "depth_to_cloud", "kinect_mapping/DepthToCloud");
   load(loader, "downsample", "kinect_mapping/Downsample");
-  load(loader, "features", "kinect_mapping/Features");
   load(loader, "registration", "kinect_mapping/Registration");
 
   ros::Publisher depth_pub = nh.advertise<sensor_msgs::Image>("depth/image", 2);
@@ -106,18 +104,18 @@ TEST(ZeroCopy, CloudsReachTheNextNodeletAtTheSameAddress)
     depth_pub.publish(test::depthMessage(frame, stamp, "camera_depth_optical_frame"));
     log.waitFor("relayed", 1.0);
   }
-  for (const char* key : {"cloud/a", "cloud/b", "cloud_downsampled/a", "cloud_downsampled/b", "cloud_normals",
-                          "registered_cloud", "relayed"})
+  for (const char* key : {"cloud/a", "cloud/b", "cloud_downsampled/a", "cloud_downsampled/b", "registered_cloud",
+                          "relayed"})
     ASSERT_TRUE(log.waitFor(key, 5.0)) << "nothing received as " << key;
 
   EXPECT_EQ(log.first("cloud/a"), log.first("cloud/b"));
   EXPECT_EQ(log.first("cloud_downsampled/a"), log.first("cloud_downsampled/b"));
   EXPECT_NE(log.first("cloud/a"), log.first("cloud_downsampled/a"));
-  // What features published is what registration received and published on.
-  EXPECT_EQ(log.first("cloud_normals"), log.first("registered_cloud"));
+  // What downsample published is what registration received and published on.
+  EXPECT_EQ(log.first("cloud_downsampled/a"), log.first("registered_cloud"));
   // The relay's copy crossed a socket: a different object with the same points.
-  EXPECT_NE(log.first("relayed"), log.first("cloud_normals"));
-  EXPECT_EQ(log.size("relayed"), log.size("cloud_normals"));
+  EXPECT_NE(log.first("relayed"), log.first("cloud_downsampled/a"));
+  EXPECT_EQ(log.size("relayed"), log.size("cloud_downsampled/a"));
   EXPECT_EQ(log.size("cloud/a"), 640u * 480u);
 }
 

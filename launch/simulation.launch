@@ -1,0 +1,30 @@
+<!-- Mapping with no camera attached: the simulated Kinect, in the same manager as the chain, on
+     the topics of openni2_launch, with its ground-truth pose as tf beside the estimate. -->
+<launch>
+  <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
+  <arg name="rate" default="30" doc="Frames per second of the simulated camera"/>
+  <arg name="seed" default="1" doc="Seed of the room and of the sensor noise"/>
+  <arg name="noise" default="true" doc="Simulate Kinect v1 depth noise and dropouts"/>
+  <arg name="loop" default="true" doc="Go round the scripted path again and again"/>
+  <arg name="use_color" default="true" doc="Color the map"/>
+  <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
+  <arg name="leaf_size" default="" doc="Voxel size (m); empty = config's"/>
+  <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
+
+  <include file="$(find kinect_mapping)/launch/mapping.launch">
+    <arg name="namespace" value="mapping"/>
+    <arg name="manager" value="mapping_manager"/>
+    <arg name="method" value="$(arg method)"/>
+    <arg name="leaf_size" value="$(arg leaf_size)"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="use_color" value="$(arg use_color)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+  </include>
+  <node pkg="nodelet" type="nodelet" name="simulated_camera" ns="camera"
+        args="load kinect_mapping/SimulatedCamera /mapping/mapping_manager">
+    <param name="rate" value="$(arg rate)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="noise" value="$(arg noise)"/>
+    <param name="loop" value="$(arg loop)"/>
+  </node>
+</launch>

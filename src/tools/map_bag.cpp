@@ -1,0 +1,771 @@
+// Maps a recorded bag offline with the nodelets' core (MappingPipeline), as fast as the machine
+// allows rather than at playback speed, and writes the map, the trajectory and per-frame timing.
+//
+// Input: depth images (16UC1 mm or 32FC1 m), camera_info from the depth or the rgb camera (the
+// latest one seen is used; the camera drivers publish them side by side), and optionally color
+// (depth_to_cloud/use_color in --config). Defaults fit both the TUM RGB-D bags and the output of
+// tum_to_bag and simulate_bag.
+//
+// Output, each written as NAME.tmp and renamed, so a reader never sees half a file:
+//   DIR/map.pcd         the voxel map, binary PCD, PointXYZRGB in the map frame
+//   DIR/trajectory.txt  TUM format: depth image stamp and camera pose, one line per tracked frame
+//   DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points for every frame
+//   DIR/summary.json    counts, timing statistics, per-stage medians
+// The map frame is the first tracked frame's camera frame (evaluate_trajectory aligns anyway).
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <deque>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <numeric>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <sys/ioctl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <pcl/io/pcd_io.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include <kinect_mapping/pipeline.h>
+#include <kinect_mapping/trajectory.h>
+
+#include "yaml_parameters.h"
+
+using namespace kinect_mapping;
+
+namespace
+{
+const char* const kUsage =
+    "Usage: map_bag --bag IN.bag --output DIR [options]\n"
+    "\n"
+    "Runs the mapping pipeline of the nodelets over a bag as fast as possible and writes\n"
+    "  DIR/map.pcd         voxel map (binary PCD, map frame = first tracked camera frame)\n"
+    "  DIR/trajectory.txt  TUM trajectory: depth stamp and camera pose of every tracked frame\n"
+    "  DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points per frame\n"
+    "  DIR/summary.json    frames, tracked, failures, fps, ms/frame and per-stage medians, map size\n"
+    "\n"
+    "Options:\n"
+    "  --bag IN.bag           bag to read (required)\n"
+    "  --output DIR           output directory, created if missing (required)\n"
+    "  --method M             icp | fbr | fbr_icp (default: registration/method of the config)\n"
+    "  --config FILE.yaml     parameters, the sections of config/mapping.yaml (default: its values)\n"
+    "  --start S              skip the first S seconds of the bag (default 0)\n"
+    "  --duration D           map only D seconds from the start (default: to the end)\n"
+    "  --depth-topic T        depth image (default /camera/depth/image_raw if the bag has it,\n"
+    "                         else /camera/depth/image)\n"
+    "  --depth-info-topic T   default /camera/depth/camera_info\n"
+    "  --rgb-topic T          color image, used when depth_to_cloud/use_color is true\n"
+    "                         (default /camera/rgb/image_color)\n"
+    "  --rgb-info-topic T     default /camera/rgb/camera_info\n"
+    "  -h, --help             this help\n"
+    "\n"
+    "Ctrl-C stops after the current frame and still writes the results so far (exit status 130).\n"
+    "Exit status: 0 success, 1 bad input (bag, topics, config), 2 bad command line, 130 interrupted.\n";
+
+// Names of config/mapping.yaml that only the nodelets use; reading a file that sets them is fine.
+const std::set<std::string> kNodeletOnlyNames = {
+    "depth_to_cloud/queue_size", "registration/odom_frame", "registration/publish_tf",
+    "map_accumulator/map_frame", "map_accumulator/publish_rate"};
+
+struct UsageError : std::runtime_error
+{
+  using std::runtime_error::runtime_error;
+};
+
+struct Options
+{
+  std::string bag;
+  std::string output;
+  std::string method;
+  std::string config;
+  double start = 0.0;
+  double duration = -1.0;  // < 0: to the end
+  std::string depth_topic;  // empty: auto-detected
+  std::string depth_info_topic = "/camera/depth/camera_info";
+  std::string rgb_topic = "/camera/rgb/image_color";
+  std::string rgb_info_topic = "/camera/rgb/camera_info";
+};
+
+double numberFlag(const std::string& flag, const char* text)
+{
+  char* end = nullptr;
+  const double value = std::strtod(text, &end);
+  if (*text == '\0' || *end != '\0' || !std::isfinite(value))
+    throw UsageError(flag + " expects a number, got '" + text + "'");
+  return value;
+}
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string arg = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw UsageError(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "-h" || arg == "--help")
+    {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    else if (arg == "--bag")
+      options.bag = value();
+    else if (arg == "--output")
+      options.output = value();
+    else if (arg == "--method")
+      options.method = value();
+    else if (arg == "--config")
+      options.config = value();
+    else if (arg == "--start")
+      options.start = numberFlag(arg, value());
+    else if (arg == "--duration")
+      options.duration = numberFlag(arg, value());
+    else if (arg == "--depth-topic")
+      options.depth_topic = value();
+    else if (arg == "--depth-info-topic")
+      options.depth_info_topic = value();
+    else if (arg == "--rgb-topic")
+      options.rgb_topic = value();
+    else if (arg == "--rgb-info-topic")
+      options.rgb_info_topic = value();
+    else
+      throw UsageError("unknown argument " + arg);
+  }
+  if (options.bag.empty()) throw UsageError("--bag IN.bag is required");
+  if (options.output.empty()) throw UsageError("--output DIR is required");
+  RegistrationMethod method;
+  if (!options.method.empty() && !parseRegistrationMethod(options.method, &method))
+    throw UsageError("--method must be icp, fbr or fbr_icp, got '" + options.method + "'");
+  if (options.start < 0.0) throw UsageError("--start must not be negative");
+  if (options.duration != -1.0 && !(options.duration > 0.0)) throw UsageError("--duration must be positive");
+  return options;
+}
+
+// ---- Settings -------------------------------------------------------------------------------
+
+struct Settings
+{
+  PipelineSettings pipeline;
+  // Read by the depth_to_cloud nodelet itself, not by the core's readers.
+  bool use_color = false;
+  double max_color_delay = 0.02;
+};
+
+Settings loadSettings(const Options& options)
+{
+  Settings settings;
+  if (!options.config.empty())
+  {
+    const YamlParameters yaml(options.config);
+    std::vector<std::string> problems = readPipelineSettings(yaml, &settings.pipeline);
+    yaml.get("depth_to_cloud/use_color", &settings.use_color);
+    yaml.get("depth_to_cloud/max_color_delay", &settings.max_color_delay);
+    problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
+    // The nodelets would log these and fall back to defaults; a batch run should not silently
+    // map with parameters other than the ones asked for.
+    if (!problems.empty())
+    {
+      std::string message = options.config + ": invalid parameters:";
+      for (const std::string& problem : problems) message += "\n  " + problem;
+      throw std::runtime_error(message);
+    }
+    for (const std::string& name : yaml.unusedNames())
+      if (kNodeletOnlyNames.count(name) == 0)
+        std::fprintf(stderr, "map_bag: warning: %s: unknown parameter %s is ignored\n", options.config.c_str(),
+                     name.c_str());
+  }
+  if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
+  return settings;
+}
+
+// ---- Progress -------------------------------------------------------------------------------
+
+std::string formatDuration(double seconds)
+{
+  if (!std::isfinite(seconds)) return "--:--";
+  const long s = std::lround(seconds);
+  char text[32];
+  if (s >= 3600)
+    std::snprintf(text, sizeof(text), "%ld:%02ld:%02ld", s / 3600, s / 60 % 60, s % 60);
+  else
+    std::snprintf(text, sizeof(text), "%ld:%02ld", s / 60, s % 60);
+  return text;
+}
+
+// A redrawn bar on a terminal; on a pipe or a log file, a plain line every two seconds.
+class Progress
+{
+public:
+  explicit Progress(size_t total) : total_(total), terminal_(::isatty(STDERR_FILENO) == 1) {}
+
+  void update(size_t done, size_t lost, bool force = false)
+  {
+    const auto now = Clock::now();
+    const double since_draw = std::chrono::duration<double>(now - last_draw_).count();
+    if (!force && since_draw < (terminal_ ? 0.1 : 2.0)) return;
+    last_draw_ = now;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double fps = elapsed > 0.0 ? done / elapsed : 0.0;
+    const double eta = fps > 0.0 ? (total_ - std::min(done, total_)) / fps : std::numeric_limits<double>::infinity();
+    char stats[160];
+    std::snprintf(stats, sizeof(stats), "%zu/%zu frames  %.1f fps  ETA %s%s", done, total_, fps,
+                  formatDuration(eta).c_str(), lost > 0 ? ("  lost " + std::to_string(lost)).c_str() : "");
+    if (terminal_)
+    {
+      constexpr int kWidth = 30;
+      const int filled = total_ > 0 ? static_cast<int>(kWidth * std::min(done, total_) / total_) : kWidth;
+      line_ = "[" + std::string(filled, '#') + std::string(kWidth - filled, '.') + "] " + stats;
+      std::fprintf(stderr, "\r%s\033[K", line_.c_str());
+    }
+    else
+      std::fprintf(stderr, "map_bag: %s\n", stats);
+    std::fflush(stderr);
+  }
+
+  /// A message that must not be overwritten by the bar.
+  void message(const std::string& text)
+  {
+    if (terminal_ && !line_.empty())
+      std::fprintf(stderr, "\r\033[K%s\n%s", text.c_str(), line_.c_str());
+    else
+      std::fprintf(stderr, "%s\n", text.c_str());
+    std::fflush(stderr);
+  }
+
+  void finish()
+  {
+    if (terminal_ && !line_.empty()) std::fputc('\n', stderr);
+    line_.clear();
+  }
+
+private:
+  using Clock = std::chrono::steady_clock;
+  size_t total_;
+  bool terminal_;
+  Clock::time_point start_ = Clock::now();
+  Clock::time_point last_draw_ = Clock::time_point();
+  std::string line_;
+};
+
+// ---- Interruption ---------------------------------------------------------------------------
+
+volatile std::sig_atomic_t g_interrupted = 0;
+
+void onInterrupt(int)
+{
+  g_interrupted = 1;
+}
+
+// The first Ctrl-C asks for a clean stop; SA_RESETHAND makes a second one kill at once.
+void installInterruptHandler()
+{
+  struct sigaction action;
+  std::memset(&action, 0, sizeof(action));
+  action.sa_handler = onInterrupt;
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+// ---- The run --------------------------------------------------------------------------------
+
+struct FrameStats
+{
+  double stamp = 0.0;
+  bool skipped = false;
+  bool tracked = false;
+  int inliers = 0;
+  double fitness = 0.0;
+  bool converged = false;
+  size_t map_points = 0;
+  StageTimes times;
+};
+
+struct RunResult
+{
+  std::string depth_topic;
+  size_t total = 0;  // depth images in the selected time range
+  std::vector<FrameStats> frames;
+  Trajectory trajectory;
+  double wall_seconds = 0.0;
+  bool interrupted = false;
+};
+
+bool fileExists(const std::string& path)
+{
+  struct stat info;
+  return ::stat(path.c_str(), &info) == 0;
+}
+
+CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info)
+{
+  CameraIntrinsics intrinsics;
+  intrinsics.width = static_cast<int>(info.width);
+  intrinsics.height = static_cast<int>(info.height);
+  intrinsics.fx = info.K[0];
+  intrinsics.fy = info.K[4];
+  intrinsics.cx = info.K[2];
+  intrinsics.cy = info.K[5];
+  return intrinsics;
+}
+
+class BagMapper
+{
+public:
+  BagMapper(const Options& options, const Settings& settings)
+    : options_(options), settings_(settings), pipeline_(settings.pipeline)
+  {
+  }
+
+  /// Checks the bag, its topics and the time range; throws with what is wrong.
+  void open()
+  {
+    if (!fileExists(options_.bag)) throw std::runtime_error(options_.bag + ": no such file");
+    bag_.open(options_.bag, rosbag::bagmode::Read);
+    rosbag::Bag& bag = bag_;
+
+    std::map<std::string, std::string> types;  // topic -> message type
+    rosbag::View everything(bag);
+    for (const rosbag::ConnectionInfo* connection : everything.getConnections())
+      types[connection->topic] = connection->datatype;
+    if (everything.size() == 0) throw std::runtime_error(options_.bag + ": the bag holds no messages");
+
+    result_.depth_topic = chooseDepthTopic(types);
+    const bool has_depth_info = types.count(options_.depth_info_topic) > 0;
+    const bool has_rgb_info = types.count(options_.rgb_info_topic) > 0;
+    if (!has_depth_info && !has_rgb_info)
+      throw std::runtime_error(options_.bag + ": no camera_info on " + options_.depth_info_topic + " or " +
+                               options_.rgb_info_topic + " (see --depth-info-topic)");
+    use_color_ = settings_.use_color && types.count(options_.rgb_topic) > 0;
+    if (settings_.use_color && !use_color_)
+      std::fprintf(stderr, "map_bag: warning: depth_to_cloud/use_color is set but the bag has no %s: no color\n",
+                   options_.rgb_topic.c_str());
+
+    begin_ = everything.getBeginTime() + ros::Duration(options_.start);
+    end_ = options_.duration > 0.0 ? begin_ + ros::Duration(options_.duration) : ros::TIME_MAX;
+    if (begin_ > everything.getEndTime())
+      throw std::runtime_error(options_.bag + ": --start " + std::to_string(options_.start) + " s is past the end (" +
+                               std::to_string((everything.getEndTime() - everything.getBeginTime()).toSec()) +
+                               " s)");
+    result_.total = rosbag::View(bag, rosbag::TopicQuery(result_.depth_topic), begin_, end_).size();
+    if (result_.total == 0)
+      throw std::runtime_error(options_.bag + ": no depth image on " + result_.depth_topic +
+                               " in the selected time range");
+
+    topics_ = {result_.depth_topic};
+    for (const std::string& topic : {options_.depth_info_topic, options_.rgb_info_topic})
+      if (types.count(topic)) topics_.push_back(topic);
+    if (use_color_) topics_.push_back(options_.rgb_topic);
+  }
+
+  /// Maps the bag opened by open(), until its end or an interruption.
+  RunResult run()
+  {
+    std::fprintf(stderr, "map_bag: %s: %zu depth images on %s, method %s%s\n", options_.bag.c_str(), result_.total,
+                 result_.depth_topic.c_str(), toString(settings_.pipeline.odometry.method).c_str(),
+                 use_color_ ? ", with color" : "");
+    progress_.reset(new Progress(result_.total));
+    const auto start = std::chrono::steady_clock::now();
+
+    // A depth image waits for the next one before it is processed: the camera_info and the color
+    // image of the same instant are often written just after it (tum_to_bag does).
+    sensor_msgs::ImageConstPtr pending;
+    ros::Time pending_time;
+    for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery(topics_), begin_, end_))
+    {
+      if (g_interrupted) break;
+      const std::string& topic = message.getTopic();
+      if (topic == result_.depth_topic)
+      {
+        sensor_msgs::ImageConstPtr depth = message.instantiate<sensor_msgs::Image>();
+        if (!depth) throw std::runtime_error(options_.bag + ": " + topic + " does not hold sensor_msgs/Image");
+        if (pending) processFrame(*pending, pending_time);
+        pending = depth;
+        pending_time = message.getTime();
+      }
+      else if (topic == options_.depth_info_topic || topic == options_.rgb_info_topic)
+      {
+        if (sensor_msgs::CameraInfoConstPtr info = message.instantiate<sensor_msgs::CameraInfo>()) info_ = info;
+      }
+      else if (sensor_msgs::ImageConstPtr color = message.instantiate<sensor_msgs::Image>())
+      {
+        colors_.push_back(color);
+        while (colors_.size() > 10) colors_.pop_front();
+      }
+    }
+    if (pending && !g_interrupted) processFrame(*pending, pending_time);
+    result_.interrupted = g_interrupted != 0;
+    result_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    progress_->update(result_.frames.size(), lost_, true);
+    progress_->finish();
+    if (result_.interrupted)
+      std::fprintf(stderr, "map_bag: interrupted after %zu of %zu frames: writing what is done\n",
+                   result_.frames.size(), result_.total);
+    return result_;
+  }
+
+  const MappingPipeline& pipeline() const { return pipeline_; }
+
+private:
+  std::string chooseDepthTopic(const std::map<std::string, std::string>& types) const
+  {
+    const auto isImage = [&](const std::string& topic) {
+      const auto found = types.find(topic);
+      return found != types.end() && found->second == "sensor_msgs/Image";
+    };
+    if (!options_.depth_topic.empty())
+    {
+      if (!isImage(options_.depth_topic))
+        throw std::runtime_error(options_.bag + ": no sensor_msgs/Image topic " + options_.depth_topic +
+                                 imageTopics(types));
+      return options_.depth_topic;
+    }
+    for (const char* topic : {"/camera/depth/image_raw", "/camera/depth/image"})
+      if (isImage(topic)) return topic;
+    throw std::runtime_error(options_.bag + ": no depth topic (/camera/depth/image_raw or /camera/depth/image); "
+                             "choose one with --depth-topic" + imageTopics(types));
+  }
+
+  static std::string imageTopics(const std::map<std::string, std::string>& types)
+  {
+    std::string list;
+    for (const auto& entry : types)
+      if (entry.second == "sensor_msgs/Image") list += (list.empty() ? "" : ", ") + entry.first;
+    return list.empty() ? " (the bag has no image topic)" : " (image topics: " + list + ")";
+  }
+
+  void warn(const std::string& text)
+  {
+    // The first few, then a sample: a bag full of bad frames should not bury the progress.
+    ++warnings_;
+    if (warnings_ <= 5 || warnings_ % 100 == 0)
+      progress_->message("map_bag: " + text + (warnings_ == 5 ? " (further warnings: every 100th)" : ""));
+  }
+
+  sensor_msgs::ImageConstPtr colorNear(const ros::Time& stamp) const
+  {
+    sensor_msgs::ImageConstPtr best;
+    double best_delay = settings_.max_color_delay;
+    for (const auto& color : colors_)
+    {
+      const double delay = std::abs((color->header.stamp - stamp).toSec());
+      if (delay <= best_delay) best = color, best_delay = delay;
+    }
+    return best;
+  }
+
+  void processFrame(const sensor_msgs::Image& depth, const ros::Time& bag_time)
+  {
+    namespace enc = sensor_msgs::image_encodings;
+    FrameStats stats;
+    // Some recorders leave the header stamp at zero; the bag's receive time is then the best guess.
+    const ros::Time stamp = depth.header.stamp.isZero() ? bag_time : depth.header.stamp;
+    stats.stamp = stamp.toSec();
+    stats.map_points = pipeline_.map().size();
+
+    std::string problem;
+    DepthImageView view{depth.data.data(), static_cast<int>(depth.width), static_cast<int>(depth.height),
+                        static_cast<int>(depth.step)};
+    if (depth.encoding == enc::TYPE_16UC1 || depth.encoding == enc::MONO16)
+      view.encoding = DepthEncoding::Millimetres16;
+    else if (depth.encoding == enc::TYPE_32FC1)
+      view.encoding = DepthEncoding::Metres32;
+    else
+      problem = "unsupported depth encoding '" + depth.encoding + "' (expected 16UC1 or 32FC1)";
+    if (problem.empty() && depth.is_bigendian) problem = "big-endian depth images are not supported";
+    if (problem.empty() && depth.data.size() < static_cast<size_t>(depth.step) * depth.height)
+      problem = "depth image holds fewer bytes than step x height";
+    if (problem.empty() && !info_) problem = "no camera_info yet";
+
+    if (problem.empty())
+    {
+      ColorImageView color_view;
+      const sensor_msgs::ImageConstPtr color = settings_.use_color ? colorNear(depth.header.stamp) : nullptr;
+      const bool color_ok = color && (color->encoding == enc::RGB8 || color->encoding == enc::BGR8) &&
+                            color->data.size() >= static_cast<size_t>(color->step) * color->height;
+      if (color_ok)
+        color_view = ColorImageView{color->data.data(), static_cast<int>(color->width),
+                                    static_cast<int>(color->height), static_cast<int>(color->step),
+                                    color->encoding == enc::BGR8};
+      const PipelineFrameResult frame =
+          pipeline_.process(view, toIntrinsics(*info_), color_ok ? &color_view : nullptr, stats.stamp);
+      stats.times = frame.times;
+      if (frame.skipped)
+        problem = frame.reason;
+      else
+      {
+        const RegistrationResult& registration = frame.odometry.registration;
+        stats.tracked = frame.odometry.tracked;
+        stats.inliers = registration.inliers;
+        stats.fitness = registration.fitness;
+        stats.converged = registration.converged;
+        stats.map_points = pipeline_.map().size();
+        if (frame.odometry.restarted)
+          warn("time went backwards at " + std::to_string(stats.stamp) + ": odometry and map restarted");
+        if (stats.tracked)
+          result_.trajectory.push_back({stats.stamp, frame.odometry.T_odom_camera});
+        else
+          warn("frame " + std::to_string(stats.stamp) + " lost: " + frame.odometry.reason);
+      }
+    }
+    if (!problem.empty())
+    {
+      stats.skipped = true;
+      warn("frame " + std::to_string(stats.stamp) + " skipped: " + problem);
+    }
+    if (!stats.tracked) ++lost_;
+    result_.frames.push_back(stats);
+    progress_->update(result_.frames.size(), lost_);
+  }
+
+  const Options& options_;
+  const Settings& settings_;
+  MappingPipeline pipeline_;
+  rosbag::Bag bag_;
+  ros::Time begin_, end_;
+  std::vector<std::string> topics_;
+  bool use_color_ = false;
+  RunResult result_;
+  std::unique_ptr<Progress> progress_;
+  sensor_msgs::CameraInfoConstPtr info_;
+  std::deque<sensor_msgs::ImageConstPtr> colors_;
+  size_t lost_ = 0;
+  size_t warnings_ = 0;
+};
+
+// ---- Output ---------------------------------------------------------------------------------
+
+void makeDirectories(const std::string& path)
+{
+  for (size_t slash = path.find('/', 1);; slash = path.find('/', slash + 1))
+  {
+    const std::string prefix = path.substr(0, slash);
+    if (!prefix.empty() && ::mkdir(prefix.c_str(), 0777) != 0 && errno != EEXIST)
+      throw std::runtime_error(prefix + ": cannot create directory: " + std::strerror(errno));
+    if (slash == std::string::npos) break;
+  }
+  struct stat info;
+  if (::stat(path.c_str(), &info) != 0 || !S_ISDIR(info.st_mode))
+    throw std::runtime_error(path + ": not a directory");
+}
+
+// Writes through `write(temporary_path)`, then renames: readers see the old file or the new one.
+void writeAtomically(const std::string& path, const std::function<void(const std::string&)>& write)
+{
+  const std::string temporary = path + ".tmp";
+  try
+  {
+    write(temporary);
+    if (std::rename(temporary.c_str(), path.c_str()) != 0)
+      throw std::runtime_error(path + ": cannot rename " + temporary + ": " + std::strerror(errno));
+  }
+  catch (...)
+  {
+    std::remove(temporary.c_str());
+    throw;
+  }
+}
+
+void writeText(const std::string& path, const std::string& text)
+{
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
+}
+
+void writeMap(const std::string& path, const VoxelMap& map)
+{
+  const Cloud::Ptr cloud = map.toCloud();
+  if (cloud->empty())
+  {
+    // PCL refuses to write an empty cloud; a header with zero points is still a valid PCD.
+    writeText(path, pcl::PCDWriter::generateHeader<Point>(*cloud, 0) + "DATA binary\n");
+    return;
+  }
+  if (pcl::io::savePCDFileBinary(path, *cloud) != 0) throw std::runtime_error(path + ": cannot write the map");
+}
+
+std::string statsCsv(const std::vector<FrameStats>& frames)
+{
+  std::string csv = "stamp,time_ms,inliers,fitness,converged,map_points\n";
+  char line[160];
+  for (const FrameStats& frame : frames)
+  {
+    std::snprintf(line, sizeof(line), "%.6f,%.3f,%d,%.4f,%d,%zu\n", frame.stamp, frame.times.total, frame.inliers,
+                  frame.fitness, frame.converged ? 1 : 0, frame.map_points);
+    csv += line;
+  }
+  return csv;
+}
+
+double median(std::vector<double> values)
+{
+  if (values.empty()) return 0.0;
+  const size_t middle = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + middle, values.end());
+  const double upper = values[middle];
+  if (values.size() % 2 == 1) return upper;
+  return 0.5 * (upper + *std::max_element(values.begin(), values.begin() + middle));
+}
+
+std::string jsonString(const std::string& text)
+{
+  std::string quoted = "\"";
+  for (const char c : text)
+  {
+    if (c == '"' || c == '\\')
+      quoted += std::string("\\") + c;
+    else if (static_cast<unsigned char>(c) < 0x20)
+    {
+      char escape[8];
+      std::snprintf(escape, sizeof(escape), "\\u%04x", c);
+      quoted += escape;
+    }
+    else
+      quoted += c;
+  }
+  return quoted + "\"";
+}
+
+struct Summary
+{
+  size_t frames = 0;
+  size_t tracked = 0;
+  size_t skipped = 0;
+  double fps = 0.0;
+  double ms_mean = 0.0;
+  double ms_median = 0.0;
+  double ms_max = 0.0;
+};
+
+Summary summarize(const RunResult& run)
+{
+  Summary summary;
+  summary.frames = run.frames.size();
+  std::vector<double> totals;
+  for (const FrameStats& frame : run.frames)
+  {
+    summary.tracked += frame.tracked ? 1 : 0;
+    summary.skipped += frame.skipped ? 1 : 0;
+    totals.push_back(frame.times.total);
+  }
+  if (!totals.empty())
+  {
+    summary.ms_mean = std::accumulate(totals.begin(), totals.end(), 0.0) / totals.size();
+    summary.ms_median = median(totals);
+    summary.ms_max = *std::max_element(totals.begin(), totals.end());
+  }
+  summary.fps = run.wall_seconds > 0.0 ? summary.frames / run.wall_seconds : 0.0;
+  return summary;
+}
+
+std::string summaryJson(const Options& options, const Settings& settings, const RunResult& run,
+                        const Summary& summary, const VoxelMap& map)
+{
+  // Stage medians over the frames that ran the whole chain; a skipped frame stops early.
+  std::map<std::string, std::vector<double>> stages;
+  for (const FrameStats& frame : run.frames)
+  {
+    if (frame.skipped) continue;
+    stages["depth_to_cloud"].push_back(frame.times.depth_to_cloud);
+    stages["downsample"].push_back(frame.times.downsample);
+    stages["normals"].push_back(frame.times.normals);
+    stages["features"].push_back(frame.times.features);
+    stages["registration"].push_back(frame.times.registration);
+    stages["map"].push_back(frame.times.map);
+  }
+  std::ostringstream json;
+  json.precision(6);
+  json << "{\n"
+       << "  \"bag\": " << jsonString(options.bag) << ",\n"
+       << "  \"depth_topic\": " << jsonString(run.depth_topic) << ",\n"
+       << "  \"method\": " << jsonString(toString(settings.pipeline.odometry.method)) << ",\n"
+       << "  \"frames\": " << summary.frames << ",\n"
+       << "  \"frames_in_bag\": " << run.total << ",\n"
+       << "  \"tracked\": " << summary.tracked << ",\n"
+       << "  \"failures\": " << summary.frames - summary.tracked << ",\n"
+       << "  \"skipped\": " << summary.skipped << ",\n"
+       << "  \"interrupted\": " << (run.interrupted ? "true" : "false") << ",\n"
+       << "  \"wall_seconds\": " << run.wall_seconds << ",\n"
+       << "  \"fps\": " << summary.fps << ",\n"
+       << "  \"ms_per_frame_mean\": " << summary.ms_mean << ",\n"
+       << "  \"ms_per_frame_median\": " << summary.ms_median << ",\n"
+       << "  \"ms_per_frame_max\": " << summary.ms_max << ",\n"
+       << "  \"stage_ms_median\": {";
+  const char* const kStages[] = {"depth_to_cloud", "downsample", "normals", "features", "registration", "map"};
+  for (size_t i = 0; i < 6; ++i)
+    json << (i ? ", " : "") << "\"" << kStages[i] << "\": " << median(stages[kStages[i]]);
+  json << "},\n"
+       << "  \"map_points\": " << map.size() << ",\n"
+       << "  \"map_bytes\": " << map.bytes() << "\n"
+       << "}\n";
+  return json.str();
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options options;
+  try
+  {
+    options = parseOptions(argc, argv);
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "map_bag: %s (see --help)\n", error.what());
+    return 2;
+  }
+  try
+  {
+    const Settings settings = loadSettings(options);
+    BagMapper mapper(options, settings);
+    mapper.open();
+    makeDirectories(options.output);
+    installInterruptHandler();
+    const RunResult run = mapper.run();
+    const Summary summary = summarize(run);
+    const VoxelMap& map = mapper.pipeline().map();
+
+    const std::string dir = options.output + "/";
+    writeAtomically(dir + "map.pcd", [&](const std::string& path) { writeMap(path, map); });
+    writeAtomically(dir + "trajectory.txt",
+                    [&](const std::string& path) { writeTumTrajectory(path, run.trajectory); });
+    writeAtomically(dir + "stats.csv", [&](const std::string& path) { writeText(path, statsCsv(run.frames)); });
+    writeAtomically(dir + "summary.json", [&](const std::string& path) {
+      writeText(path, summaryJson(options, settings, run, summary, map));
+    });
+
+    std::printf("map_bag: %zu frames%s, %zu tracked (%zu lost), %.1f fps, %.1f ms/frame median, map %zu points\n"
+                "map_bag: wrote %smap.pcd, trajectory.txt, stats.csv, summary.json\n",
+                summary.frames, run.interrupted ? " (interrupted)" : "", summary.tracked,
+                summary.frames - summary.tracked, summary.fps, summary.ms_median, map.size(), dir.c_str());
+    return run.interrupted ? 130 : 0;
+  }
+  catch (const std::exception& error)
+  {
+    std::fprintf(stderr, "map_bag: %s\n", error.what());
+    return 1;
+  }
+}

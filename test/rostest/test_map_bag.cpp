@@ -1,0 +1,200 @@
+// simulate_bag and map_bag end to end, through their command lines as users' scripts call them:
+// a rendered bag with exact ground truth is mapped, the trajectory must match the ground truth,
+// every output file must have its documented form, and bad input must give a non-zero exit.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+#include <ros/package.h>
+#include <rosbag/bag.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <kinect_mapping/trajectory.h>
+#include <kinect_mapping/types.h>
+
+namespace fs = std::filesystem;
+using namespace kinect_mapping;
+
+namespace
+{
+// The tools are built next to this test, in the package's devel lib directory.
+std::string toolPath(const std::string& name)
+{
+  return (fs::read_symlink("/proc/self/exe").parent_path() / name).string();
+}
+
+std::string readFile(const fs::path& path)
+{
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// A number of summary.json, which the tool writes one key per line; NaN when it is missing.
+double jsonNumber(const std::string& json, const std::string& key)
+{
+  std::smatch match;
+  if (!std::regex_search(json, match, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)"))) return std::nan("");
+  return std::stod(match[1]);
+}
+
+class MapBagTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    char pattern[] = "/tmp/test_map_bag.XXXXXX";
+    ASSERT_NE(::mkdtemp(pattern), nullptr);
+    dir_ = pattern;
+    for (const char* tool : {"simulate_bag", "map_bag"})
+      ASSERT_TRUE(fs::exists(toolPath(tool))) << toolPath(tool) << " is missing: build the tools first "
+                                              << "(make simulate_bag map_bag)";
+  }
+
+  void TearDown() override
+  {
+    // A failed test keeps its bags and outputs for a look.
+    if (HasFailure())
+      std::printf("outputs kept in %s\n", dir_.c_str());
+    else
+      fs::remove_all(dir_);
+  }
+
+  // Runs a tool; returns its exit status and prints its output when the status is unexpected.
+  int run(const std::string& tool, const std::string& arguments, int expected = 0)
+  {
+    const std::string log = (dir_ / (tool + ".log")).string();
+    const std::string command = toolPath(tool) + " " + arguments + " >" + log + " 2>&1";
+    const int status = std::system(command.c_str());
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (code != expected)
+      std::printf("$ %s\n%s(exit status %d)\n", command.c_str(), readFile(log).c_str(), code);
+    else
+      std::printf("$ %s\n%s", command.c_str(), readFile(log).c_str());
+    return code;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
+{
+  const fs::path bag = dir_ / "loop.bag", truth = dir_ / "groundtruth.txt", out = dir_ / "out";
+  // The first second of the loop: ICP odometry does not yet hold the whole loop (drift and
+  // tracking loss past t = 1.2 s are open work), so this checks the tools on what it does hold.
+  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --duration 1 --rate 30 --groundtruth " +
+                                    truth.string()),
+            0);
+  ASSERT_TRUE(fs::exists(bag));
+  EXPECT_FALSE(fs::exists(bag.string() + ".tmp"));
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --method icp"), 0);
+
+  for (const char* name : {"map.pcd", "trajectory.txt", "stats.csv", "summary.json"})
+  {
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+    EXPECT_FALSE(fs::exists(out / (std::string(name) + ".tmp"))) << name;
+  }
+
+  const std::string summary = readFile(out / "summary.json");
+  for (const char* key : {"frames", "tracked", "failures", "ms_per_frame_mean", "ms_per_frame_median",
+                          "ms_per_frame_max", "map_points", "map_bytes", "fps"})
+    EXPECT_FALSE(std::isnan(jsonNumber(summary, key))) << "summary.json lacks " << key << ":\n" << summary;
+  EXPECT_NE(summary.find("\"method\": \"icp\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"stage_ms_median\": {"), std::string::npos) << summary;
+  for (const char* stage : {"depth_to_cloud", "downsample", "normals", "features", "registration", "map"})
+    EXPECT_FALSE(std::isnan(jsonNumber(summary, stage))) << "stage_ms_median lacks " << stage;
+
+  const double frames = jsonNumber(summary, "frames");
+  const double tracked = jsonNumber(summary, "tracked");
+  EXPECT_EQ(frames, 30);
+  EXPECT_EQ(jsonNumber(summary, "failures"), frames - tracked);
+  EXPECT_GE(tracked, 0.95 * frames);
+
+  std::istringstream csv(readFile(out / "stats.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "stamp,time_ms,inliers,fitness,converged,map_points");
+  int rows = 0;
+  const std::regex row("[0-9.]+,[0-9.]+,[0-9]+,[0-9.]+,[01],[0-9]+");
+  while (std::getline(csv, line))
+  {
+    EXPECT_TRUE(std::regex_match(line, row)) << "stats.csv row " << rows + 1 << ": " << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, frames);
+
+  pcl::PointCloud<Point> map;
+  ASSERT_EQ(pcl::io::loadPCDFile((out / "map.pcd").string(), map), 0);
+  EXPECT_GT(map.size(), 0u);
+  EXPECT_EQ(static_cast<double>(map.size()), jsonNumber(summary, "map_points"));
+
+  const Trajectory ground_truth = readTumTrajectory(truth.string());
+  const Trajectory estimate = readTumTrajectory((out / "trajectory.txt").string());
+  EXPECT_EQ(ground_truth.size(), 30u);
+  EXPECT_EQ(static_cast<double>(estimate.size()), tracked);
+  // The first tracked frame defines the map frame.
+  ASSERT_FALSE(estimate.empty());
+  EXPECT_TRUE(estimate.front().pose.isApprox(Isometry::Identity(), 1e-6));
+  const AteResult ate = computeAte(ground_truth, estimate);
+  // Whole-microsecond stamps on both sides: every tracked frame matches its ground truth.
+  EXPECT_EQ(ate.matches.size(), estimate.size());
+  std::printf("ATE over %zu frames: rmse %.4f m, max %.4f m\n", ate.matches.size(), ate.rmse, ate.max);
+  EXPECT_LE(ate.rmse, 0.05);
+}
+
+TEST_F(MapBagTest, ReadsMetresDepthWithConfigAndTimeRange)
+{
+  const fs::path bag = dir_ / "metres.bag", out = dir_ / "out";
+  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --duration 0.5 --no-noise --depth-encoding 32FC1"), 0);
+  const std::string config = ros::package::getPath("kinect_mapping") + "/config/mapping.yaml";
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --config " + config +
+                               " --start 0.1 --duration 0.2"),
+            0);
+  const std::string summary = readFile(out / "summary.json");
+  EXPECT_NE(summary.find("\"depth_topic\": \"/camera/depth/image\""), std::string::npos) << summary;
+  const double frames = jsonNumber(summary, "frames");
+  // 0.2 s of a 30 Hz bag; whether the frames on the range's ends count is rosbag's business.
+  EXPECT_GE(frames, 5);
+  EXPECT_LE(frames, 8);
+  EXPECT_EQ(jsonNumber(summary, "tracked"), frames);
+}
+
+TEST_F(MapBagTest, BadInputFails)
+{
+  const std::string out = " --output " + (dir_ / "out").string();
+  EXPECT_EQ(run("map_bag", "--bag " + (dir_ / "missing.bag").string() + out, 1), 1);
+
+  const std::string empty = (dir_ / "empty.bag").string();
+  {
+    rosbag::Bag bag(empty, rosbag::bagmode::Write);
+  }
+  EXPECT_EQ(run("map_bag", "--bag " + empty + out, 1), 1);
+
+  const std::string no_depth = (dir_ / "no_depth.bag").string();
+  {
+    rosbag::Bag bag(no_depth, rosbag::bagmode::Write);
+    bag.write("/tf", ros::Time(1.0), tf2_msgs::TFMessage());
+  }
+  EXPECT_EQ(run("map_bag", "--bag " + no_depth + out, 1), 1);
+
+  EXPECT_EQ(run("map_bag", "--bag " + empty + out + " --method ndt", 2), 2);
+  EXPECT_EQ(run("map_bag", "--output x", 2), 2);
+  EXPECT_FALSE(fs::exists(dir_ / "out")) << "bad input must not leave an output directory behind";
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
