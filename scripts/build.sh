@@ -1,17 +1,28 @@
 #!/usr/bin/env bash
-# Builds the package under build/ws (git-ignored): the repository root is the catkin package and is
-# configured directly, without a src/ link back into the checkout, so nothing that walks the
-# package's folders (rospack, roslaunch's find) can loop through build/.
+# Builds the package in a catkin workspace under build/ (git-ignored).
+#
+# The workspace is build/.ws, reached as build/ws. Its src/ holds a link back to the repository,
+# so rospack knows the package by that link's path; that keeps rosrun (which skips anything
+# under <package>/build/) finding the executables in the devel space, and the dot in ".ws" stops
+# every walk through the package's folders (roslaunch and rostest skip dot-folders) from looping
+# through the link.
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh"
 
-mkdir -p "$KM_WS/build"
+real_ws="$KM_ROOT/build/.ws"
+if [ -d "$KM_ROOT/build/ws" ] && [ ! -L "$KM_ROOT/build/ws" ]; then
+  echo "build: replacing the old workspace layout in build/ws"
+  rm -rf "$KM_ROOT/build/ws"
+fi
+mkdir -p "$real_ws/src" "$real_ws/build"
+ln -sfn ../../.. "$real_ws/src/kinect_mapping"
+ln -sfn .ws "$KM_ROOT/build/ws"
 # Keeps catkin from crawling into build/ when the repository sits in someone's workspace.
 touch "$KM_ROOT/build/CATKIN_IGNORE"
-cd "$KM_WS/build"
+cd "$real_ws/build"
 if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ]; then
-  cmake "$KM_ROOT" -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \
-    -DCATKIN_DEVEL_PREFIX="$KM_WS/devel" -DCATKIN_ENABLE_TESTING=ON \
+  cmake "$real_ws/src/kinect_mapping" -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \
+    -DCATKIN_DEVEL_PREFIX="$real_ws/devel" -DCATKIN_ENABLE_TESTING=ON \
     -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 fi
 # Picks up source files added since the last configure (the globs are CONFIGURE_DEPENDS).
