@@ -12,6 +12,8 @@
 #include <kinect_mapping/image_io.h>
 #include <kinect_mapping/trajectory.h>
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -51,19 +53,6 @@ struct Options
   bool json = false;
 };
 
-struct UsageError : std::runtime_error
-{
-  using std::runtime_error::runtime_error;
-};
-
-double parseNumber(const std::string& flag, const char* text)
-{
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !std::isfinite(value))
-    throw UsageError(flag + " expects a number, got '" + text + "'");
-  return value;
-}
 
 Options parseOptions(int argc, char** argv)
 {
@@ -72,11 +61,7 @@ Options parseOptions(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string arg = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc)
-        throw UsageError(arg + " needs a value");
-      return argv[++i];
-    };
+    auto value = [&] { return flagValue(argc, argv, &i, arg); };
     if (arg == "-h" || arg == "--help")
     {
       std::fputs(kUsage, stdout);
@@ -87,11 +72,11 @@ Options parseOptions(int argc, char** argv)
     else if (arg == "--plot-axes")
       options.plot_axes = value();
     else if (arg == "--max-difference")
-      options.max_difference = parseNumber(arg, value());
+      options.max_difference = numberFlag(arg, value());
     else if (arg == "--offset")
-      options.offset = parseNumber(arg, value());
+      options.offset = numberFlag(arg, value());
     else if (arg == "--delta")
-      options.delta = parseNumber(arg, value());
+      options.delta = numberFlag(arg, value());
     else if (arg == "--json")
       options.json = true;
     else if (arg.size() > 1 && arg[0] == '-' && !std::isdigit(static_cast<unsigned char>(arg[1])))

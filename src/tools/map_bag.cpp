@@ -49,6 +49,8 @@
 
 #include "yaml_parameters.h"
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -85,11 +87,6 @@ const std::set<std::string> kNodeletOnlyNames = {
     "depth_to_cloud/queue_size", "registration/odom_frame", "registration/publish_tf",
     "map_accumulator/map_frame", "map_accumulator/publish_rate"};
 
-struct UsageError : std::runtime_error
-{
-  using std::runtime_error::runtime_error;
-};
-
 struct Options
 {
   std::string bag;
@@ -104,14 +101,6 @@ struct Options
   std::string rgb_info_topic = "/camera/rgb/camera_info";
 };
 
-double numberFlag(const std::string& flag, const char* text)
-{
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (*text == '\0' || *end != '\0' || !std::isfinite(value))
-    throw UsageError(flag + " expects a number, got '" + text + "'");
-  return value;
-}
 
 Options parseOptions(int argc, char** argv)
 {
@@ -119,10 +108,7 @@ Options parseOptions(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string arg = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(arg + " needs a value");
-      return argv[++i];
-    };
+    auto value = [&] { return flagValue(argc, argv, &i, arg); };
     if (arg == "-h" || arg == "--help")
     {
       std::fputs(kUsage, stdout);

@@ -30,6 +30,8 @@
 
 #include "../nodelets/image_messages.h"
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -60,11 +62,6 @@ const char* const kUsage =
 // rosbag cannot store time 0; starting at 1 s keeps the stamps small and readable.
 constexpr int64_t kFirstStampUs = 1000000;
 
-struct UsageError : std::runtime_error
-{
-  using std::runtime_error::runtime_error;
-};
-
 struct Options
 {
   std::string output;
@@ -77,22 +74,6 @@ struct Options
   long every = 1;
 };
 
-double numberFlag(const std::string& flag, const char* text)
-{
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (*text == '\0' || *end != '\0' || !std::isfinite(value))
-    throw UsageError(flag + " expects a number, got '" + text + "'");
-  return value;
-}
-
-long integerFlag(const std::string& flag, const char* text, long min)
-{
-  const double value = numberFlag(flag, text);
-  if (value != std::floor(value) || value < min || value > std::numeric_limits<int>::max())
-    throw UsageError(flag + " expects an integer >= " + std::to_string(min) + ", got '" + text + "'");
-  return static_cast<long>(value);
-}
 
 Options parseOptions(int argc, char** argv)
 {
@@ -100,10 +81,7 @@ Options parseOptions(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string arg = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(arg + " needs a value");
-      return argv[++i];
-    };
+    auto value = [&] { return flagValue(argc, argv, &i, arg); };
     if (arg == "-h" || arg == "--help")
     {
       std::fputs(kUsage, stdout);

@@ -41,6 +41,8 @@
 #include <kinect_mapping/image_io.h>
 #include <kinect_mapping/trajectory.h>
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -77,11 +79,6 @@ const char* const kUsage =
     "\n"
     "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line.\n";
 
-struct UsageError : std::runtime_error
-{
-  using std::runtime_error::runtime_error;
-};
-
 struct Options
 {
   std::string dataset;
@@ -116,13 +113,6 @@ bool parseDouble(const std::string& text, double* value)
   return !text.empty() && *end == '\0' && std::isfinite(*value);
 }
 
-double numberFlag(const std::string& flag, const char* text)
-{
-  double value;
-  if (!parseDouble(text, &value))
-    throw UsageError(flag + " expects a number, got '" + text + "'");
-  return value;
-}
 
 Options parseOptions(int argc, char** argv)
 {
@@ -130,11 +120,7 @@ Options parseOptions(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string arg = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc)
-        throw UsageError(arg + " needs a value");
-      return argv[++i];
-    };
+    auto value = [&] { return flagValue(argc, argv, &i, arg); };
     if (arg == "-h" || arg == "--help")
     {
       std::fputs(kUsage, stdout);
