@@ -54,7 +54,7 @@ registration:
   fbr:
     mutual_check: true
     ratio_test: 0.9
-    ransac_iterations: 20000
+    ransac_iterations: 10000
     confidence: 0.999
     inlier_distance: 0.0                # m; 0 = 2.5 x leaf_size
     edge_length_similarity: 0.9

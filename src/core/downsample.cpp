@@ -1,22 +1,14 @@
 #include <kinect_mapping/downsample.h>
 
-#include <cmath>
 #include <cstdint>
 #include <vector>
+
+#include "voxel_key.h"
 
 namespace kinect_mapping
 {
 namespace
 {
-// 21 bits per axis: +-10 km at 1 cm leaves room for any indoor scene.
-uint64_t voxelKey(const Eigen::Vector3f& p, float inv_leaf)
-{
-  const auto axis = [inv_leaf](float v) {
-    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv_leaf)) + (1 << 20)) & 0x1FFFFF;
-  };
-  return (axis(p.x()) << 42) | (axis(p.y()) << 21) | axis(p.z());
-}
-
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<PointT>& cloud,
                                                      const DownsampleSettings& settings)

@@ -1,20 +1,9 @@
 #include <kinect_mapping/voxel_map.h>
 
-#include <cmath>
+#include "voxel_key.h"
 
 namespace kinect_mapping
 {
-namespace
-{
-uint64_t voxelKey(const Eigen::Vector3f& p, float inv_leaf)
-{
-  const auto axis = [inv_leaf](float v) {
-    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv_leaf)) + (1 << 20)) & 0x1FFFFF;
-  };
-  return (axis(p.x()) << 42) | (axis(p.y()) << 21) | axis(p.z());
-}
-}  // namespace
-
 VoxelMap::VoxelMap(const VoxelMapSettings& settings)
   : settings_(settings), inv_leaf_(1.0f / static_cast<float>(settings.leaf_size))
 {
