@@ -42,6 +42,7 @@ registration:
     max_iterations: 30
     max_correspondence_distance: 0.10   # m, at the first iteration
     min_correspondence_distance: 0.02   # m, the bound shrinks towards this
+    max_normal_angle_deg: 45.0          # correspondences whose normals differ more are rejected
     translation_tolerance: 5.0e-4       # m
     rotation_tolerance: 5.0e-4          # rad
     depth_noise_weighting: true         # weight points by the inverse variance of Kinect depth noise

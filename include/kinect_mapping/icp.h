@@ -28,6 +28,9 @@ struct IcpSettings
   /// iteration towards the minimum (never below twice a level's voxel size).
   double max_correspondence_distance = 0.10;
   double min_correspondence_distance = 0.02;
+  /// Correspondences whose normals differ by more than this (deg) are rejected: near an occlusion
+  /// edge the nearest target point lies on another surface, and its plane pulls the estimate off.
+  double max_normal_angle_deg = 45.0;
   /// Converged once an update moves less than this (m, rad). Much tighter and sensor noise keeps
   /// the inlier set, and so the estimate, jittering above the bound.
   double translation_tolerance = 5e-4;

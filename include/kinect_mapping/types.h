@@ -19,6 +19,17 @@ using CloudNormal = pcl::PointCloud<PointNormal>;
 /// Rigid transforms are double precision everywhere; clouds stay float.
 using Isometry = Eigen::Isometry3d;
 
+/// The nearest proper rigid transform: Isometry::inverse() assumes an orthonormal rotation, so
+/// rounding left in a chain of products would otherwise grow with every inverse (a pose chained
+/// over a few dozen frames turned into a 1% scaling).
+inline Isometry orthonormalized(const Isometry& T)
+{
+  Isometry result = Isometry::Identity();
+  result.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  result.translation() = T.translation();
+  return result;
+}
+
 /// Pinhole intrinsics of a depth camera, in pixels.
 struct CameraIntrinsics
 {

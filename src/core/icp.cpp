@@ -254,6 +254,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
   const float max_sq = static_cast<float>(max_distance * max_distance);
   const bool generalized = settings.variant == IcpVariant::Generalized;
   const int n = static_cast<int>(source.points.size());
+  const float min_normal_cosine = static_cast<float>(std::cos(settings.max_normal_angle_deg * M_PI / 180.0));
 
   const int threads = std::max(1, settings.num_threads);
   std::vector<Accumulator> partial(threads);
@@ -268,6 +269,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const uint32_t j = nearest.index();
     const Vec3& q = target.points[j];
     const Vec3& nq = target.normals[j];
+    if (std::abs(nq.dot(R * source.normals[i])) < min_normal_cosine) continue;
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
@@ -306,19 +308,22 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
 // does not depend on the number of points or the scene's size: rotations are measured about the
 // inliers' centroid and scaled by their spread.
 double degeneracyMeasure(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
-                         double max_distance)
+                         double max_distance, double max_normal_angle_deg)
 {
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Vec3 t = T.translation().cast<float>();
   const float max_sq = static_cast<float>(max_distance * max_distance);
   std::vector<std::pair<Vec3, Vec3>> matches;
   matches.reserve(source.points.size());
-  for (const auto& s : source.points)
+  const float min_normal_cosine = static_cast<float>(std::cos(max_normal_angle_deg * M_PI / 180.0));
+  for (size_t i = 0; i < source.points.size(); ++i)
   {
-    const Vec3 p = R * s + t;
+    const Vec3 p = R * source.points[i] + t;
     NearestWithin nearest(max_sq);
     target.tree.findNeighbors(nearest, p.data(), nanoflann::SearchParams());
-    if (nearest.found()) matches.emplace_back(p, target.normals[nearest.index()]);
+    if (!nearest.found()) continue;
+    const Vec3& nq = target.normals[nearest.index()];
+    if (std::abs(nq.dot(R * source.normals[i])) >= min_normal_cosine) matches.emplace_back(p, nq);
   }
   if (matches.size() < 6) return 0.0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
@@ -340,6 +345,14 @@ double degeneracyMeasure(const IcpTarget::Level& target, const SourceLevel& sour
   }
   H /= static_cast<double>(matches.size());
   return Eigen::SelfAdjointEigenSolver<Mat6>(H, Eigen::EigenvaluesOnly).eigenvalues()(0);
+}
+
+// Bad input: points that all lie within a micrometre of each other span no surface, however many.
+bool allCoincide(const std::vector<Vec3>& points)
+{
+  for (const Vec3& p : points)
+    if ((p - points.front()).squaredNorm() > 1e-12f) return false;
+  return true;
 }
 
 RegistrationResult failure(const std::string& reason, const Isometry& init)
@@ -367,8 +380,11 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   if (full_source.points.size() < 6)
     return failure("source has " + std::to_string(full_source.points.size()) + " valid points",
                    init_T_target_source);
+  if (allCoincide(target.levels().back()->points))
+    return failure("the target's points all coincide", init_T_target_source);
+  if (allCoincide(full_source.points)) return failure("the source's points all coincide", init_T_target_source);
 
-  Isometry T = init_T_target_source;
+  Isometry T = orthonormalized(init_T_target_source);
   RegistrationResult result;
   double distance = settings.max_correspondence_distance;
   const double shrink = 0.7;
@@ -417,11 +433,12 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
 
   const IcpTarget::Level& finest_level = *levels.back();
   last = linearize(finest_level, full_source, T, centroid(full_source.points, T), distance, settings);
+  T = orthonormalized(T);
   result.T_target_source = T;
   result.inliers = last.inliers;
   result.fitness = static_cast<double>(last.inliers) / full_source.points.size();
   result.rms = last.inliers > 0 ? std::sqrt(last.squared_residuals / last.inliers) : 0.0;
-  result.min_eigenvalue = degeneracyMeasure(finest_level, full_source, T, distance);
+  result.min_eigenvalue = degeneracyMeasure(finest_level, full_source, T, distance, settings.max_normal_angle_deg);
   result.degenerate = result.min_eigenvalue < settings.degeneracy_threshold;
   result.time_ms = elapsed_ms();
   if (!T.matrix().allFinite())

@@ -101,13 +101,14 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     return update;
   }
 
-  const Isometry predicted = settings_.constant_velocity ? T_odom_camera_ * velocity_ : T_odom_camera_;
-  const Isometry guess = T_odom_keyframe_.inverse() * predicted;
+  const Isometry predicted =
+      orthonormalized(settings_.constant_velocity ? T_odom_camera_ * velocity_ : T_odom_camera_);
+  const Isometry guess = orthonormalized(T_odom_keyframe_.inverse() * predicted);
   update.registration = registerToKeyframe(frame, guess);
   const RegistrationResult& r = update.registration;
 
-  const Isometry T_odom_frame = T_odom_keyframe_ * r.T_target_source;
-  const Isometry step = T_odom_camera_.inverse() * T_odom_frame;
+  const Isometry T_odom_frame = orthonormalized(T_odom_keyframe_ * r.T_target_source);
+  const Isometry step = orthonormalized(T_odom_camera_.inverse() * T_odom_frame);
   if (!r.converged)
     update.reason = r.reason.empty() ? "registration did not converge" : r.reason;
   else if (r.degenerate)

@@ -100,6 +100,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "icp/max_iterations", &icp.max_iterations, 1, 10000, &problems);
   read(source, "icp/max_correspondence_distance", &icp.max_correspondence_distance, 1e-4, kHuge, &problems);
   read(source, "icp/min_correspondence_distance", &icp.min_correspondence_distance, 1e-4, kHuge, &problems);
+  read(source, "icp/max_normal_angle_deg", &icp.max_normal_angle_deg, 0.0, 180.0, &problems);
   read(source, "icp/translation_tolerance", &icp.translation_tolerance, 0.0, 1.0, &problems);
   read(source, "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0, &problems);
   read(source, "icp/depth_noise_weighting", &icp.depth_noise_weighting);
