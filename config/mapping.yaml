@@ -28,9 +28,9 @@ registration:
   leaf_size: 0.01           # m; the downsampling resolution (FBR's inlier distance derives from it)
   odom_frame: odom
   publish_tf: true
-  keyframe_translation: 0.10   # m
-  keyframe_rotation_deg: 10.0
-  keyframe_min_fitness: 0.7    # a frame overlapping the keyframe less becomes the keyframe
+  keyframe_translation: 0.30   # m
+  keyframe_rotation_deg: 20.0
+  keyframe_min_fitness: 0.4    # a frame overlapping the keyframe less becomes the keyframe
   max_translation: 0.3         # m per frame; more is rejected as a jump
   max_rotation_deg: 30.0       # per frame
   min_fitness: 0.3             # a registration with less is rejected
@@ -38,7 +38,7 @@ registration:
   max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
   num_threads: 2
   icp:
-    variant: point_to_plane    # point_to_plane | generalized
+    variant: generalized       # point_to_plane | generalized
     max_iterations: 30
     max_correspondence_distance: 0.10   # m, at the first iteration
     min_correspondence_distance: 0.02   # m, the bound shrinks towards this
@@ -50,7 +50,7 @@ registration:
     coarse_levels: []                   # m; voxel sizes solved before the input resolution, coarsest first
     degeneracy_threshold: 0.01
     min_inliers: 30
-    target_plane_radius: 0.04           # m; the keyframe's planes are refitted over it; 0 = keep its normals
+    target_plane_radius: 0.02           # m; the keyframe's planes are refitted over it; 0 = keep its normals
     max_source_points: 6000             # source points used at the input resolution; 0 = all
   fbr:
     mutual_check: true

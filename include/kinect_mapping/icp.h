@@ -21,7 +21,8 @@ std::string toString(IcpVariant variant);
 
 struct IcpSettings
 {
-  IcpVariant variant = IcpVariant::PointToPlane;
+  /// Plane-to-plane drifted about half as much as point-to-plane over the simulated loop.
+  IcpVariant variant = IcpVariant::Generalized;
   /// Iterations per resolution level.
   int max_iterations = 30;
   /// Correspondences farther apart are rejected. The bound starts at the maximum and shrinks each
@@ -50,7 +51,7 @@ struct IcpSettings
   /// The target's planes are refitted over this radius (m) when it is prepared, with its points
   /// moved onto them; 0 keeps the cloud's own normals. Per-pixel normals of a Kinect frame are
   /// too noisy to register against, and a noisy target biases ICP towards its initial guess.
-  double target_plane_radius = 0.04;
+  double target_plane_radius = 0.02;
   /// At most this many source points, evenly spread over the cloud, take part at the input
   /// resolution (0 = all): a few thousand constrain a rigid motion as well as a hundred thousand.
   int max_source_points = 6000;

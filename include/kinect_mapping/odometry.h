@@ -26,9 +26,11 @@ struct OdometrySettings
   FbrSettings fbr;
   /// A frame becomes the new keyframe once it is this far from the current one (m, deg) or
   /// overlaps it less than this (ICP fitness).
-  double keyframe_translation = 0.10;
-  double keyframe_rotation_deg = 10.0;
-  double keyframe_min_fitness = 0.7;
+  /// Far apart: every keyframe change adds its registration error to the trajectory (on the
+  /// simulated loop 0.10 m / 10 deg drifted 2.1%, 0.30 m / 20 deg 0.3%).
+  double keyframe_translation = 0.30;
+  double keyframe_rotation_deg = 20.0;
+  double keyframe_min_fitness = 0.4;
   /// A registration that moves the camera more than this in one frame is rejected as a jump.
   double max_translation = 0.3;
   double max_rotation_deg = 30.0;
