@@ -72,8 +72,9 @@ foreach(tool_source ${TOOL_SOURCES})
   install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
 
-# map_bag reads --config FILE.yaml (src/tools/yaml_parameters.h).
+# map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
 target_link_libraries(map_bag yaml-cpp)
+target_link_libraries(register_pair yaml-cpp)
 
 install(TARGETS kinect_mapping_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -1,0 +1,890 @@
+// Side-by-side benchmark of pairwise registration: the core's ICP (point-to-plane and generalized)
+// against pcl::IterativeClosestPoint, pcl::IterativeClosestPointWithNormals,
+// pcl::GeneralizedIterativeClosestPoint and Open3D's point-to-plane ICP, in one process, on the same
+// downsampled clouds with the same correspondence distance, iteration cap and tolerances. Then the
+// per-stage timing of the per-frame odometry path on 640x480 simulated frames.
+//
+// Not a test: the numbers depend on what else the machine is doing. Prints markdown.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
+#include <pcl/common/transforms.h>
+#include <pcl/console/print.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/icp.h>
+
+#ifdef KINECT_MAPPING_HAVE_OPEN3D
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
+#endif
+
+#include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/downsample.h>
+#include <kinect_mapping/icp.h>
+#include <kinect_mapping/normals.h>
+#include <kinect_mapping/simulated_scene.h>
+
+#include "command_line.h"
+
+using namespace kinect_mapping;
+
+namespace
+{
+const char* const kUsage =
+    "Usage: bench_registration [--data DIR] [--out FILE.md] [options]\n"
+    "\n"
+    "Registers the same pairs with our ICP (point_to_plane, generalized), PCL's ICP, ICP with normals and\n"
+    "GICP, and Open3D's point-to-plane ICP (when built with it); prints markdown tables of time, error\n"
+    "against ground truth and success rate per pair set, then per-stage timing of the odometry path.\n"
+    "\n"
+    "  --data DIR     the real captures (default: ../shared/data)\n"
+    "  --out FILE.md  also write the markdown there\n"
+    "  --quick        fewer simulated pairs and frames (a smoke run)\n"
+    "  --voxel M      voxel edge of the Kinect and simulated pairs (default 0.01, the chain's; milk: 0.005)\n"
+    "  --iterations N iteration cap of every method (default 20)\n"
+    "  --only LIST    comma-separated pair sets: grabber,pairwise,milk,sim1,sim5,sim15 (default all)\n"
+    "  -h, --help     this help\n";
+
+// One iteration cap and one pair of update tolerances for every method (PCL and Open3D express
+// them differently; see the conversions at each call).
+// PCL's own default is 10 iterations, Open3D's 30; frame-to-frame ICP that needs more is lost anyway.
+int g_max_iterations = 20;
+constexpr double kTranslationTolerance = 5e-4;  // m
+constexpr double kRotationTolerance = 5e-4;     // rad
+constexpr double kSuccessDeg = 1.0;
+constexpr double kSuccessMetres = 0.02;
+
+using Clock = std::chrono::steady_clock;
+double millisecondsSince(Clock::time_point start)
+{
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+double rotationErrorDeg(const Isometry& a, const Isometry& b)
+{
+  return Eigen::AngleAxisd((a.linear().transpose() * b.linear()).eval()).angle() * 180.0 / M_PI;
+}
+
+double translationError(const Isometry& a, const Isometry& b) { return (a.translation() - b.translation()).norm(); }
+
+// A motion by `degrees` about `axis` through `pivot`, then by `shift`.
+Isometry motionAbout(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, double degrees,
+                     const Eigen::Vector3d& shift)
+{
+  Isometry M = Isometry::Identity();
+  M.linear() = Eigen::AngleAxisd(degrees * M_PI / 180.0, axis.normalized()).toRotationMatrix();
+  M.translation() = pivot + shift - M.linear() * pivot;
+  return M;
+}
+
+// ---- Inputs ---------------------------------------------------------------------------------
+
+struct Pair
+{
+  std::string name;
+  CloudNormal::Ptr target;
+  CloudNormal::Ptr source;
+  Isometry init = Isometry::Identity();
+  bool has_truth = false;
+  Isometry truth = Isometry::Identity();
+};
+
+// Settings every method shares within a set of pairs.
+struct PairSet
+{
+  std::string name;
+  std::string description;
+  double voxel = 0.01;
+  double max_correspondence_distance = 0.10;
+  // Our ICP refits the target's planes over this radius (its setting for the resolution).
+  double target_plane_radius = 0.04;
+  std::vector<Pair> pairs;
+};
+
+bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  for (const auto& field : blob.fields)
+    if (field.name == name) return true;
+  return false;
+}
+
+Cloud::Ptr loadPcd(const std::string& path)
+{
+  pcl::PCLPointCloud2 blob;
+  if (pcl::io::loadPCDFile(path, blob) != 0) throw std::runtime_error(path + ": cannot read");
+  auto cloud = std::make_shared<Cloud>();
+  if (hasField(blob, "rgb"))
+    pcl::fromPCLPointCloud2(blob, *cloud);
+  else if (hasField(blob, "rgba"))
+  {
+    pcl::PointCloud<pcl::PointXYZRGBA> colored;
+    pcl::fromPCLPointCloud2(blob, colored);
+    pcl::copyPointCloud(colored, *cloud);
+  }
+  else
+  {
+    pcl::PointCloud<pcl::PointXYZ> plain;
+    pcl::fromPCLPointCloud2(blob, plain);
+    pcl::copyPointCloud(plain, *cloud);
+  }
+  if (cloud->empty()) throw std::runtime_error(path + ": empty cloud");
+  return cloud;
+}
+
+// The chain's preprocessing of a camera frame: image-neighbour normals, then the voxel grid.
+CloudNormal::Ptr prepareOrganized(const Cloud& organized, double voxel)
+{
+  DownsampleSettings down;
+  down.leaf_size = voxel;
+  return downsample(*computeOrganizedNormals(organized, OrganizedNormalSettings()), down);
+}
+
+// An unorganized cloud: the voxel grid, then normals from a neighbour search.
+CloudNormal::Ptr prepareUnorganized(const Cloud& cloud, double voxel)
+{
+  DownsampleSettings down;
+  down.leaf_size = voxel;
+  down.min_range = 0.0;
+  down.max_range = 1e9;
+  NormalSettings normals;
+  normals.radius = 2.5 * voxel;
+  return computeNormals(*downsample(cloud, down), normals);
+}
+
+CloudNormal::Ptr transformed(const CloudNormal& cloud, const Isometry& T)
+{
+  auto out = std::make_shared<CloudNormal>();
+  pcl::transformPointCloudWithNormals(cloud, *out, T.matrix().cast<float>());
+  return out;
+}
+
+PairSet grabberPairs(const std::string& data, double voxel)
+{
+  PairSet set;
+  set.voxel = voxel;
+  set.name = "grabber";
+  set.description = "pcl/grabber_sequences/pcd: 3 consecutive Kinect frames 0.25 s apart, pairs 1→2, 2→3, 1→3";
+  const std::string dir = data + "/pcl/grabber_sequences/pcd/";
+  const char* const files[] = {"frame_20121214T142255.814212.pcd", "frame_20121214T142256.068683.pcd",
+                               "frame_20121214T142256.332395.pcd"};
+  std::vector<CloudNormal::Ptr> frames;
+  for (const char* file : files) frames.push_back(prepareOrganized(*loadPcd(dir + file), set.voxel));
+  for (auto [a, b] : {std::pair<int, int>{0, 1}, {1, 2}, {0, 2}})
+  {
+    Pair pair;
+    pair.name = std::to_string(a + 1) + "→" + std::to_string(b + 1);
+    pair.target = frames[a];
+    pair.source = frames[b];
+    set.pairs.push_back(pair);
+  }
+  return set;
+}
+
+PairSet pairwisePairs(const std::string& data, double voxel)
+{
+  PairSet set;
+  set.voxel = voxel;
+  set.name = "pairwise";
+  set.description = "pcl/pairwise: 5 Kinect captures of a room, camera turning; consecutive pairs 1→2 … 4→5";
+  std::vector<CloudNormal::Ptr> frames;
+  for (int i = 1; i <= 5; ++i)
+    frames.push_back(
+        prepareOrganized(*loadPcd(data + "/pcl/pairwise/capture000" + std::to_string(i) + ".pcd"), set.voxel));
+  for (int i = 0; i + 1 < 5; ++i)
+  {
+    Pair pair;
+    pair.name = std::to_string(i + 1) + "→" + std::to_string(i + 2);
+    pair.target = frames[i];
+    pair.source = frames[i + 1];
+    set.pairs.push_back(pair);
+  }
+  return set;
+}
+
+PairSet milkPairs(const std::string& data)
+{
+  PairSet set;
+  set.name = "milk";
+  set.description = "pcl/objects/milk.pcd moved by known motions (2–10°, 2–20 cm, about its centroid) "
+                    "against its scene milk_cartoon_all_small_clorox.pcd";
+  set.voxel = 0.005;
+  // The largest motion moves the carton 20 cm: every method must be able to reach that far.
+  set.max_correspondence_distance = 0.25;
+  // Three voxels: the Kinect default (4 cm) would round off the carton.
+  set.target_plane_radius = 0.015;
+  const CloudNormal::Ptr scene =
+      prepareUnorganized(*loadPcd(data + "/pcl/objects/milk_cartoon_all_small_clorox.pcd"), set.voxel);
+  const CloudNormal::Ptr model = prepareUnorganized(*loadPcd(data + "/pcl/objects/milk.pcd"), set.voxel);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : *model) centroid += p.getVector3fMap().cast<double>();
+  centroid /= std::max<size_t>(1, model->size());
+  struct Motion
+  {
+    double degrees;
+    Eigen::Vector3d axis;
+    double centimetres;
+    Eigen::Vector3d direction;
+  };
+  const Motion motions[] = {{2, {0, 1, 0}, 2, {1, 0, 0}},      {4, {1, 0, 0}, 5, {0, 1, 1}},
+                            {6, {0, 0, 1}, 8, {1, -1, 0}},     {8, {1, 1, 0}, 12, {-1, 0, 1}},
+                            {10, {0, 1, 1}, 15, {1, 1, -1}},   {10, {1, 0, 1}, 20, {-1, 1, 0}}};
+  for (const Motion& m : motions)
+  {
+    const Isometry moved = motionAbout(centroid, m.axis, m.degrees, m.direction.normalized() * m.centimetres / 100.0);
+    Pair pair;
+    char name[64];
+    std::snprintf(name, sizeof(name), "%.0f° %.0f cm", m.degrees, m.centimetres);
+    pair.name = name;
+    pair.target = scene;
+    pair.source = transformed(*model, moved);
+    pair.has_truth = true;
+    pair.truth = moved.inverse();
+    set.pairs.push_back(pair);
+  }
+  return set;
+}
+
+struct SimulatedFrames
+{
+  SimulatedScene scene = makeIndoorRoom(1);
+  SimulatedCameraSettings camera;
+  RenderedFrame frame;
+
+  // The organized cloud of frame `index` of the scripted path at 30 Hz.
+  Cloud::Ptr cloud(int index, double* depth_to_cloud_ms = nullptr)
+  {
+    renderFrame(scene, pose(index), camera, static_cast<unsigned>(index), &frame);
+    const DepthImageView view{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
+                              2 * frame.width, DepthEncoding::Millimetres16};
+    std::string error;
+    const auto start = Clock::now();
+    // Without color, as the chain runs by default (depth_to_cloud/use_color: false).
+    Cloud::Ptr cloud = depthToCloud(view, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
+    if (depth_to_cloud_ms) *depth_to_cloud_ms = millisecondsSince(start);
+    if (!cloud) throw std::runtime_error("simulated frame " + std::to_string(index) + ": " + error);
+    return cloud;
+  }
+
+  static Isometry pose(int index) { return scriptedCameraPose(index / 30.0); }
+};
+
+PairSet simulatedPairs(SimulatedFrames& sim, int gap, int count, double voxel)
+{
+  PairSet set;
+  set.voxel = voxel;
+  set.name = "sim gap " + std::to_string(gap);
+  set.description = "simulated Kinect (noise on), frames i → i+" + std::to_string(gap) +
+                    " at 30 Hz, starts spread over the loop; exact ground truth";
+  const int period = static_cast<int>(scriptedPathDuration() * 30.0);
+  for (int k = 0; k < count; ++k)
+  {
+    const int start = (k * period) / count + 7 * gap;  // not the same starts for every gap
+    Pair pair;
+    pair.name = std::to_string(start) + "→" + std::to_string(start + gap);
+    pair.target = prepareOrganized(*sim.cloud(start), set.voxel);
+    pair.source = prepareOrganized(*sim.cloud(start + gap), set.voxel);
+    pair.has_truth = true;
+    pair.truth = SimulatedFrames::pose(start).inverse() * SimulatedFrames::pose(start + gap);
+    set.pairs.push_back(pair);
+  }
+  return set;
+}
+
+// ---- Methods --------------------------------------------------------------------------------
+
+struct Outcome
+{
+  Isometry T = Isometry::Identity();
+  double ms = 0.0;
+  // Ours: the part of `ms` spent preparing the target (plane refit, kd-tree).
+  double prepare_ms = std::nan("");
+  bool reported_converged = false;
+};
+
+// Every method gets the pair's clouds in its own types, converted before the clock starts.
+struct PreparedPair
+{
+  const Pair* pair = nullptr;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr target_xyz, source_xyz;
+  pcl::PointCloud<pcl::PointNormal>::Ptr target_normals, source_normals;
+#ifdef KINECT_MAPPING_HAVE_OPEN3D
+  std::shared_ptr<open3d::geometry::PointCloud> target_o3d, source_o3d;
+#endif
+};
+
+struct Method
+{
+  std::string name;
+  bool ours = false;
+  std::function<Outcome(const PairSet&, const PreparedPair&)> run;
+};
+
+IcpSettings ourSettings(const PairSet& set, IcpVariant variant)
+{
+  IcpSettings s;
+  s.variant = variant;
+  s.max_iterations = g_max_iterations;
+  s.max_correspondence_distance = set.max_correspondence_distance;
+  s.translation_tolerance = kTranslationTolerance;
+  s.rotation_tolerance = kRotationTolerance;
+  s.target_plane_radius = set.target_plane_radius;
+  return s;
+}
+
+Outcome runOurs(const PairSet& set, const PreparedPair& prepared, IcpVariant variant, bool all_source_points)
+{
+  IcpSettings settings = ourSettings(set, variant);
+  if (all_source_points) settings.max_source_points = 0;
+  const auto start = Clock::now();
+  // The target's search structures are part of the registration, as they are for the peers.
+  const IcpTarget target(prepared.pair->target, settings);
+  Outcome out;
+  out.prepare_ms = millisecondsSince(start);
+  const RegistrationResult result = alignIcp(target, *prepared.pair->source, prepared.pair->init, settings);
+  out.ms = millisecondsSince(start);
+  out.T = result.T_target_source;
+  out.reported_converged = result.converged;
+  return out;
+}
+
+template <class Registration, class CloudPtr>
+Outcome runPcl(Registration& registration, const CloudPtr& target, const CloudPtr& source, const Isometry& init)
+{
+  typename Registration::PointCloudSource aligned;
+  const auto start = Clock::now();
+  registration.setInputTarget(target);
+  registration.setInputSource(source);
+  registration.align(aligned, init.matrix().cast<float>());
+  Outcome out;
+  out.ms = millisecondsSince(start);
+  const Eigen::Matrix4d M = registration.getFinalTransformation().template cast<double>();
+  out.T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(M.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
+  out.T.translation() = M.topRightCorner<3, 1>();
+  out.reported_converged = registration.hasConverged();
+  return out;
+}
+
+Outcome runPclIcp(const PairSet& set, const PreparedPair& p)
+{
+  pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+  icp.setMaxCorrespondenceDistance(set.max_correspondence_distance);
+  icp.setMaximumIterations(g_max_iterations);
+  // PCL compares the squared translation of an update, and the cosine of its rotation.
+  icp.setTransformationEpsilon(kTranslationTolerance * kTranslationTolerance);
+  icp.setTransformationRotationEpsilon(std::cos(kRotationTolerance));
+  return runPcl(icp, p.target_xyz, p.source_xyz, p.pair->init);
+}
+
+Outcome runPclIcpNormals(const PairSet& set, const PreparedPair& p)
+{
+  pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
+  icp.setMaxCorrespondenceDistance(set.max_correspondence_distance);
+  icp.setMaximumIterations(g_max_iterations);
+  icp.setTransformationEpsilon(kTranslationTolerance * kTranslationTolerance);
+  icp.setTransformationRotationEpsilon(std::cos(kRotationTolerance));
+  return runPcl(icp, p.target_normals, p.source_normals, p.pair->init);
+}
+
+Outcome runPclGicp(const PairSet& set, const PreparedPair& p)
+{
+  pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+  gicp.setMaxCorrespondenceDistance(set.max_correspondence_distance);
+  gicp.setMaximumIterations(g_max_iterations);
+  // GICP compares the update's translation and rotation-matrix entries themselves.
+  gicp.setTransformationEpsilon(kTranslationTolerance);
+  gicp.setRotationEpsilon(kRotationTolerance);
+  return runPcl(gicp, p.target_xyz, p.source_xyz, p.pair->init);
+}
+
+#ifdef KINECT_MAPPING_HAVE_OPEN3D
+std::shared_ptr<open3d::geometry::PointCloud> toOpen3d(const CloudNormal& cloud)
+{
+  auto out = std::make_shared<open3d::geometry::PointCloud>();
+  out->points_.reserve(cloud.size());
+  out->normals_.reserve(cloud.size());
+  for (const auto& p : cloud)
+  {
+    out->points_.push_back(p.getVector3fMap().cast<double>());
+    out->normals_.push_back(p.getNormalVector3fMap().cast<double>());
+  }
+  return out;
+}
+
+Outcome runOpen3d(const PairSet& set, const PreparedPair& p)
+{
+  namespace reg = open3d::pipelines::registration;
+  // Open3D stops on the relative change of fitness and RMSE rather than on the update's size;
+  // its defaults (1e-6) are as strict as ours.
+  const reg::ICPConvergenceCriteria criteria(1e-6, 1e-6, g_max_iterations);
+  const auto start = Clock::now();
+  const reg::RegistrationResult result =
+      reg::RegistrationICP(*p.source_o3d, *p.target_o3d, set.max_correspondence_distance, p.pair->init.matrix(),
+                           reg::TransformationEstimationPointToPlane(), criteria);
+  Outcome out;
+  out.ms = millisecondsSince(start);
+  const Eigen::Matrix4d M = result.transformation_;
+  out.T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(M.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
+  out.T.translation() = M.topRightCorner<3, 1>();
+  out.reported_converged = result.fitness_ > 0.0;
+  return out;
+}
+#endif
+
+std::vector<Method> methods()
+{
+  std::vector<Method> all = {
+      {"ours point_to_plane", true,
+       [](const PairSet& s, const PreparedPair& p) { return runOurs(s, p, IcpVariant::PointToPlane, false); }},
+      {"ours generalized", true,
+       [](const PairSet& s, const PreparedPair& p) { return runOurs(s, p, IcpVariant::Generalized, false); }},
+      // Ours thins the source to 6000 points by default; this row shows what that buys.
+      {"ours point_to_plane, all source points", true,
+       [](const PairSet& s, const PreparedPair& p) { return runOurs(s, p, IcpVariant::PointToPlane, true); }},
+      {"pcl::IterativeClosestPoint", false, runPclIcp},
+      {"pcl::IterativeClosestPointWithNormals", false, runPclIcpNormals},
+      {"pcl::GeneralizedIterativeClosestPoint", false, runPclGicp},
+  };
+#ifdef KINECT_MAPPING_HAVE_OPEN3D
+  all.push_back({"Open3D RegistrationICP point-to-plane", false, runOpen3d});
+#endif
+  return all;
+}
+
+PreparedPair prepareForMethods(const Pair& pair)
+{
+  PreparedPair p;
+  p.pair = &pair;
+  p.target_xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
+  p.source_xyz.reset(new pcl::PointCloud<pcl::PointXYZ>);
+  p.target_normals.reset(new pcl::PointCloud<pcl::PointNormal>);
+  p.source_normals.reset(new pcl::PointCloud<pcl::PointNormal>);
+  pcl::copyPointCloud(*pair.target, *p.target_xyz);
+  pcl::copyPointCloud(*pair.source, *p.source_xyz);
+  pcl::copyPointCloud(*pair.target, *p.target_normals);
+  pcl::copyPointCloud(*pair.source, *p.source_normals);
+#ifdef KINECT_MAPPING_HAVE_OPEN3D
+  p.target_o3d = toOpen3d(*pair.target);
+  p.source_o3d = toOpen3d(*pair.source);
+#endif
+  return p;
+}
+
+// A method-independent score of a result: the fraction of source points within `radius` of the
+// target after the transform, and the RMS point-to-plane distance of those.
+struct Overlap
+{
+  double fraction = 0.0;
+  double rms = 0.0;
+};
+
+Overlap overlap(const Pair& pair, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Isometry& T, double radius)
+{
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  std::vector<int> index(1);
+  std::vector<float> squared(1);
+  size_t inside = 0;
+  double sum = 0.0;
+  for (const auto& s : *pair.source)
+  {
+    const Eigen::Vector3f p = R * s.getVector3fMap() + t;
+    pcl::PointXYZ query(p.x(), p.y(), p.z());
+    if (tree.nearestKSearch(query, 1, index, squared) != 1 || squared[0] > radius * radius) continue;
+    const auto& q = (*pair.target)[index[0]];
+    const double d = q.getNormalVector3fMap().dot(p - q.getVector3fMap());
+    sum += d * d;
+    ++inside;
+  }
+  Overlap out;
+  out.fraction = pair.source->empty() ? 0.0 : static_cast<double>(inside) / pair.source->size();
+  out.rms = inside ? std::sqrt(sum / inside) : 0.0;
+  return out;
+}
+
+// ---- Statistics and markdown ----------------------------------------------------------------
+
+double percentile(std::vector<double> values, double fraction)
+{
+  if (values.empty()) return std::nan("");
+  std::sort(values.begin(), values.end());
+  const double position = fraction * (values.size() - 1);
+  const size_t below = static_cast<size_t>(std::floor(position));
+  const size_t above = std::min(values.size() - 1, below + 1);
+  return values[below] + (position - below) * (values[above] - values[below]);
+}
+
+double median(const std::vector<double>& values) { return percentile(values, 0.5); }
+
+std::string format(const char* pattern, double value)
+{
+  if (!std::isfinite(value)) return "–";
+  char text[64];
+  std::snprintf(text, sizeof(text), pattern, value);
+  return text;
+}
+
+struct Record
+{
+  double ms = 0.0;
+  double prepare_ms = std::nan("");
+  double rotation_deg = std::nan("");
+  double translation_m = std::nan("");
+  bool success = false;
+  bool reported_converged = false;
+  Overlap overlap;
+};
+
+// Results of one method on one set of pairs.
+struct Summary
+{
+  std::vector<Record> records;
+  std::vector<double> times() const
+  {
+    std::vector<double> v;
+    for (const auto& r : records) v.push_back(r.ms);
+    return v;
+  }
+};
+
+// Per pair set (and "all"), per method.
+using Results = std::map<std::string, std::map<std::string, Summary>>;
+
+// The per-pair result that is closest to all others (by rotation in degrees + translation in cm):
+// without ground truth, the reference the other methods' results are compared with.
+Isometry medoid(const std::vector<Isometry>& results)
+{
+  double best = std::numeric_limits<double>::infinity();
+  Isometry chosen = Isometry::Identity();
+  for (const Isometry& a : results)
+  {
+    double cost = 0.0;
+    for (const Isometry& b : results) cost += rotationErrorDeg(a, b) + 100.0 * translationError(a, b);
+    if (cost < best) best = cost, chosen = a;
+  }
+  return chosen;
+}
+
+void tableForSet(std::ostringstream& md, const PairSet* set, const std::string& title,
+                 const std::map<std::string, Summary>& by_method, const std::vector<Method>& all, bool truth)
+{
+  md << "\n### " << title << "\n\n";
+  if (set)
+    md << set->description << ". " << set->pairs.size() << " pairs; voxel " << set->voxel * 100
+       << " cm, max correspondence distance " << set->max_correspondence_distance * 100 << " cm, start: identity.\n\n";
+  const char* error_kind = truth ? "error vs ground truth" : "deviation from the consensus (no ground truth)";
+  md << "Rotation / translation: " << error_kind << ". Success: < " << kSuccessDeg << "° and < " << kSuccessMetres * 100
+     << " cm. Overlap: fraction of source points within 2 voxels of the target after the transform, and the RMS "
+        "point-to-plane distance of those (the same measure for every method).\n\n";
+  md << "| method | median ms | p90 ms | of which target prep. | median rot. (°) | median transl. (cm) | success | "
+        "overlap | overlap RMS (mm) | ours p2pl faster by | ours GICP faster by |\n";
+  md << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  const double ours_p2pl = median(by_method.at("ours point_to_plane").times());
+  const double ours_gicp = median(by_method.at("ours generalized").times());
+  for (const Method& method : all)
+  {
+    const auto found = by_method.find(method.name);
+    if (found == by_method.end()) continue;
+    const Summary& s = found->second;
+    std::vector<double> rot, trans, fraction, rms, prepare;
+    int successes = 0;
+    for (const Record& r : s.records)
+    {
+      rot.push_back(r.rotation_deg);
+      trans.push_back(r.translation_m * 100.0);
+      fraction.push_back(r.overlap.fraction);
+      rms.push_back(r.overlap.rms * 1000.0);
+      if (std::isfinite(r.prepare_ms)) prepare.push_back(r.prepare_ms);
+      successes += r.success ? 1 : 0;
+    }
+    const double ms = median(s.times());
+    md << "| " << method.name << " | " << format("%.1f", ms) << " | " << format("%.1f", percentile(s.times(), 0.9))
+       << " | " << (prepare.empty() ? std::string("–") : format("%.1f", median(prepare))) << " | "
+       << format("%.3f", median(rot)) << " | " << format("%.2f", median(trans)) << " | " << successes << "/"
+       << s.records.size() << " | " << format("%.3f", median(fraction)) << " | " << format("%.2f", median(rms))
+       << " | " << (method.ours ? "–" : format("%.1fx", ms / ours_p2pl)) << " | "
+       << (method.ours ? "–" : format("%.1fx", ms / ours_gicp)) << " |\n";
+  }
+}
+
+// ---- Odometry path --------------------------------------------------------------------------
+
+struct OdometryStageTimes
+{
+  std::vector<double> depth_to_cloud, normals, downsample, icp, total, keyframe;
+  std::vector<double> error_deg, error_m;
+  int frames = 0;
+  int keyframes = 0;
+  int failures = 0;
+};
+
+// The per-frame path of the nodelets and map_bag: depth image to cloud, organized normals, voxel
+// grid, ICP against the current keyframe's prepared target from a constant-velocity guess. The
+// keyframe's preparation is timed apart: it happens on keyframes only.
+OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames)
+{
+  OdometryStageTimes t;
+  const DownsampleSettings down;
+  const OrganizedNormalSettings organized;
+  const IcpSettings icp;
+  const double keyframe_translation = 0.10, keyframe_rotation_deg = 10.0, keyframe_min_fitness = 0.7;
+  std::unique_ptr<IcpTarget> keyframe;
+  int keyframe_index = 0;
+  Isometry previous = Isometry::Identity(), velocity = Isometry::Identity();  // both T_keyframe_frame
+  for (int i = 0; i < frames; ++i)
+  {
+    double d2c = 0.0;
+    const Cloud::Ptr cloud = sim.cloud(i, &d2c);
+    auto start = Clock::now();
+    const CloudNormal::Ptr with_normals = computeOrganizedNormals(*cloud, organized);
+    const double normals_ms = millisecondsSince(start);
+    start = Clock::now();
+    const CloudNormal::Ptr frame = downsample(*with_normals, down);
+    const double down_ms = millisecondsSince(start);
+    if (!keyframe)
+    {
+      start = Clock::now();
+      keyframe = std::make_unique<IcpTarget>(frame, icp);
+      t.keyframe.push_back(millisecondsSince(start));
+      keyframe_index = i;
+      ++t.keyframes;
+      continue;
+    }
+    const Isometry guess = previous * velocity;
+    const RegistrationResult result = alignIcp(*keyframe, *frame, guess, icp);
+    const double icp_ms = result.time_ms;
+    ++t.frames;
+    t.depth_to_cloud.push_back(d2c);
+    t.normals.push_back(normals_ms);
+    t.downsample.push_back(down_ms);
+    t.icp.push_back(icp_ms);
+    t.total.push_back(d2c + normals_ms + down_ms + icp_ms);
+    const Isometry truth = SimulatedFrames::pose(keyframe_index).inverse() * SimulatedFrames::pose(i);
+    if (!result.converged || result.degenerate) ++t.failures;
+    t.error_deg.push_back(rotationErrorDeg(result.T_target_source, truth));
+    t.error_m.push_back(translationError(result.T_target_source, truth));
+
+    const Isometry estimate = result.converged ? result.T_target_source : guess;
+    velocity = previous.inverse() * estimate;
+    previous = estimate;
+    const bool far = estimate.translation().norm() > keyframe_translation ||
+                     Eigen::AngleAxisd(estimate.linear()).angle() * 180.0 / M_PI > keyframe_rotation_deg;
+    if (far || result.fitness < keyframe_min_fitness)
+    {
+      start = Clock::now();
+      keyframe = std::make_unique<IcpTarget>(frame, icp);
+      t.keyframe.push_back(millisecondsSince(start));
+      keyframe_index = i;
+      previous = Isometry::Identity();
+      ++t.keyframes;
+    }
+  }
+  return t;
+}
+
+void stageTable(std::ostringstream& md, const OdometryStageTimes& t, int frames)
+{
+  md << "\n## Per-frame odometry path (640x480 simulated frames)\n\n"
+     << frames << " frames of the scripted loop (noise on), the first " << frames / 30.0
+     << " s; each frame registered with our point-to-plane ICP (default settings) against the current keyframe's "
+        "prepared IcpTarget, starting from a constant-velocity guess; new keyframe after 10 cm, 10° or fitness < 0.7 "
+        "(the odometry defaults). "
+     << t.frames << " registered frames, " << t.keyframes << " keyframes, " << t.failures
+     << " not converged or degenerate. Rendering is not timed.\n\n";
+  md << "| stage | median ms | p90 ms |\n|---|---:|---:|\n";
+  const auto row = [&](const char* name, const std::vector<double>& v) {
+    md << "| " << name << " | " << format("%.2f", median(v)) << " | " << format("%.2f", percentile(v, 0.9)) << " |\n";
+  };
+  row("depth_to_cloud", t.depth_to_cloud);
+  row("organized normals", t.normals);
+  row("downsample (voxel 1 cm)", t.downsample);
+  row("ICP against the keyframe", t.icp);
+  row("**total per frame**", t.total);
+  row("keyframe preparation (keyframes only)", t.keyframe);
+  md << "\nFrame-to-keyframe error against ground truth: median " << format("%.3f", median(t.error_deg)) << "°, "
+     << format("%.2f", median(t.error_m) * 1000.0) << " mm; p90 " << format("%.3f", percentile(t.error_deg, 0.9))
+     << "°, " << format("%.2f", percentile(t.error_m, 0.9) * 1000.0) << " mm.\n";
+}
+
+struct Options
+{
+  std::string data = "../shared/data";
+  std::string out;
+  bool quick = false;
+  double room_voxel = 0.01;
+  std::string only;  // comma-separated set names; empty = all
+};
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string arg = argv[i];
+    if (arg == "-h" || arg == "--help")
+    {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    else if (arg == "--data")
+      options.data = flagValue(argc, argv, &i, arg);
+    else if (arg == "--out")
+      options.out = flagValue(argc, argv, &i, arg);
+    else if (arg == "--quick")
+      options.quick = true;
+    else if (arg == "--voxel")
+      options.room_voxel = numberFlag(arg, flagValue(argc, argv, &i, arg));
+    else if (arg == "--iterations")
+      g_max_iterations = static_cast<int>(integerFlag(arg, flagValue(argc, argv, &i, arg), 1));
+    else if (arg == "--only")
+      options.only = flagValue(argc, argv, &i, arg);
+    else
+      throw UsageError("unknown argument " + arg);
+  }
+  return options;
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options options;
+  try
+  {
+    options = parseOptions(argc, argv);
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "bench_registration: %s (see --help)\n", error.what());
+    return 2;
+  }
+  try
+  {
+    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+    const auto run_start = Clock::now();
+    std::fprintf(stderr, "bench_registration: preparing pairs\n");
+    SimulatedFrames sim;
+    std::vector<PairSet> sets;
+    const auto wanted = [&](const std::string& name) {
+      return options.only.empty() || ("," + options.only + ",").find("," + name + ",") != std::string::npos;
+    };
+    if (wanted("grabber")) sets.push_back(grabberPairs(options.data, options.room_voxel));
+    if (wanted("pairwise")) sets.push_back(pairwisePairs(options.data, options.room_voxel));
+    if (wanted("milk")) sets.push_back(milkPairs(options.data));
+    const int sim_pairs = options.quick ? 2 : 4;
+    for (int gap : {1, 5, 15})
+      if (wanted("sim" + std::to_string(gap))) sets.push_back(simulatedPairs(sim, gap, sim_pairs, options.room_voxel));
+
+    const std::vector<Method> all = methods();
+    Results results;
+    for (const PairSet& set : sets)
+    {
+      for (const Pair& pair : set.pairs)
+      {
+        const PreparedPair prepared = prepareForMethods(pair);
+        pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+        tree.setInputCloud(prepared.target_xyz);
+        std::vector<Outcome> outcomes;
+        for (const Method& method : all)
+        {
+          outcomes.push_back(method.run(set, prepared));
+          const Outcome& o = outcomes.back();
+          std::fprintf(stderr, "  %-10s %-10s %-38s %8.1f ms  %6.3f deg %6.2f cm from %s (%zu / %zu points)\n",
+                       set.name.c_str(), pair.name.c_str(), method.name.c_str(), o.ms,
+                       rotationErrorDeg(o.T, pair.truth), translationError(o.T, pair.truth) * 100,
+                       pair.has_truth ? "truth" : "identity", pair.source->size(), pair.target->size());
+        }
+        std::vector<Isometry> estimates;
+        for (const Outcome& o : outcomes) estimates.push_back(o.T);
+        const Isometry reference = pair.has_truth ? pair.truth : medoid(estimates);
+        for (size_t m = 0; m < all.size(); ++m)
+        {
+          Record r;
+          r.ms = outcomes[m].ms;
+          r.prepare_ms = outcomes[m].prepare_ms;
+          r.reported_converged = outcomes[m].reported_converged;
+          r.rotation_deg = rotationErrorDeg(outcomes[m].T, reference);
+          r.translation_m = translationError(outcomes[m].T, reference);
+          r.success = r.rotation_deg < kSuccessDeg && r.translation_m < kSuccessMetres;
+          r.overlap = overlap(pair, tree, outcomes[m].T, 2.0 * set.voxel);
+          results[set.name][all[m].name].records.push_back(r);
+          (pair.has_truth ? results["all with ground truth"] : results["all without ground truth"])[all[m].name]
+              .records.push_back(r);
+        }
+      }
+    }
+
+    std::ostringstream md;
+    std::string command = "rosrun kinect_mapping bench_registration";
+    for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+    std::string load = "unknown";
+    {
+      std::ifstream loadavg("/proc/loadavg");
+      std::string one, five;
+      if (loadavg >> one >> five) load = one + " / " + five;
+    }
+    md << "# Registration benchmark\n\n"
+       << "`" << command << "` on " << std::thread::hardware_concurrency() << " hardware threads (OMP_WAIT_POLICY="
+       << (std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "unset")
+       << "); load average when the tables were written (1 / 5 min): " << load
+       << ", so other processes shared the cores and every time is inflated by them.\n\n"
+       << "Every method registers the same downsampled clouds (with the normals of the mapping chain) from the same "
+          "start, with the same correspondence distance, at most "
+       << g_max_iterations << " iterations and update tolerances of " << kTranslationTolerance * 1000
+       << " mm / " << kRotationTolerance * 1000
+       << " mrad (PCL ICP: squared translation and cosine; PCL GICP: translation and rotation entries; Open3D: its "
+          "relative fitness / RMSE change of 1e-6, as it has no update tolerance). Times are wall clock per pair and "
+          "include each method's own target preparation (kd-tree; for GICP the covariances; for ours the plane refit "
+          "of the target and its kd-tree, shown apart as \"of which target prep.\": the odometry prepares a keyframe "
+          "once and reuses it, see the last table); converting the clouds into each library's types is not timed. Ours uses 2 threads and "
+          "at most 6000 source points (its default), PCL is single-threaded, Open3D uses OpenMP. Our ICP shrinks the "
+          "correspondence distance over the iterations from the common maximum towards 2 cm; the peers keep it "
+          "fixed. Without ground truth the rotation / translation columns give the deviation from the consensus: per "
+          "pair, the method's result closest to all the others (a medoid), so they measure agreement, not "
+          "accuracy.\n";
+    md << "\n## Results per pair set\n";
+    for (const PairSet& set : sets)
+      tableForSet(md, &set, set.name, results[set.name], all, set.pairs.front().has_truth);
+    md << "\n## All pairs\n";
+    tableForSet(md, nullptr, "all with ground truth (milk, sim)", results["all with ground truth"], all, true);
+    tableForSet(md, nullptr, "all without ground truth (grabber, pairwise)", results["all without ground truth"], all,
+                false);
+
+    const int frames = options.quick ? 20 : 90;
+    std::fprintf(stderr, "bench_registration: odometry path over %d frames\n", frames);
+    stageTable(md, odometryPath(sim, frames), frames);
+    md << "\nTotal benchmark run time: " << format("%.0f", millisecondsSince(run_start) / 1000.0) << " s.\n";
+
+    const std::string text = md.str();
+    std::fputs(text.c_str(), stdout);
+    if (!options.out.empty())
+    {
+      std::ofstream out(options.out);
+      out << text;
+      if (!out) throw std::runtime_error(options.out + ": cannot write");
+    }
+    return 0;
+  }
+  catch (const std::exception& error)
+  {
+    std::fprintf(stderr, "bench_registration: %s\n", error.what());
+    return 1;
+  }
+}

@@ -1,0 +1,438 @@
+// Registers one pair of point clouds with the core's ICP, FBR or FBR followed by ICP, and prints the
+// result as one JSON line: the tool behind the benchmarks, and for debugging a pair that failed.
+//
+// The clouds go through the preprocessing of the mapping chain: an organized cloud (a depth
+// camera's image) gets image-neighbour normals and is then downsampled, as the nodelets do; an
+// unorganized one is downsampled and gets normals from a neighbour search.
+#include <chrono>
+#include <fstream>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <sys/stat.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
+#include <pcl/console/print.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+
+#include <kinect_mapping/pipeline.h>
+
+#include "command_line.h"
+#include "yaml_parameters.h"
+
+using namespace kinect_mapping;
+
+namespace
+{
+const char* const kUsage =
+    "Usage: register_pair --source S.pcd --target T.pcd [options]\n"
+    "\n"
+    "Registers S onto T and prints one JSON line on stdout:\n"
+    "  {\"T_target_source\": [16 numbers, row-major], \"converged\": true, \"time_ms\": ..., \"preprocess_ms\": ...,\n"
+    "   \"inliers\": ..., \"fitness\": ..., \"degenerate\": false, \"reason\": \"\", ...}\n"
+    "T_target_source maps source points into the target frame (p_target = T * p_source). time_ms is the\n"
+    "registration alone (for ICP including the target's search structures), preprocess_ms the downsampling,\n"
+    "normals and features of both clouds. A registration that fails is still a result: converged is false\n"
+    "and reason says why.\n"
+    "\n"
+    "Options:\n"
+    "  --source S.pcd        cloud to move (XYZ, XYZRGB or XYZRGBA; organized or not; NaNs are skipped)\n"
+    "  --target T.pcd        cloud to align to\n"
+    "  --method M            icp | fbr | fbr_icp (default: registration/method of the config, icp)\n"
+    "  --init \"16 numbers\"   initial T_target_source, row-major (default identity); ICP starts from it,\n"
+    "                        fbr_icp falls back to it when FBR fails\n"
+    "  --voxel M             downsampling voxel edge (m), also the features' and FBR's resolution\n"
+    "                        (default: downsample/leaf_size of the config, 0.01)\n"
+    "  --viewpoint \"X Y Z\"   where normals of unorganized clouds point to (default: the PCD's VIEWPOINT)\n"
+    "  --config FILE.yaml    parameters, the sections of config/mapping.yaml as map_bag reads them;\n"
+    "                        also downsample/normal_radius and downsample/normal_min_neighbours for\n"
+    "                        unorganized clouds (default radius: 2.5 voxels)\n"
+    "  -h, --help            this help\n"
+    "\n"
+    "Unlike map_bag, no range filter applies unless the config sets downsample/min_range or max_range:\n"
+    "a PCD is not necessarily a Kinect frame seen from its own origin.\n"
+    "Exit status: 0 a result was printed, 1 bad input (file, config), 2 bad command line.\n";
+
+// Names of config/mapping.yaml that the nodelets or map_bag read but a pair of clouds has no use for.
+const std::set<std::string> kIgnoredNames = {
+    "depth_to_cloud/queue_size",     "depth_to_cloud/use_color",  "depth_to_cloud/max_color_delay",
+    "registration/odom_frame",       "registration/publish_tf",   "map_accumulator/map_frame",
+    "map_accumulator/publish_rate"};
+
+struct Options
+{
+  std::string source;
+  std::string target;
+  std::string method;
+  std::string config;
+  Isometry init = Isometry::Identity();
+  double voxel = 0.0;  // 0: from the config
+  bool has_viewpoint = false;
+  Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
+};
+
+// Whitespace- or comma-separated finite numbers.
+std::vector<double> parseNumbers(const std::string& flag, const std::string& text)
+{
+  std::string spaced = text;
+  for (char& c : spaced)
+    if (c == ',' || c == '[' || c == ']' || c == ';') c = ' ';
+  std::istringstream in(spaced);
+  std::vector<double> numbers;
+  std::string word;
+  while (in >> word) numbers.push_back(numberFlag(flag, word.c_str()));
+  return numbers;
+}
+
+Isometry parseInit(const std::string& text)
+{
+  const std::vector<double> numbers = parseNumbers("--init", text);
+  if (numbers.size() != 16)
+    throw UsageError("--init expects 16 numbers (a 4x4 matrix, row-major), got " + std::to_string(numbers.size()));
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 16; ++i) M(i / 4, i % 4) = numbers[i];
+  if (!M.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-6))
+    throw UsageError("--init: the last row must be 0 0 0 1");
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  // Printed matrices carry a few digits only; a rotation off by more is not one.
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 || R.determinant() < 0.0)
+    throw UsageError("--init: the upper-left 3x3 block is not a rotation");
+  Isometry T = Isometry::Identity();
+  T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  T.translation() = M.topRightCorner<3, 1>();
+  return T;
+}
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string arg = argv[i];
+    auto value = [&] { return flagValue(argc, argv, &i, arg); };
+    if (arg == "-h" || arg == "--help")
+    {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    else if (arg == "--source")
+      options.source = value();
+    else if (arg == "--target")
+      options.target = value();
+    else if (arg == "--method")
+      options.method = value();
+    else if (arg == "--config")
+      options.config = value();
+    else if (arg == "--init")
+      options.init = parseInit(value());
+    else if (arg == "--voxel")
+    {
+      options.voxel = numberFlag(arg, value());
+      if (!(options.voxel >= 1e-4 && options.voxel <= 10.0)) throw UsageError("--voxel must be in [0.0001, 10] m");
+    }
+    else if (arg == "--viewpoint")
+    {
+      const std::vector<double> xyz = parseNumbers(arg, value());
+      if (xyz.size() != 3) throw UsageError("--viewpoint expects 3 numbers");
+      options.viewpoint = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]).cast<float>();
+      options.has_viewpoint = true;
+    }
+    else
+      throw UsageError("unknown argument " + arg);
+  }
+  if (options.source.empty()) throw UsageError("--source S.pcd is required");
+  if (options.target.empty()) throw UsageError("--target T.pcd is required");
+  RegistrationMethod method;
+  if (!options.method.empty() && !parseRegistrationMethod(options.method, &method))
+    throw UsageError("--method must be icp, fbr or fbr_icp, got '" + options.method + "'");
+  return options;
+}
+
+// ---- Settings -------------------------------------------------------------------------------
+
+// The names of one section of a ParameterSource, as if they were top-level.
+class SectionParameters : public ParameterSource
+{
+public:
+  SectionParameters(const ParameterSource& source, const std::string& section)
+    : source_(source), prefix_(section + "/")
+  {
+  }
+  bool get(const std::string& name, double* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, int* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, bool* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, std::string* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, std::vector<double>* value) const override
+  {
+    return source_.get(prefix_ + name, value);
+  }
+
+private:
+  const ParameterSource& source_;
+  std::string prefix_;
+};
+
+struct Settings
+{
+  PipelineSettings pipeline;
+  NormalSettings normals;
+};
+
+Settings loadSettings(const Options& options)
+{
+  Settings settings;
+  settings.pipeline.downsample.min_range = 0.0;
+  settings.pipeline.downsample.max_range = 1e9;
+  settings.normals.radius = 0.0;  // 0: derived from the voxel size below
+  if (!options.config.empty())
+  {
+    const YamlParameters yaml(options.config);
+    std::vector<std::string> problems = readPipelineSettings(yaml, &settings.pipeline);
+    const std::vector<std::string> normal_problems =
+        readNormalSettings(SectionParameters(yaml, "downsample"), &settings.normals);
+    problems.insert(problems.end(), normal_problems.begin(), normal_problems.end());
+    problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
+    if (!problems.empty())
+    {
+      std::string message = options.config + ": invalid parameters:";
+      for (const std::string& problem : problems) message += "\n  " + problem;
+      throw std::runtime_error(message);
+    }
+    for (const std::string& name : yaml.unusedNames())
+      if (kIgnoredNames.count(name) == 0)
+        std::fprintf(stderr, "register_pair: warning: %s: unknown parameter %s is ignored\n", options.config.c_str(),
+                     name.c_str());
+  }
+  PipelineSettings& p = settings.pipeline;
+  if (!options.method.empty()) parseRegistrationMethod(options.method, &p.odometry.method);
+  if (options.voxel > 0.0) p.downsample.leaf_size = p.features.voxel_size = p.odometry.fbr.voxel_size = options.voxel;
+  if (!(settings.normals.radius > 0.0)) settings.normals.radius = 2.5 * p.downsample.leaf_size;
+  settings.normals.num_threads = p.odometry.icp.num_threads;
+  return settings;
+}
+
+// ---- Input ----------------------------------------------------------------------------------
+
+bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
+{
+  for (const auto& field : blob.fields)
+    if (field.name == name) return true;
+  return false;
+}
+
+// PCL's reader crashes on an empty file or one that is not a PCD at all (PCL 1.13), so the
+// header is checked first: a regular file whose header names its fields and ends in DATA.
+void checkPcdHeader(const std::string& path)
+{
+  struct stat info;
+  if (::stat(path.c_str(), &info) != 0) throw std::runtime_error(path + ": cannot open for reading");
+  if (!S_ISREG(info.st_mode)) throw std::runtime_error(path + ": not a regular file");
+  if (info.st_size == 0) throw std::runtime_error(path + ": the file is empty");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading");
+  bool fields = false;
+  std::string line;
+  for (int lines = 0; lines < 100 && std::getline(in, line); ++lines)
+  {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream words(line);
+    std::string key, value;
+    words >> key >> value;
+    if (key == "FIELDS") fields = !value.empty();
+    if (key == "DATA")
+    {
+      if (!fields) break;
+      if (value != "ascii" && value != "binary" && value != "binary_compressed")
+        throw std::runtime_error(path + ": unknown PCD data format '" + value + "'");
+      return;
+    }
+  }
+  throw std::runtime_error(path + ": not a PCD file (no FIELDS ... DATA header)");
+}
+
+// Any PCD with x, y, z as a cloud of the core's point type; without color the points are gray.
+Cloud::Ptr loadCloud(const std::string& path)
+{
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  checkPcdHeader(path);
+  pcl::PCDReader reader;
+  int version = 0;
+  if (reader.read(path, blob, origin, orientation, version) != 0)
+    throw std::runtime_error(path + ": not a readable PCD file");
+  if (!hasField(blob, "x") || !hasField(blob, "y") || !hasField(blob, "z"))
+    throw std::runtime_error(path + ": the cloud has no x, y, z fields");
+  if (static_cast<size_t>(blob.width) * blob.height == 0) throw std::runtime_error(path + ": the cloud is empty");
+
+  auto cloud = std::make_shared<Cloud>();
+  if (hasField(blob, "rgb"))
+    pcl::fromPCLPointCloud2(blob, *cloud);
+  else if (hasField(blob, "rgba"))
+  {
+    pcl::PointCloud<pcl::PointXYZRGBA> colored;
+    pcl::fromPCLPointCloud2(blob, colored);
+    pcl::copyPointCloud(colored, *cloud);
+  }
+  else
+  {
+    pcl::PointCloud<pcl::PointXYZ> plain;
+    pcl::fromPCLPointCloud2(blob, plain);
+    pcl::copyPointCloud(plain, *cloud);
+    for (auto& p : cloud->points) p.r = p.g = p.b = 128;
+  }
+  cloud->sensor_origin_ = origin;
+  cloud->sensor_orientation_ = orientation;
+  size_t finite = 0;
+  for (const auto& p : cloud->points) finite += p.getVector3fMap().allFinite() ? 1 : 0;
+  if (finite == 0) throw std::runtime_error(path + ": the cloud has no finite point");
+  return cloud;
+}
+
+struct Prepared
+{
+  CloudNormal::Ptr cloud;
+  FeatureSet features;
+};
+
+// The chain's preprocessing of one cloud; features only when the method uses them.
+Prepared prepare(const Cloud& cloud, const Settings& settings, const Options& options, const std::string& path)
+{
+  Prepared out;
+  const PipelineSettings& p = settings.pipeline;
+  if (cloud.height > 1)
+    out.cloud = downsample(*computeOrganizedNormals(cloud, p.normals), p.downsample);
+  else
+  {
+    const Eigen::Vector3f viewpoint = options.has_viewpoint ? options.viewpoint : cloud.sensor_origin_.head<3>();
+    out.cloud = computeNormals(*downsample(cloud, p.downsample), settings.normals, viewpoint);
+  }
+  if (out.cloud->empty())
+  {
+    char settings_text[160];
+    std::snprintf(settings_text, sizeof(settings_text), "voxel %g m, range [%g, %g] m", p.downsample.leaf_size,
+                  p.downsample.min_range, p.downsample.max_range);
+    throw std::runtime_error(path + ": no point with a normal is left after downsampling (" + settings_text + ")");
+  }
+  if (p.odometry.method != RegistrationMethod::Icp) out.features = computeFeatures(*out.cloud, p.features);
+  return out;
+}
+
+// ---- Output ---------------------------------------------------------------------------------
+
+std::string jsonString(const std::string& text)
+{
+  std::string quoted = "\"";
+  for (const char c : text)
+  {
+    if (c == '"' || c == '\\')
+      quoted += std::string("\\") + c;
+    else if (static_cast<unsigned char>(c) < 0x20)
+    {
+      char escape[8];
+      std::snprintf(escape, sizeof(escape), "\\u%04x", c);
+      quoted += escape;
+    }
+    else
+      quoted += c;
+  }
+  return quoted + "\"";
+}
+
+// JSON has no NaN or infinity.
+std::string jsonNumber(double value, const char* format = "%.10g")
+{
+  if (!std::isfinite(value)) return "null";
+  char text[64];
+  std::snprintf(text, sizeof(text), format, value);
+  return text;
+}
+
+double millisecondsSince(std::chrono::steady_clock::time_point start)
+{
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options options;
+  try
+  {
+    options = parseOptions(argc, argv);
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "register_pair: %s (see --help)\n", error.what());
+    return 2;
+  }
+  try
+  {
+    // PCL's warnings about optional PCD fields would only clutter stderr.
+    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+    const Settings settings = loadSettings(options);
+    const Cloud::Ptr source_raw = loadCloud(options.source);
+    const Cloud::Ptr target_raw = loadCloud(options.target);
+    const OdometrySettings& odometry = settings.pipeline.odometry;
+
+    const auto preprocess_start = std::chrono::steady_clock::now();
+    const Prepared source = prepare(*source_raw, settings, options, options.source);
+    const Prepared target = prepare(*target_raw, settings, options, options.target);
+    const double preprocess_ms = millisecondsSince(preprocess_start);
+
+    const auto start = std::chrono::steady_clock::now();
+    RegistrationResult result;
+    RegistrationResult fbr;
+    if (odometry.method != RegistrationMethod::Icp)
+      fbr = result = alignFeatures(target.features, source.features, odometry.fbr);
+    if (odometry.method != RegistrationMethod::Fbr)
+    {
+      const Isometry init =
+          odometry.method == RegistrationMethod::FbrIcp && fbr.converged ? fbr.T_target_source : options.init;
+      const IcpTarget icp_target(target.cloud, odometry.icp);
+      result = alignIcp(icp_target, *source.cloud, init, odometry.icp);
+    }
+    const double time_ms = millisecondsSince(start);
+
+    const Eigen::Matrix4d M = result.T_target_source.matrix();
+    std::string json = "{\"T_target_source\": [";
+    for (int i = 0; i < 16; ++i) json += (i ? ", " : "") + jsonNumber(M(i / 4, i % 4));
+    json += "], \"converged\": " + std::string(result.converged ? "true" : "false");
+    json += ", \"time_ms\": " + jsonNumber(time_ms, "%.3f");
+    json += ", \"preprocess_ms\": " + jsonNumber(preprocess_ms, "%.3f");
+    json += ", \"inliers\": " + std::to_string(result.inliers);
+    json += ", \"fitness\": " + jsonNumber(result.fitness, "%.6f");
+    json += ", \"degenerate\": " + std::string(result.degenerate ? "true" : "false");
+    json += ", \"reason\": " + jsonString(result.reason);
+    json += ", \"method\": " + jsonString(toString(odometry.method));
+    json += ", \"iterations\": " + std::to_string(result.iterations);
+    json += ", \"rms\": " + jsonNumber(result.rms, "%.6g");
+    json += ", \"min_eigenvalue\": " + jsonNumber(result.min_eigenvalue, "%.6g");
+    json += ", \"source_points\": " + std::to_string(source.cloud->size());
+    json += ", \"target_points\": " + std::to_string(target.cloud->size());
+    if (odometry.method != RegistrationMethod::Icp)
+    {
+      json += ", \"source_keypoints\": " + std::to_string(source.features.keypoints.size());
+      json += ", \"target_keypoints\": " + std::to_string(target.features.keypoints.size());
+      json += ", \"fbr_converged\": " + std::string(fbr.converged ? "true" : "false");
+      json += ", \"fbr_inliers\": " + std::to_string(fbr.inliers);
+      // fbr_icp: when FBR fails, ICP starts from --init instead.
+      json += ", \"fbr_reason\": " + jsonString(fbr.reason);
+    }
+    json += "}\n";
+    std::fputs(json.c_str(), stdout);
+    return 0;
+  }
+  catch (const std::exception& error)
+  {
+    std::fprintf(stderr, "register_pair: %s\n", error.what());
+    return 1;
+  }
+}
