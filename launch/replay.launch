@@ -6,6 +6,7 @@
   <arg name="rate" default="1.0" doc="Playback rate (1 = recorded speed)"/>
   <arg name="start" default="0" doc="Seconds into the bag to start at"/>
   <arg name="loop" default="false" doc="Play the bag in a loop (time jumps back at every loop)"/>
+  <arg name="pause" default="false" doc="Start paused (e.g. until the chain is up); resume with: rosservice call /player/pause_playback false"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="leaf_size" default="" doc="Voxel size (m) for downsampling, features and registration; empty = config's"/>
@@ -16,8 +17,11 @@
   <arg name="use_color" default="false" doc="Color the map from rgb_image"/>
 
   <param name="use_sim_time" value="true"/>
+  <!-- $(eval) must be a whole attribute, so the optional flags are args of their own. -->
+  <arg name="loop_flag" value="$(eval '--loop' if arg('loop') else '')"/>
+  <arg name="pause_flag" value="$(eval '--pause' if arg('pause') else '')"/>
   <node pkg="rosbag" type="play" name="player" required="false"
-        args="--clock --quiet -r $(arg rate) -s $(arg start) $(eval '--loop' if arg('loop') else '') $(arg bag)"/>
+        args="--clock --quiet -r $(arg rate) -s $(arg start) $(arg loop_flag) $(arg pause_flag) $(arg bag)"/>
 
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="$(arg namespace)"/>

@@ -11,7 +11,8 @@
 //   /camera/depth/image        sensor_msgs/Image 32FC1, metres, NaN = no reading (as TUM bags)
 //     or /camera/depth/image_raw  16UC1, millimetres, 0 = no reading (--depth-encoding 16UC1)
 //   /camera/rgb/image_color    sensor_msgs/Image rgb8
-//   /camera/rgb/camera_info, /camera/depth/camera_info   identical: depth is registered to color
+//   /camera/rgb/camera_info, /camera/depth/camera_info   identical: depth is registered to color;
+//                              recorded 1 us before their images, so players deliver them first
 //   /tf                        tf2_msgs/TFMessage, ground truth `world` -> `camera_groundtruth`
 // All images use frame_id `camera_rgb_optical_frame` (z forward, x right, y down).
 // Frames: the ground truth goes to its own child frame `camera_groundtruth` (same optical-frame
@@ -20,6 +21,7 @@
 // rviz can show both. The bag is written to OUT.bag.tmp and renamed to OUT.bag only on success.
 #include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -77,7 +79,8 @@ const char* const kUsage =
     "  --compression C        none (default), lz4 or bz2\n"
     "  -h, --help             this help\n"
     "\n"
-    "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line.\n";
+    "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line,\n"
+    "130 interrupted. On failure no OUT.bag is written (an existing one is left as it was).\n";
 
 struct Options
 {
@@ -295,6 +298,19 @@ std::vector<ListEntry> readFileList(const std::string& dataset, const std::strin
   return entries;
 }
 
+// The line number of each pose that readTumTrajectory returns: it skips the lines that hold
+// nothing but blanks, commas and a '#' comment, and reads every other line as one pose.
+std::vector<size_t> poseLineNumbers(const std::string& path)
+{
+  std::ifstream in(path);
+  std::vector<size_t> lines;
+  std::string line;
+  for (size_t line_number = 1; std::getline(in, line); ++line_number)
+    if (stripComment(line).find_first_not_of(" \t\r,") != std::string::npos)
+      lines.push_back(line_number);
+  return lines;
+}
+
 bool fileExists(const std::string& path)
 {
   struct stat info;
@@ -387,6 +403,25 @@ geometry_msgs::TransformStamped makeTransform(const StampedPose& pose, const std
   return transform;
 }
 
+volatile std::sig_atomic_t g_interrupted = 0;
+
+struct Interrupted : std::runtime_error
+{
+  Interrupted() : std::runtime_error("interrupted") {}
+};
+
+// Ctrl-C stops between frames so that the temporary bag is removed; a second one kills at once.
+void installInterruptHandler()
+{
+  struct sigaction action;
+  std::memset(&action, 0, sizeof(action));
+  action.sa_handler = [](int) { g_interrupted = 1; };
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
 struct Summary
 {
   size_t frames = 0;
@@ -434,12 +469,16 @@ Summary convert(const Options& options, const std::string& bag_path)
     if (!options.groundtruth.empty() || fileExists(path))
     {
       groundtruth = readTumTrajectory(path);
+      const std::vector<size_t> lines = poseLineNumbers(path);
+      auto lineOf = [&](size_t k) { return k < lines.size() ? lines[k] : 0; };
       for (size_t k = 0; k < groundtruth.size(); ++k)
       {
         if (groundtruth[k].timestamp <= 0.0)
-          throw std::runtime_error(path + ": pose " + std::to_string(k + 1) + " has a non-positive timestamp");
+          failAt(path, lineOf(k), "timestamp must be positive (rosbag cannot store time 0)");
         if (k > 0 && groundtruth[k].timestamp <= groundtruth[k - 1].timestamp)
-          throw std::runtime_error(path + ": timestamps out of order at pose " + std::to_string(k + 1));
+          failAt(path, lineOf(k),
+                 "timestamps out of order: " + std::to_string(groundtruth[k].timestamp) + " does not follow line " +
+                     std::to_string(lineOf(k - 1)));
       }
     }
   }
@@ -448,7 +487,14 @@ Summary convert(const Options& options, const std::string& bag_path)
   const double last_stamp = depth_list[pairs.back().first].timestamp + 1.0;
 
   rosbag::Bag bag;
-  bag.open(bag_path, rosbag::bagmode::Write);
+  try
+  {
+    bag.open(bag_path, rosbag::bagmode::Write);
+  }
+  catch (const rosbag::BagException&)
+  {
+    throw std::runtime_error(bag_path + ": cannot open for writing: " + std::strerror(errno));
+  }
   if (options.compression == "lz4")
     bag.setCompression(rosbag::compression::LZ4);
   else if (options.compression == "bz2")
@@ -474,6 +520,8 @@ Summary convert(const Options& options, const std::string& bag_path)
 
   for (const Match& pair : pairs)
   {
+    if (g_interrupted)
+      throw Interrupted();
     const ListEntry& depth_entry = depth_list[pair.first];
     const ListEntry& rgb_entry = rgb_list[pair.second];
     Image16 depth;
@@ -520,10 +568,13 @@ Summary convert(const Options& options, const std::string& bag_path)
     header.frame_id = frame_id;
     header.seq = static_cast<uint32_t>(summary.frames);
     const sensor_msgs::CameraInfo info = makeCameraInfo(camera, depth.width, depth.height, header);
+    // A depth image that arrives before any camera_info cannot be used (DepthToCloud drops it), so
+    // each camera_info is recorded 1 us before its image (same header stamp) and played first.
+    const ros::Time info_time = stamp.toNSec() > 1000 ? stamp - ros::Duration(0, 1000) : stamp;
+    bag.write("/camera/depth/camera_info", info_time, info);
+    bag.write("/camera/rgb/camera_info", info_time, info);
     bag.write(options.depth_topic, stamp, makeDepthImage(depth, camera, options.depth_encoding, header));
-    bag.write("/camera/depth/camera_info", stamp, info);
     bag.write("/camera/rgb/image_color", stamp, makeColorImage(rgb, header));
-    bag.write("/camera/rgb/camera_info", stamp, info);
     ++summary.frames;
   }
   writeGroundTruthUntil(last_stamp);
@@ -545,6 +596,7 @@ int main(int argc, char** argv)
     return 2;
   }
   const std::string temporary = options.output + ".tmp";
+  installInterruptHandler();
   try
   {
     const Summary summary = convert(options, temporary);
@@ -554,6 +606,12 @@ int main(int argc, char** argv)
                 options.output.c_str(), summary.frames, summary.width, summary.height, summary.depth_entries,
                 summary.rgb_entries, summary.groundtruth_poses, options.depth_encoding.c_str(),
                 options.depth_topic.c_str());
+  }
+  catch (const Interrupted&)
+  {
+    std::remove(temporary.c_str());
+    std::fprintf(stderr, "tum_to_bag: interrupted: %s not written\n", options.output.c_str());
+    return 130;
   }
   catch (const std::exception& error)
   {
