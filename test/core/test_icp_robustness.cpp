@@ -103,6 +103,10 @@ IcpSettings settingsFor(IcpVariant variant)
 {
   IcpSettings settings;
   settings.variant = variant;
+  // Refitted over the default 2 cm, the noisy walls' normals keep enough scatter along the
+  // corridor's axis to read as a constraint there (smallest eigenvalue 0.013-0.026, above the
+  // 0.01 threshold); over 4 cm the corridor is flagged. The default is tuned for the Kinect loop.
+  settings.target_plane_radius = 0.04;
   return settings;
 }
 

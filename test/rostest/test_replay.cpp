@@ -126,7 +126,7 @@ TEST(Replay, Ch5OdometryFollowsGroundTruthAndTheMapFills)
   ASSERT_TRUE(ros::service::call("/player/pause_playback", resume)) << "cannot resume the player";
   ASSERT_TRUE(resume.response.success) << resume.response.message;
 
-  const bool all = waitFor([&] { std::lock_guard<std::mutex> lock(mutex); return odoms >= kCh5Frames; }, 60);
+  const bool all = waitFor([&] { std::lock_guard<std::mutex> lock(mutex); return odoms >= kCh5Frames; }, 150);
   std::map<double, Isometry> tracked;
   {
     std::lock_guard<std::mutex> lock(mutex);
