@@ -90,9 +90,9 @@ protected:
 TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
 {
   const fs::path bag = dir_ / "loop.bag", truth = dir_ / "groundtruth.txt", out = dir_ / "out";
-  // The first second of the loop: ICP odometry does not yet hold the whole loop (drift and
-  // tracking loss past t = 1.2 s are open work), so this checks the tools on what it does hold.
-  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --duration 1 --rate 30 --groundtruth " +
+  // The first 6 s of the loop (a fifth of it, past several keyframe changes):
+  // the whole loop takes a few minutes under load, `make demo` maps it.
+  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --duration 6 --rate 30 --groundtruth " +
                                     truth.string()),
             0);
   ASSERT_TRUE(fs::exists(bag));
@@ -116,9 +116,9 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
 
   const double frames = jsonNumber(summary, "frames");
   const double tracked = jsonNumber(summary, "tracked");
-  EXPECT_EQ(frames, 30);
+  EXPECT_EQ(frames, 180);
   EXPECT_EQ(jsonNumber(summary, "failures"), frames - tracked);
-  EXPECT_GE(tracked, 0.95 * frames);
+  EXPECT_EQ(tracked, frames);
 
   std::istringstream csv(readFile(out / "stats.csv"));
   std::string line;
@@ -140,7 +140,7 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
 
   const Trajectory ground_truth = readTumTrajectory(truth.string());
   const Trajectory estimate = readTumTrajectory((out / "trajectory.txt").string());
-  EXPECT_EQ(ground_truth.size(), 30u);
+  EXPECT_EQ(ground_truth.size(), 180u);
   EXPECT_EQ(static_cast<double>(estimate.size()), tracked);
   // The first tracked frame defines the map frame.
   ASSERT_FALSE(estimate.empty());
@@ -149,7 +149,8 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
   // Whole-microsecond stamps on both sides: every tracked frame matches its ground truth.
   EXPECT_EQ(ate.matches.size(), estimate.size());
   std::printf("ATE over %zu frames: rmse %.4f m, max %.4f m\n", ate.matches.size(), ate.rmse, ate.max);
-  EXPECT_LE(ate.rmse, 0.05);
+  // The target; the whole loop measured 6.6 mm (README).
+  EXPECT_LE(ate.rmse, 0.02);
 }
 
 TEST_F(MapBagTest, ReadsMetresDepthWithConfigAndTimeRange)
