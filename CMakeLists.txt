@@ -85,7 +85,10 @@ install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINAT
 
 if(CATKIN_ENABLE_TESTING)
   # Real captures live beside the checkout, never inside it.
-  get_filename_component(SOURCE_REALPATH ${PROJECT_SOURCE_DIR} REALPATH)
+  # The package folder may be a folder of links to the checkout (scripts/build.sh): find the
+  # checkout through one of its files.
+  get_filename_component(PACKAGE_XML_REALPATH ${PROJECT_SOURCE_DIR}/package.xml REALPATH)
+  get_filename_component(SOURCE_REALPATH ${PACKAGE_XML_REALPATH} DIRECTORY)
   set(KINECT_MAPPING_DATA_DIR "${SOURCE_REALPATH}/../shared/data" CACHE PATH "Real sensor data for tests")
   get_filename_component(KINECT_MAPPING_DATA_DIR ${KINECT_MAPPING_DATA_DIR} ABSOLUTE)
 

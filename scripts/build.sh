@@ -1,11 +1,10 @@
 #!/usr/bin/env bash
 # Builds the package in a catkin workspace under build/ (git-ignored).
 #
-# The workspace is build/.ws, reached as build/ws. Its src/ holds a link back to the repository,
-# so rospack knows the package by that link's path; that keeps rosrun (which skips anything
-# under <package>/build/) finding the executables in the devel space, and the dot in ".ws" stops
-# every walk through the package's folders (roslaunch and rostest skip dot-folders) from looping
-# through the link.
+# The workspace is build/.ws, reached as build/ws. Its src/kinect_mapping is a folder of links to
+# the repository's top-level entries, all but build/ and output/: rospack, rosrun and roslaunch
+# see the package without the workspace inside it, so no walk through the package's folders
+# (rosrun's `find -L`, roslaunch's and rostest's searches) meets the workspace again and loops.
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh"
 
@@ -15,7 +14,16 @@ if [ -d "$KM_ROOT/build/ws" ] && [ ! -L "$KM_ROOT/build/ws" ]; then
   rm -rf "$KM_ROOT/build/ws"
 fi
 mkdir -p "$real_ws/src" "$real_ws/build"
-ln -sfn ../../.. "$real_ws/src/kinect_mapping"
+package_links="$real_ws/src/kinect_mapping"
+# The old layout linked the whole repository here.
+[ -L "$package_links" ] && rm "$package_links"
+mkdir -p "$package_links"
+find "$package_links" -mindepth 1 -maxdepth 1 -type l -delete
+for entry in "$KM_ROOT"/*; do
+  name="$(basename "$entry")"
+  case "$name" in build | output) continue ;; esac
+  ln -sfn "$entry" "$package_links/$name"
+done
 ln -sfn .ws "$KM_ROOT/build/ws"
 # Keeps catkin from crawling into build/ when the repository sits in someone's workspace.
 touch "$KM_ROOT/build/CATKIN_IGNORE"

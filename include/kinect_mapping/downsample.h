@@ -1,5 +1,6 @@
 #pragma once
 /// Range filtering and voxel-grid downsampling.
+#include <kinect_mapping/normals.h>
 #include <kinect_mapping/types.h>
 
 namespace kinect_mapping
@@ -14,6 +15,8 @@ struct DownsampleSettings
   double max_range = 4.5;
   /// Voxels with fewer points are dropped, which removes isolated noise.
   int min_points_per_voxel = 1;
+  /// The cloud is split into this many contiguous parts, summed in parallel and merged in order.
+  int num_threads = 2;
 };
 
 /// One point per occupied voxel: the mean position and color of the points in it. NaN and
@@ -22,4 +25,10 @@ Cloud::Ptr downsample(const Cloud& cloud, const DownsampleSettings& settings);
 
 /// The same on a cloud with normals, averaging and renormalizing the normals.
 CloudNormal::Ptr downsample(const CloudNormal& cloud, const DownsampleSettings& settings);
+
+/// downsample(computeOrganizedNormals(organized)) in one pass over the image, without the
+/// full-resolution cloud of normals in between: the per-frame front end of the odometry.
+/// Returns an empty cloud for an unorganized input.
+CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNormalSettings& normal_settings,
+                                       const DownsampleSettings& settings);
 }  // namespace kinect_mapping

@@ -32,8 +32,8 @@ std::vector<std::string> readPipelineSettings(const ParameterSource& source, Pip
 struct StageTimes
 {
   double depth_to_cloud = 0.0;
+  /// Image-grid normals and the voxel grid, one pass.
   double downsample = 0.0;
-  double normals = 0.0;
   double features = 0.0;
   double registration = 0.0;
   double map = 0.0;

@@ -1,70 +1,185 @@
 #include <kinect_mapping/downsample.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
+#include "organized_normal.h"
 #include "voxel_key.h"
 
 namespace kinect_mapping
 {
 namespace
 {
-template <typename PointT>
-typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<PointT>& cloud,
-                                                     const DownsampleSettings& settings)
+struct Voxel
 {
-  auto out = std::make_shared<pcl::PointCloud<PointT>>();
-  out->header = cloud.header;
-  const float leaf = static_cast<float>(settings.leaf_size);
-  if (!(leaf > 0.0f)) return out;
-  const float inv_leaf = 1.0f / leaf;
-  const float min_sq = settings.min_range * settings.min_range;
-  const float max_sq = settings.max_range * settings.max_range;
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();
+  Eigen::Vector3f color = Eigen::Vector3f::Zero();
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+  int count = 0;
 
-  // Open addressing over a power-of-two table: one pass, no rehashing, voxels in first-seen order.
-  struct Accumulator
+  void add(const Voxel& other)
   {
-    Eigen::Vector3f position = Eigen::Vector3f::Zero();
-    Eigen::Vector3f color = Eigen::Vector3f::Zero();
-    Eigen::Vector3f normal = Eigen::Vector3f::Zero();
-    int count = 0;
-  };
-  constexpr uint64_t kEmpty = ~uint64_t(0);
-  size_t capacity = 1024;
-  while (capacity < 2 * cloud.size()) capacity <<= 1;
-  const int shift = 64 - __builtin_ctzll(capacity);
-  std::vector<uint64_t> keys(capacity, kEmpty);
-  std::vector<uint32_t> slots(capacity);
-  std::vector<Accumulator> voxels;
-  voxels.reserve(cloud.size() / 4 + 16);
-  for (const PointT& point : cloud.points)
+    position += other.position;
+    color += other.color;
+    normal += other.normal;
+    count += other.count;
+  }
+};
+
+// Sums per voxel in an open-addressing table of (key, voxel) pairs, so that a probe touches one
+// cache line. The table grows as voxels appear, since a frame fills only a fraction of its
+// points' worth of voxels. Voxels stay in first-seen order, which keeps the output deterministic.
+class VoxelTable
+{
+public:
+  /// Empties the table, keeping its memory: on this class of machine a fresh page costs more
+  /// than the work done in it, and a frame's table would otherwise be megabytes of new pages.
+  void reset(size_t expected_points)
   {
-    const auto p = point.getVector3fMap();
-    if (!p.allFinite()) continue;
-    const float sq = p.squaredNorm();
-    if (sq < min_sq || sq > max_sq) continue;
-    const uint64_t key = voxelKey(p, inv_leaf);
-    size_t h = (key * 0x9E3779B97F4A7C15ull) >> shift;
-    while (keys[h] != kEmpty && keys[h] != key) h = (h + 1) & (capacity - 1);
-    if (keys[h] == kEmpty)
-    {
-      keys[h] = key;
-      slots[h] = static_cast<uint32_t>(voxels.size());
-      voxels.emplace_back();
-    }
-    Accumulator& voxel = voxels[slots[h]];
-    voxel.position += p;
-    voxel.color += Eigen::Vector3f(point.r, point.g, point.b);
-    if constexpr (std::is_same<PointT, PointNormal>::value)
-    {
-      const Eigen::Vector3f n = point.getNormalVector3fMap();
-      if (n.allFinite()) voxel.normal += n;
-    }
-    ++voxel.count;
+    size_t capacity = 1024;
+    while (capacity < expected_points / 4) capacity <<= 1;
+    capacity_ = std::max(capacity_, capacity);
+    table_.assign(capacity_, Slot{kEmpty, 0});
+    voxels_.clear();
+    keys_.clear();
+    voxels_.reserve(capacity_ / 2);
+    keys_.reserve(capacity_ / 2);
+    last_key_ = kEmpty;
   }
 
-  out->reserve(voxels.size());
-  for (const Accumulator& voxel : voxels)
+  /// The index of the voxel of `key`, created empty on first sight. Neighbouring pixels of an
+  /// organized cloud mostly fall into the same voxel, so the last one is remembered.
+  uint32_t indexOf(uint64_t key)
+  {
+    if (key == last_key_) return last_voxel_;
+    size_t h = bucket(key);
+    while (table_[h].key != kEmpty && table_[h].key != key) h = (h + 1) & (capacity_ - 1);
+    if (table_[h].key == kEmpty)
+    {
+      table_[h] = Slot{key, static_cast<uint32_t>(voxels_.size())};
+      voxels_.emplace_back();
+      keys_.push_back(key);
+      if (2 * voxels_.size() > capacity_) grow();
+      last_voxel_ = static_cast<uint32_t>(voxels_.size() - 1);
+    }
+    else
+    {
+      last_voxel_ = table_[h].voxel;
+    }
+    last_key_ = key;
+    return last_voxel_;
+  }
+
+  Voxel& at(uint64_t key) { return voxels_[indexOf(key)]; }
+  Voxel& voxel(uint32_t index) { return voxels_[index]; }
+
+  void merge(const VoxelTable& other)
+  {
+    for (size_t i = 0; i < other.voxels_.size(); ++i) at(other.keys_[i]).add(other.voxels_[i]);
+  }
+
+  const std::vector<Voxel>& voxels() const { return voxels_; }
+
+private:
+  static constexpr uint64_t kEmpty = ~uint64_t(0);
+  struct Slot
+  {
+    uint64_t key;
+    uint32_t voxel;
+  };
+
+  // Voxels of one 4x4x4 block share 64 consecutive slots, so that the next voxel of a scan line
+  // is usually in a cache line already loaded instead of a random one.
+  size_t bucket(uint64_t key) const
+  {
+    constexpr uint64_t kLow = 0x3ull | (0x3ull << 21) | (0x3ull << 42);
+    const uint64_t block = key & ~kLow;
+    const uint64_t local = (key & 0x3) | ((key >> 19) & 0xC) | ((key >> 38) & 0x30);
+    const int block_bits = __builtin_ctzll(capacity_) - 6;
+    return static_cast<size_t>(((block * 0x9E3779B97F4A7C15ull) >> (64 - block_bits)) << 6 | local);
+  }
+
+  void grow()
+  {
+    capacity_ <<= 1;
+    table_.assign(capacity_, Slot{kEmpty, 0});
+    for (uint32_t i = 0; i < keys_.size(); ++i)
+    {
+      size_t h = bucket(keys_[i]);
+      while (table_[h].key != kEmpty) h = (h + 1) & (capacity_ - 1);
+      table_[h] = Slot{keys_[i], i};
+    }
+  }
+
+  size_t capacity_ = 1024;
+  std::vector<Slot> table_;
+  std::vector<Voxel> voxels_;
+  std::vector<uint64_t> keys_;
+  uint64_t last_key_ = kEmpty;
+  uint32_t last_voxel_ = 0;
+};
+
+class RangeFilter
+{
+public:
+  explicit RangeFilter(const DownsampleSettings& settings)
+    : min_sq_(static_cast<float>(settings.min_range * settings.min_range))
+    , max_sq_(static_cast<float>(settings.max_range * settings.max_range))
+  {
+  }
+  bool accepts(const Eigen::Vector3f& p) const
+  {
+    if (!p.allFinite()) return false;
+    const float sq = p.squaredNorm();
+    return sq >= min_sq_ && sq <= max_sq_;
+  }
+
+private:
+  float min_sq_, max_sq_;
+};
+
+void accumulate(Voxel* voxel, const Eigen::Vector3f& p, const Point& color)
+{
+  voxel->position += p;
+  voxel->color += Eigen::Vector3f(color.r, color.g, color.b);
+  ++voxel->count;
+}
+void accumulate(Voxel* voxel, const Eigen::Vector3f& p, const PointNormal& point)
+{
+  voxel->position += p;
+  voxel->color += Eigen::Vector3f(point.r, point.g, point.b);
+  const Eigen::Vector3f n = point.getNormalVector3fMap();
+  if (n.allFinite()) voxel->normal += n;
+  ++voxel->count;
+}
+
+// Runs `fill(table, begin, end)` over `items` split into one contiguous chunk per thread and
+// merges the chunks in order, so the result does not depend on scheduling. The tables belong to
+// the calling thread and are reused by its next call; the result is valid until then.
+template <typename Fill>
+const VoxelTable& parallelTable(size_t items, size_t points_per_item, int num_threads, const Fill& fill)
+{
+  const int chunks = static_cast<int>(std::max<size_t>(1, std::min<size_t>(std::max(1, num_threads), items)));
+  thread_local std::vector<VoxelTable> calling_thread_tables;
+  // Named outside the parallel region: there, the thread_local would be each worker's own.
+  std::vector<VoxelTable>& tables = calling_thread_tables;
+  if (tables.size() < static_cast<size_t>(chunks)) tables.resize(chunks);
+  for (int c = 0; c < chunks; ++c) tables[c].reset(items * points_per_item / chunks);
+#pragma omp parallel for num_threads(chunks) schedule(static, 1)
+  for (int c = 0; c < chunks; ++c) fill(&tables[c], items * c / chunks, items * (c + 1) / chunks);
+  for (int c = 1; c < chunks; ++c) tables[0].merge(tables[c]);
+  return tables[0];
+}
+
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr toCloud(const VoxelTable& table, const DownsampleSettings& settings,
+                                              bool with_normals, const pcl::PCLHeader& header)
+{
+  auto out = std::make_shared<pcl::PointCloud<PointT>>();
+  out->header = header;
+  out->reserve(table.voxels().size());
+  for (const Voxel& voxel : table.voxels())
   {
     if (voxel.count < settings.min_points_per_voxel) continue;
     PointT q;
@@ -76,16 +191,38 @@ typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<Point
     q.a = 255;
     if constexpr (std::is_same<PointT, PointNormal>::value)
     {
-      // A voxel whose points had no normal between them has no surface to register against.
-      const float norm = voxel.normal.norm();
-      if (!(norm > 1e-6f)) continue;
-      q.getNormalVector3fMap() = voxel.normal / norm;
-      q.curvature = 0.0f;
+      if (with_normals)
+      {
+        // A voxel whose points had no normal between them has no surface to register against.
+        const float norm = voxel.normal.norm();
+        if (!(norm > 1e-6f)) continue;
+        q.getNormalVector3fMap() = voxel.normal / norm;
+        q.curvature = 0.0f;
+      }
     }
     out->push_back(q);
   }
   out->is_dense = true;
   return out;
+}
+
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<PointT>& cloud,
+                                                     const DownsampleSettings& settings)
+{
+  const float leaf = static_cast<float>(settings.leaf_size);
+  if (!(leaf > 0.0f)) return toCloud<PointT>(VoxelTable(), settings, false, cloud.header);
+  const float inv_leaf = 1.0f / leaf;
+  const RangeFilter range(settings);
+  const VoxelTable& table =
+      parallelTable(cloud.size(), 1, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
+        for (size_t i = begin; i < end; ++i)
+        {
+          const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
+          if (range.accepts(p)) accumulate(&chunk->at(voxelKey(p, inv_leaf)), p, cloud.points[i]);
+        }
+      });
+  return toCloud<PointT>(table, settings, std::is_same<PointT, PointNormal>::value, cloud.header);
 }
 }  // namespace
 
@@ -97,5 +234,46 @@ Cloud::Ptr downsample(const Cloud& cloud, const DownsampleSettings& settings)
 CloudNormal::Ptr downsample(const CloudNormal& cloud, const DownsampleSettings& settings)
 {
   return downsampleImpl(cloud, settings);
+}
+
+CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNormalSettings& normal_settings,
+                                       const DownsampleSettings& settings)
+{
+  const float leaf = static_cast<float>(settings.leaf_size);
+  if (organized.height <= 1 || !(leaf > 0.0f))
+    return toCloud<PointNormal>(VoxelTable(), settings, true, organized.header);
+  const float inv_leaf = 1.0f / leaf;
+  const RangeFilter range(settings);
+  const OrganizedNormalEstimator estimator(organized, normal_settings);
+  const int width = static_cast<int>(organized.width);
+  const VoxelTable& table = parallelTable(
+      organized.height, organized.width, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
+        // The pixel above usually shares the voxel when the one to the left does not: remember
+        // the previous row's voxels and look in the table only for the rest.
+        constexpr uint64_t kNone = ~uint64_t(0);
+        std::vector<uint64_t> above_key(width, kNone), row_key(width, kNone);
+        std::vector<uint32_t> above_voxel(width, 0), row_voxel(width, 0);
+        for (int v = static_cast<int>(begin); v < static_cast<int>(end); ++v)
+        {
+          for (int u = 0; u < width; ++u)
+          {
+            row_key[u] = kNone;
+            const Point& point = organized.points[v * width + u];
+            const Eigen::Vector3f p = point.getVector3fMap();
+            if (!range.accepts(p)) continue;
+            const uint64_t key = voxelKey(p, inv_leaf);
+            const uint32_t index = key == above_key[u] ? above_voxel[u] : chunk->indexOf(key);
+            row_key[u] = key;
+            row_voxel[u] = index;
+            Voxel& voxel = chunk->voxel(index);
+            accumulate(&voxel, p, point);
+            Eigen::Vector3f n;
+            if (estimator.normalAt(u, v, p, &n)) voxel.normal += n;
+          }
+          above_key.swap(row_key);
+          above_voxel.swap(row_voxel);
+        }
+      });
+  return toCloud<PointNormal>(table, settings, true, organized.header);
 }
 }  // namespace kinect_mapping

@@ -7,6 +7,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "organized_normal.h"
+
 namespace kinect_mapping
 {
 namespace
@@ -36,27 +38,9 @@ CloudNormal::Ptr computeOrganizedNormals(const Cloud& organized, const Organized
   out->is_dense = false;
   out->points.resize(organized.points.size());
   const int width = static_cast<int>(organized.width), height = static_cast<int>(organized.height);
-  const int k = std::max(1, settings.pixel_step);
-  const float max_change = static_cast<float>(settings.max_depth_change);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   if (height <= 1) return out;
-
-  const auto at = [&](int u, int v) -> const Eigen::Vector3f { return organized.points[v * width + u].getVector3fMap(); };
-  // The neighbour on one side, or on the other when that one is missing or across an edge.
-  const auto difference = [&](const Eigen::Vector3f& p, int u0, int v0, int u1, int v1, Eigen::Vector3f* d) {
-    const bool in0 = u0 >= 0 && v0 >= 0 && u0 < width && v0 < height;
-    const bool in1 = u1 >= 0 && v1 >= 0 && u1 < width && v1 < height;
-    const Eigen::Vector3f a = in0 ? at(u0, v0) : Eigen::Vector3f::Constant(nan);
-    const Eigen::Vector3f b = in1 ? at(u1, v1) : Eigen::Vector3f::Constant(nan);
-    const float limit = max_change * p.z();
-    const bool ok_a = a.allFinite() && std::abs(a.z() - p.z()) < limit;
-    const bool ok_b = b.allFinite() && std::abs(b.z() - p.z()) < limit;
-    if (ok_a && ok_b) *d = b - a;
-    else if (ok_b) *d = b - p;
-    else if (ok_a) *d = p - a;
-    else return false;
-    return true;
-  };
+  const OrganizedNormalEstimator estimator(organized, settings);
 
 #pragma omp parallel for num_threads(2) schedule(static)
   for (int v = 0; v < height; ++v)
@@ -69,14 +53,8 @@ CloudNormal::Ptr computeOrganizedNormals(const Cloud& organized, const Organized
       q.rgba = source.rgba;
       q.normal_x = q.normal_y = q.normal_z = q.curvature = nan;
       const Eigen::Vector3f p = source.getVector3fMap();
-      if (!p.allFinite()) continue;
-      Eigen::Vector3f du, dv;
-      if (!difference(p, u - k, v, u + k, v, &du) || !difference(p, u, v - k, u, v + k, &dv)) continue;
-      Eigen::Vector3f n = dv.cross(du);
-      const float norm = n.norm();
-      if (!(norm > 1e-12f)) continue;
-      n /= norm;
-      if (n.dot(p) > 0.0f) n = -n;
+      Eigen::Vector3f n;
+      if (!p.allFinite() || !estimator.normalAt(u, v, p, &n)) continue;
       q.getNormalVector3fMap() = n;
       q.curvature = 0.0f;
     }

@@ -50,6 +50,7 @@ std::vector<std::string> readDownsampleSettings(const ParameterSource& source, D
   read(source, "min_range", &s->min_range, 0.0, kHuge, &problems);
   read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
   read(source, "min_points_per_voxel", &s->min_points_per_voxel, 1, 1000000, &problems);
+  read(source, "num_threads", &s->num_threads, 1, 256, &problems);
   return problems;
 }
 

@@ -87,9 +87,7 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   result.times.depth_to_cloud = watch.lap();
   if (!organized) return skip(error);
 
-  const CloudNormal::Ptr organized_normals = computeOrganizedNormals(*organized, settings_.normals);
-  result.times.normals = watch.lap();
-  const CloudNormal::Ptr with_normals = downsample(*organized_normals, settings_.downsample);
+  const CloudNormal::Ptr with_normals = downsampleWithNormals(*organized, settings_.normals, settings_.downsample);
   result.times.downsample = watch.lap();
   if (with_normals->size() < 3) return skip("no valid point with a normal in range");
 

@@ -45,7 +45,7 @@ class DownsampleNodelet : public nodelet::Nodelet
       NODELET_WARN_THROTTLE(5, "Skipping an unorganized cloud: normals come from the depth image's pixel grid");
       return;
     }
-    CloudNormal::Ptr out = downsample(*computeOrganizedNormals(*cloud, normal_settings_), settings_);
+    CloudNormal::Ptr out = downsampleWithNormals(*cloud, normal_settings_, settings_);
     if (out->size() < 3)
     {
       NODELET_WARN_THROTTLE(5, "Skipping a cloud of %zu points: %zu valid with a normal within %.2f-%.2f m",

@@ -41,6 +41,7 @@
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/icp.h>
 #include <kinect_mapping/normals.h>
+#include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/simulated_scene.h>
 
 #include "command_line.h"
@@ -155,7 +156,7 @@ CloudNormal::Ptr prepareOrganized(const Cloud& organized, double voxel)
 {
   DownsampleSettings down;
   down.leaf_size = voxel;
-  return downsample(*computeOrganizedNormals(organized, OrganizedNormalSettings()), down);
+  return downsampleWithNormals(organized, OrganizedNormalSettings(), down);
 }
 
 // An unorganized cloud: the voxel grid, then normals from a neighbour search.
@@ -629,73 +630,43 @@ void tableForSet(std::ostringstream& md, const PairSet* set, const std::string& 
 
 struct OdometryStageTimes
 {
-  std::vector<double> depth_to_cloud, normals, downsample, icp, total, keyframe;
-  std::vector<double> error_deg, error_m;
+  std::vector<double> depth_to_cloud, downsample, registration, total, keyframe_registration;
+  std::vector<double> error_m, error_deg;
   int frames = 0;
   int keyframes = 0;
-  int failures = 0;
+  int lost = 0;
 };
 
-// The per-frame path of the nodelets and map_bag: depth image to cloud, organized normals, voxel
-// grid, ICP against the current keyframe's prepared target from a constant-velocity guess. The
-// keyframe's preparation is timed apart: it happens on keyframes only.
+// The per-frame path exactly as the nodelets and map_bag run it: the mapping pipeline with its
+// default settings (depth image to cloud, normals and voxel grid in one pass, odometry against
+// the keyframe with a constant-velocity guess, map insertion on keyframes). Frames that became
+// keyframes also prepared the next target and are shown apart as well as in the totals.
 OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames)
 {
   OdometryStageTimes t;
-  const DownsampleSettings down;
-  const OrganizedNormalSettings organized;
-  const IcpSettings icp;
-  const double keyframe_translation = 0.10, keyframe_rotation_deg = 10.0, keyframe_min_fitness = 0.7;
-  std::unique_ptr<IcpTarget> keyframe;
-  int keyframe_index = 0;
-  Isometry previous = Isometry::Identity(), velocity = Isometry::Identity();  // both T_keyframe_frame
+  MappingPipeline pipeline{PipelineSettings()};
+  const Isometry first = SimulatedFrames::pose(0);
   for (int i = 0; i < frames; ++i)
   {
-    double d2c = 0.0;
-    const Cloud::Ptr cloud = sim.cloud(i, &d2c);
-    auto start = Clock::now();
-    const CloudNormal::Ptr with_normals = computeOrganizedNormals(*cloud, organized);
-    const double normals_ms = millisecondsSince(start);
-    start = Clock::now();
-    const CloudNormal::Ptr frame = downsample(*with_normals, down);
-    const double down_ms = millisecondsSince(start);
-    if (!keyframe)
-    {
-      start = Clock::now();
-      keyframe = std::make_unique<IcpTarget>(frame, icp);
-      t.keyframe.push_back(millisecondsSince(start));
-      keyframe_index = i;
-      ++t.keyframes;
-      continue;
-    }
-    const Isometry guess = previous * velocity;
-    const RegistrationResult result = alignIcp(*keyframe, *frame, guess, icp);
-    const double icp_ms = result.time_ms;
+    renderFrame(sim.scene, SimulatedFrames::pose(i), sim.camera, static_cast<unsigned>(i), &sim.frame);
+    const DepthImageView view{reinterpret_cast<const uint8_t*>(sim.frame.depth_mm.data()), sim.frame.width,
+                              sim.frame.height, 2 * sim.frame.width, DepthEncoding::Millimetres16};
+    const PipelineFrameResult result = pipeline.process(view, sim.camera.intrinsics, nullptr, i / 30.0);
+    if (result.skipped) throw std::runtime_error("simulated frame " + std::to_string(i) + ": " + result.reason);
     ++t.frames;
-    t.depth_to_cloud.push_back(d2c);
-    t.normals.push_back(normals_ms);
-    t.downsample.push_back(down_ms);
-    t.icp.push_back(icp_ms);
-    t.total.push_back(d2c + normals_ms + down_ms + icp_ms);
-    const Isometry truth = SimulatedFrames::pose(keyframe_index).inverse() * SimulatedFrames::pose(i);
-    if (!result.converged || result.degenerate) ++t.failures;
-    t.error_deg.push_back(rotationErrorDeg(result.T_target_source, truth));
-    t.error_m.push_back(translationError(result.T_target_source, truth));
-
-    const Isometry estimate = result.converged ? result.T_target_source : guess;
-    velocity = previous.inverse() * estimate;
-    previous = estimate;
-    const bool far = estimate.translation().norm() > keyframe_translation ||
-                     Eigen::AngleAxisd(estimate.linear()).angle() * 180.0 / M_PI > keyframe_rotation_deg;
-    if (far || result.fitness < keyframe_min_fitness)
+    t.depth_to_cloud.push_back(result.times.depth_to_cloud);
+    t.downsample.push_back(result.times.downsample);
+    t.registration.push_back(result.times.registration);
+    t.total.push_back(result.times.total);
+    if (result.odometry.keyframe)
     {
-      start = Clock::now();
-      keyframe = std::make_unique<IcpTarget>(frame, icp);
-      t.keyframe.push_back(millisecondsSince(start));
-      keyframe_index = i;
-      previous = Isometry::Identity();
       ++t.keyframes;
+      if (i > 0) t.keyframe_registration.push_back(result.times.registration);
     }
+    if (!result.odometry.tracked) ++t.lost;
+    const Isometry truth = first.inverse() * SimulatedFrames::pose(i);
+    t.error_m.push_back(translationError(result.odometry.T_odom_camera, truth));
+    t.error_deg.push_back(rotationErrorDeg(result.odometry.T_odom_camera, truth));
   }
   return t;
 }
@@ -704,24 +675,21 @@ void stageTable(std::ostringstream& md, const OdometryStageTimes& t, int frames)
 {
   md << "\n## Per-frame odometry path (640x480 simulated frames)\n\n"
      << frames << " frames of the scripted loop (noise on), the first " << frames / 30.0
-     << " s; each frame registered with our point-to-plane ICP (default settings) against the current keyframe's "
-        "prepared IcpTarget, starting from a constant-velocity guess; new keyframe after 10 cm, 10° or fitness < 0.7 "
-        "(the odometry defaults). "
-     << t.frames << " registered frames, " << t.keyframes << " keyframes, " << t.failures
-     << " not converged or degenerate. Rendering is not timed.\n\n";
+     << " s, through the mapping pipeline with its default settings, as map_bag and the nodelets run it. "
+     << t.keyframes << " keyframes, " << t.lost << " frames lost. Rendering is not timed.\n\n";
   md << "| stage | median ms | p90 ms |\n|---|---:|---:|\n";
   const auto row = [&](const char* name, const std::vector<double>& v) {
     md << "| " << name << " | " << format("%.2f", median(v)) << " | " << format("%.2f", percentile(v, 0.9)) << " |\n";
   };
   row("depth_to_cloud", t.depth_to_cloud);
-  row("organized normals", t.normals);
-  row("downsample (voxel 1 cm)", t.downsample);
-  row("ICP against the keyframe", t.icp);
+  row("downsample (image-grid normals + voxel grid 1 cm, one pass)", t.downsample);
+  row("registration (ICP against the keyframe)", t.registration);
   row("**total per frame**", t.total);
-  row("keyframe preparation (keyframes only)", t.keyframe);
-  md << "\nFrame-to-keyframe error against ground truth: median " << format("%.3f", median(t.error_deg)) << "°, "
-     << format("%.2f", median(t.error_m) * 1000.0) << " mm; p90 " << format("%.3f", percentile(t.error_deg, 0.9))
-     << "°, " << format("%.2f", percentile(t.error_m, 0.9) * 1000.0) << " mm.\n";
+  row("of which frames that became keyframes: registration + target preparation", t.keyframe_registration);
+  md << "\nPose error against ground truth (no alignment): median " << format("%.2f", median(t.error_m) * 1000.0)
+     << " mm, " << format("%.3f", median(t.error_deg)) << "°; max "
+     << format("%.2f", *std::max_element(t.error_m.begin(), t.error_m.end()) * 1000.0) << " mm, "
+     << format("%.3f", *std::max_element(t.error_deg.begin(), t.error_deg.end())) << "°.\n";
 }
 
 struct Options

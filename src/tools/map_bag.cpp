@@ -677,7 +677,6 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
     if (frame.skipped) continue;
     stages["depth_to_cloud"].push_back(frame.times.depth_to_cloud);
     stages["downsample"].push_back(frame.times.downsample);
-    stages["normals"].push_back(frame.times.normals);
     stages["features"].push_back(frame.times.features);
     stages["registration"].push_back(frame.times.registration);
     stages["map"].push_back(frame.times.map);
@@ -700,8 +699,8 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
        << "  \"ms_per_frame_median\": " << summary.ms_median << ",\n"
        << "  \"ms_per_frame_max\": " << summary.ms_max << ",\n"
        << "  \"stage_ms_median\": {";
-  const char* const kStages[] = {"depth_to_cloud", "downsample", "normals", "features", "registration", "map"};
-  for (size_t i = 0; i < 6; ++i)
+  const char* const kStages[] = {"depth_to_cloud", "downsample", "features", "registration", "map"};
+  for (size_t i = 0; i < 5; ++i)
     json << (i ? ", " : "") << "\"" << kStages[i] << "\": " << median(stages[kStages[i]]);
   json << "},\n"
        << "  \"map_points\": " << map.size() << ",\n"

@@ -308,7 +308,7 @@ Prepared prepare(const Cloud& cloud, const Settings& settings, const Options& op
   Prepared out;
   const PipelineSettings& p = settings.pipeline;
   if (cloud.height > 1)
-    out.cloud = downsample(*computeOrganizedNormals(cloud, p.normals), p.downsample);
+    out.cloud = downsampleWithNormals(cloud, p.normals, p.downsample);
   else
   {
     const Eigen::Vector3f viewpoint = options.has_viewpoint ? options.viewpoint : cloud.sensor_origin_.head<3>();

@@ -223,7 +223,7 @@ CloudNormal::Ptr loadFrame(const std::string& file)
   if (pcl::io::loadPCDFile(dataPath(file), raw) != 0) return nullptr;
   Cloud cloud;
   pcl::copyPointCloud(raw, cloud);
-  return downsample(*computeOrganizedNormals(cloud, OrganizedNormalSettings()), DownsampleSettings());
+  return downsampleWithNormals(cloud, OrganizedNormalSettings(), DownsampleSettings());
 }
 }  // namespace
 

@@ -111,7 +111,7 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
     EXPECT_FALSE(std::isnan(jsonNumber(summary, key))) << "summary.json lacks " << key << ":\n" << summary;
   EXPECT_NE(summary.find("\"method\": \"icp\""), std::string::npos) << summary;
   EXPECT_NE(summary.find("\"stage_ms_median\": {"), std::string::npos) << summary;
-  for (const char* stage : {"depth_to_cloud", "downsample", "normals", "features", "registration", "map"})
+  for (const char* stage : {"depth_to_cloud", "downsample", "features", "registration", "map"})
     EXPECT_FALSE(std::isnan(jsonNumber(summary, stage))) << "stage_ms_median lacks " << stage;
 
   const double frames = jsonNumber(summary, "frames");

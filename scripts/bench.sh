@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# `make bench`: the benchmarks that print numbers beside their peers. Not tests: the numbers depend
+# on what else the machine is doing.
+set -euo pipefail
+here="$(dirname "$0")"
+echo "bench: map_bag throughput on 10 s of the simulated loop"
+"$here/bench_map_bag.sh"
+echo "bench: registration against PCL and Open3D (writes build/bench/registration.md)"
+mkdir -p "$here/../build/bench"
+"$here/bench_registration.sh" --out "$here/../build/bench/registration.md" >/dev/null
+echo "bench: wrote build/bench/registration.md"

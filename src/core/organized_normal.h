@@ -1,0 +1,64 @@
+#pragma once
+// The normal of one pixel of an organized cloud, shared by the normal image and the fused
+// normals + voxel grid, so both give the same normals.
+#include <cmath>
+
+#include <kinect_mapping/normals.h>
+
+namespace kinect_mapping
+{
+class OrganizedNormalEstimator
+{
+public:
+  OrganizedNormalEstimator(const Cloud& organized, const OrganizedNormalSettings& settings)
+    : cloud_(organized)
+    , width_(static_cast<int>(organized.width))
+    , height_(static_cast<int>(organized.height))
+    , step_(std::max(1, settings.pixel_step))
+    , max_change_(static_cast<float>(settings.max_depth_change))
+  {
+  }
+
+  /// The unit normal at pixel (u, v) of the finite point p there, facing the camera; false where
+  /// the neighbours give no plane.
+  bool normalAt(int u, int v, const Eigen::Vector3f& p, Eigen::Vector3f* normal) const
+  {
+    Eigen::Vector3f du, dv;
+    if (!difference(p, u - step_, v, u + step_, v, &du) || !difference(p, u, v - step_, u, v + step_, &dv))
+      return false;
+    Eigen::Vector3f n = dv.cross(du);
+    const float norm = n.norm();
+    if (!(norm > 1e-12f)) return false;
+    n /= norm;
+    if (n.dot(p) > 0.0f) n = -n;
+    *normal = n;
+    return true;
+  }
+
+private:
+  // A neighbour is usable when it is in the image, finite, and on the same side of a depth edge.
+  bool usable(int u, int v, const Eigen::Vector3f& p, Eigen::Vector3f* q) const
+  {
+    if (u < 0 || v < 0 || u >= width_ || v >= height_) return false;
+    *q = cloud_.points[v * width_ + u].getVector3fMap();
+    return q->allFinite() && std::abs(q->z() - p.z()) < max_change_ * p.z();
+  }
+
+  // The difference across p, or to one side when the other neighbour is missing or across an edge.
+  bool difference(const Eigen::Vector3f& p, int u0, int v0, int u1, int v1, Eigen::Vector3f* d) const
+  {
+    Eigen::Vector3f a, b;
+    const bool ok_a = usable(u0, v0, p, &a);
+    const bool ok_b = usable(u1, v1, p, &b);
+    if (ok_a && ok_b) *d = b - a;
+    else if (ok_b) *d = b - p;
+    else if (ok_a) *d = p - a;
+    else return false;
+    return true;
+  }
+
+  const Cloud& cloud_;
+  int width_, height_, step_;
+  float max_change_;
+};
+}  // namespace kinect_mapping
