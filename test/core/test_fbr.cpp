@@ -97,6 +97,28 @@ struct Outcome
   std::size_t source_keypoints = 0;
 };
 
+/// Radii for a carton a few centimetres across at 1 cm: the defaults suit a room (15 cm histograms
+/// would span the carton and the table around it alike). Every point is a keypoint: on an object this
+/// small the sampling offsets of a coarser grid cost degrees.
+km::FeatureSettings objectSettings(km::KeypointType keypoints, km::DescriptorType descriptors)
+{
+  km::FeatureSettings settings;
+  settings.voxel_size = kVoxel;
+  settings.keypoint_type = keypoints;
+  settings.descriptor_type = descriptors;
+  settings.keypoint_radius = kVoxel;
+  settings.max_keypoints = 1 << 20;
+  if (descriptors == km::DescriptorType::Narf)
+  {
+    settings.descriptor_radius = 0.15;
+    return settings;
+  }
+  settings.descriptor_radius = 0.05;
+  settings.descriptor_spacing = kVoxel;
+  settings.normal_radius = 0.02;
+  return settings;
+}
+
 /// `scene_radius` > 0 keeps only the scene within that distance of the carton's true place.
 Outcome registerMilk(km::KeypointType keypoints, km::DescriptorType descriptors, double scene_radius = 0.0)
 {
@@ -111,10 +133,7 @@ Outcome registerMilk(km::KeypointType keypoints, km::DescriptorType descriptors,
     for (const auto& p : *f.scene)
       if ((p.getVector3fMap() - centroid).norm() < scene_radius) scene->push_back(p);
   }
-  km::FeatureSettings settings;
-  settings.voxel_size = kVoxel;
-  settings.keypoint_type = keypoints;
-  settings.descriptor_type = descriptors;
+  const km::FeatureSettings settings = objectSettings(keypoints, descriptors);
   const auto start = std::chrono::steady_clock::now();
   const km::FeatureSet target = km::computeFeatures(*scene, settings);
   const km::FeatureSet source = km::computeFeatures(*f.model, settings);
@@ -223,6 +242,8 @@ TEST(Fbr, BunnyFpfh)
   settings.voxel_size = 0.007;
   settings.keypoint_radius = 0.005;
   settings.descriptor_radius = 0.025;
+  // The scans are sparser than any thinning would make them.
+  settings.descriptor_spacing = settings.voxel_size;
   km::FbrSettings fbr;
   fbr.voxel_size = settings.voxel_size;
   const km::FeatureSet tf = km::computeFeatures(*target, settings);
@@ -286,6 +307,43 @@ TEST(FbrBadInput, AllCorrespondencesRejected)
   target.descriptors.setConstant(1.0f);
   const km::FeatureSet source = syntheticFeatures(100, 33, 7);
   const auto result = km::alignFeatures(target, source, km::FbrSettings());
+  expectFailure(result);
+  EXPECT_NE(result.reason.find("rejected"), std::string::npos) << result.reason;
+}
+
+TEST(FbrBadInput, TinyCloudGivesTooFewKeypoints)
+{
+  // Four points: no neighbourhood is large enough for a histogram, so there is nothing to match.
+  km::CloudNormal tiny;
+  for (int i = 0; i < 4; ++i)
+  {
+    km::PointNormal p;
+    p.getVector3fMap() = Eigen::Vector3f(0.01f * i, 0.0f, 1.0f);
+    p.getNormalVector3fMap() = Eigen::Vector3f(0.0f, 0.0f, -1.0f);
+    tiny.push_back(p);
+  }
+  const km::FeatureSet features = km::computeFeatures(tiny, km::FeatureSettings());
+  EXPECT_TRUE(features.empty());
+  const auto result = km::alignFeatures(features, features, km::FbrSettings());
+  expectFailure(result);
+  EXPECT_NE(result.reason.find("keypoints"), std::string::npos) << result.reason;
+}
+
+TEST(FbrBadInput, FlatWallHasNoDistinctCorrespondence)
+{
+  // A plane: every histogram alike, so the ratio test rejects every correspondence.
+  km::CloudNormal wall;
+  for (int i = -60; i <= 60; ++i)
+    for (int j = -40; j <= 40; ++j)
+    {
+      km::PointNormal p;
+      p.getVector3fMap() = Eigen::Vector3f(0.01f * i, 0.01f * j, 1.5f);
+      p.getNormalVector3fMap() = Eigen::Vector3f(0.0f, 0.0f, -1.0f);
+      wall.push_back(p);
+    }
+  const km::FeatureSet features = km::computeFeatures(wall, km::FeatureSettings());
+  ASSERT_FALSE(features.empty());
+  const auto result = km::alignFeatures(features, features, km::FbrSettings());
   expectFailure(result);
   EXPECT_NE(result.reason.find("rejected"), std::string::npos) << result.reason;
 }

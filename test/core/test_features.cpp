@@ -42,6 +42,7 @@ km::FeatureSet features(km::KeypointType keypoints, km::DescriptorType descripto
 {
   km::FeatureSettings settings;
   settings.keypoint_radius = keypoint_radius;
+  if (keypoint_radius > 0.0) settings.max_keypoints = 1 << 20;
   settings.voxel_size = kVoxel;
   settings.keypoint_type = keypoints;
   settings.descriptor_type = descriptors;
@@ -73,6 +74,39 @@ void expectWellFormed(const km::FeatureSet& set, km::KeypointType keypoints, km:
     ASSERT_EQ(tree.nearestKSearch(pcl::PointXYZ(k.x(), k.y(), k.z()), 1, nn, sq), 1);
     EXPECT_LT(sq[0], 1e-10f);
   }
+}
+
+/// Of the keypoints of the moved scene that are the same points as keypoints of the scene, the
+/// fraction whose descriptor is among the 1 % of the scene's nearest to the original one.
+double repeatedDescriptorFraction(const km::FeatureSettings& settings, int* same_point)
+{
+  const Eigen::Isometry3d motion = km::test::motion(5, 20, -10, 0.05, -0.02, 0.1);
+  km::CloudNormal moved;
+  pcl::transformPointCloudWithNormals(scene(), moved, motion.matrix().cast<float>());
+  const km::FeatureSet a = km::computeFeatures(scene(), settings);
+  const km::FeatureSet b = km::computeFeatures(moved, settings);
+  if (a.empty() || b.empty()) return 0.0;
+
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const auto& k : a.keypoints) cloud->emplace_back(k.x(), k.y(), k.z());
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(cloud);
+  pcl::Indices nn(1);
+  std::vector<float> sq(1);
+  int top_one_percent = 0;
+  *same_point = 0;
+  for (std::size_t i = 0; i < b.keypoints.size(); ++i)
+  {
+    const Eigen::Vector3f back = motion.inverse().cast<float>() * b.keypoints[i];
+    tree.nearestKSearch(pcl::PointXYZ(back.x(), back.y(), back.z()), 1, nn, sq);
+    if (sq[0] > 1e-8f) continue;
+    ++*same_point;
+    const float own = (a.descriptors.row(nn[0]) - b.descriptors.row(i)).squaredNorm();
+    const Eigen::Index closer =
+        ((a.descriptors.rowwise() - b.descriptors.row(i)).rowwise().squaredNorm().array() < own).count();
+    top_one_percent += closer < a.descriptors.rows() / 100;
+  }
+  return *same_point > 0 ? static_cast<double>(top_one_percent) / *same_point : 0.0;
 }
 }  // namespace
 
@@ -164,7 +198,8 @@ TEST(Features, PfhAndNarfDescriptors)
 TEST(Features, IssAndNarfKeypointsAreSparse)
 {
   ASSERT_FALSE(scene().empty());
-  const auto uniform = features(km::KeypointType::Uniform, km::DescriptorType::Fpfh);
+  // Against a grid of 2 voxels, as dense as the detectors' own suppression radii.
+  const auto uniform = features(km::KeypointType::Uniform, km::DescriptorType::Fpfh, 2.0 * kVoxel);
   for (auto keypoints : {km::KeypointType::Iss, km::KeypointType::Narf})
   {
     const auto set = features(keypoints, km::DescriptorType::Fpfh);
@@ -174,41 +209,72 @@ TEST(Features, IssAndNarfKeypointsAreSparse)
   }
 }
 
+
 TEST(Features, DescriptorsFollowTheSurfaceNotTheFrame)
 {
   // The same surface seen after a rigid motion: the descriptor at a moved keypoint should be nearer to
   // the original keypoint's descriptor than to almost all others.
   ASSERT_FALSE(scene().empty());
-  const Eigen::Isometry3d motion = km::test::motion(5, 20, -10, 0.05, -0.02, 0.1);
-  km::CloudNormal moved;
-  pcl::transformPointCloudWithNormals(scene(), moved, motion.matrix().cast<float>());
   km::FeatureSettings settings;
   settings.voxel_size = kVoxel;
-  const km::FeatureSet a = km::computeFeatures(scene(), settings);
-  const km::FeatureSet b = km::computeFeatures(moved, settings);
-  ASSERT_FALSE(a.empty());
-  ASSERT_FALSE(b.empty());
-
-  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  for (const auto& k : a.keypoints) cloud->emplace_back(k.x(), k.y(), k.z());
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(cloud);
-  pcl::Indices nn(1);
-  std::vector<float> sq(1);
-  int same_point = 0, top_one_percent = 0;
-  for (std::size_t i = 0; i < b.keypoints.size(); ++i)
+  // A dense grid, so that many keypoints of the moved cloud are the same points as in the original.
+  settings.keypoint_radius = 2.0 * kVoxel;
+  settings.max_keypoints = 1 << 20;
+  for (auto descriptor : {km::DescriptorType::Fpfh, km::DescriptorType::Pfh})
   {
-    const Eigen::Vector3f back = motion.inverse().cast<float>() * b.keypoints[i];
-    tree.nearestKSearch(pcl::PointXYZ(back.x(), back.y(), back.z()), 1, nn, sq);
-    if (sq[0] > 1e-8f) continue;
-    ++same_point;
-    const float own = (a.descriptors.row(nn[0]) - b.descriptors.row(i)).squaredNorm();
-    const Eigen::Index closer =
-        ((a.descriptors.rowwise() - b.descriptors.row(i)).rowwise().squaredNorm().array() < own).count();
-    top_one_percent += closer < a.descriptors.rows() / 100;
+    settings.descriptor_type = descriptor;
+    // On the cloud itself, the histograms depend on the surface alone.
+    settings.descriptor_spacing = kVoxel;
+    settings.descriptor_radius = 5.0 * kVoxel;
+    int same_point = 0;
+    const double unthinned = repeatedDescriptorFraction(settings, &same_point);
+    EXPECT_GT(same_point, 100);
+    EXPECT_GT(unthinned, 0.8) << km::toString(descriptor);
+    // Thinned (the default), the cubes the surface is averaged over move with the frame: the
+    // histograms change a little, and fewer are the very nearest (PFH, from its 48 nearest points
+    // only, more so).
+    settings.descriptor_spacing = 0.0;
+    settings.descriptor_radius = 0.0;
+    const double thinned = repeatedDescriptorFraction(settings, &same_point);
+    EXPECT_GT(thinned, descriptor == km::DescriptorType::Fpfh ? 0.5 : 0.25) << km::toString(descriptor);
+    std::printf("[%s] repeated descriptors: %.2f on the cloud, %.2f thinned\n", km::toString(descriptor).c_str(),
+                unthinned, thinned);
   }
-  ASSERT_GT(same_point, 100);
-  EXPECT_GT(top_one_percent, 0.8 * same_point) << top_one_percent << " of " << same_point;
+}
+
+TEST(Features, UniformKeypointsAreCappedAndSpread)
+{
+  ASSERT_FALSE(scene().empty());
+  km::FeatureSettings settings;
+  settings.voxel_size = kVoxel;
+  settings.keypoint_radius = 2.0 * kVoxel;
+  settings.max_keypoints = 500;
+  const km::FeatureSet capped = km::computeFeatures(scene(), settings);
+  EXPECT_LE(capped.keypoints.size(), 500u);
+  // The grid is coarsened, not cut: the keypoints still span the scene.
+  EXPECT_GT(capped.keypoints.size(), 300u);
+  Eigen::AlignedBox3f all, kept;
+  for (const auto& p : scene()) all.extend(p.getVector3fMap());
+  for (const auto& k : capped.keypoints) kept.extend(k);
+  EXPECT_GT(kept.volume(), 0.6f * all.volume());
+}
+
+TEST(Features, SameResultWhateverTheThreads)
+{
+  ASSERT_FALSE(scene().empty());
+  for (auto descriptor : {km::DescriptorType::Fpfh, km::DescriptorType::Pfh, km::DescriptorType::Narf})
+  {
+    km::FeatureSettings settings;
+    settings.voxel_size = kVoxel;
+    settings.descriptor_type = descriptor;
+    settings.num_threads = 1;
+    const km::FeatureSet one = km::computeFeatures(scene(), settings);
+    settings.num_threads = 2;
+    const km::FeatureSet two = km::computeFeatures(scene(), settings);
+    ASSERT_FALSE(one.empty()) << km::toString(descriptor);
+    ASSERT_EQ(one.keypoints.size(), two.keypoints.size()) << km::toString(descriptor);
+    EXPECT_TRUE(one.descriptors == two.descriptors) << km::toString(descriptor);
+  }
 }
 
 int main(int argc, char** argv)
