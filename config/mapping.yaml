@@ -12,6 +12,7 @@ downsample:
   min_range: 0.3            # m
   max_range: 4.5            # m; Kinect v1 noise grows with the square of the range
   min_points_per_voxel: 1
+  num_threads: 2            # the image is split into this many parts, voxelized in parallel
   normal_pixel_step: 2      # pixels between the image neighbours that span each normal
   normal_max_depth_change: 0.05  # fraction of depth; neighbours across a larger depth step are not used
 
@@ -21,6 +22,9 @@ features:
   descriptor_type: fpfh     # fpfh | pfh | narf
   keypoint_radius: 0.0      # m; 0 = derived from leaf_size
   descriptor_radius: 0.0    # m; 0 = derived from leaf_size
+  descriptor_spacing: 0.0   # m; FPFH/PFH histograms from the cloud averaged over this; 0 = derived
+  normal_radius: 0.0        # m; FPFH/PFH normals refitted over this; 0 = half the descriptor radius
+  max_keypoints: 0          # uniform keypoints at most; 0 = derived from the descriptor type
   num_threads: 2
 
 registration:
@@ -60,6 +64,7 @@ registration:
     inlier_distance: 0.0                # m; 0 = 2.5 x leaf_size
     edge_length_similarity: 0.9
     min_inliers: 10
+    refine_iterations: 10               # keypoint-to-keypoint ICP rounds after RANSAC; 0 = off
 
 map_accumulator:
   leaf_size: 0.01           # m; map voxel edge

@@ -79,6 +79,9 @@ std::vector<std::string> readFeatureSettings(const ParameterSource& source, Feat
   read(source, "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
   read(source, "keypoint_radius", &s->keypoint_radius, 0.0, 10.0, &problems);
   read(source, "descriptor_radius", &s->descriptor_radius, 0.0, 10.0, &problems);
+  read(source, "descriptor_spacing", &s->descriptor_spacing, 0.0, 10.0, &problems);
+  read(source, "normal_radius", &s->normal_radius, 0.0, 10.0, &problems);
+  read(source, "max_keypoints", &s->max_keypoints, 0, 100000000, &problems);
   read(source, "num_threads", &s->num_threads, 1, 256, &problems);
   return problems;
 }
@@ -128,6 +131,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "fbr/inlier_distance", &fbr.inlier_distance, 0.0, kHuge, &problems);
   read(source, "fbr/edge_length_similarity", &fbr.edge_length_similarity, 0.0, 1.0, &problems);
   read(source, "fbr/min_inliers", &fbr.min_inliers, 3, 100000000, &problems);
+  read(source, "fbr/refine_iterations", &fbr.refine_iterations, 0, 1000, &problems);
   read(source, "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
   fbr.num_threads = icp.num_threads;
   return problems;

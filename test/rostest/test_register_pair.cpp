@@ -213,9 +213,13 @@ protected:
 };
 
 // The bunny scans are sparse (~7 mm between points, ~400 points): with the defaults (1 cm voxel,
-// the Kinect's 4 cm plane refit of the target) FBR finds too few inliers and ICP settles about
-// 4 degrees off. A 5 mm voxel keeps every point, and ICP keeps the target's own normals.
+// the Kinect's plane refit of the target) FBR finds too few inliers and ICP settles about
+// 4 degrees off. A 5 mm voxel keeps every point, ICP keeps the target's own normals, and the
+// feature radii are the bunny's size (the derived ones suit a room: 15 voxels would be 7.5 cm).
 const char* const kBunnyConfig =
+    "features:\n"
+    "  keypoint_radius: 0.005\n"
+    "  descriptor_radius: 0.025\n"
     "registration:\n"
     "  icp:\n"
     "    target_plane_radius: 0.0\n";
