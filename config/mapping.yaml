@@ -40,6 +40,7 @@ registration:
   min_fitness: 0.3             # a registration with less is rejected
   constant_velocity: true
   max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
+  recover_with_fbr: true       # a frame ICP fails is retried with FBR against the keyframe
   num_threads: 2
   icp:
     variant: generalized       # point_to_plane | generalized

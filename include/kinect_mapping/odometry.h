@@ -41,6 +41,12 @@ struct OdometrySettings
   /// After this many frames in a row fail against the keyframe, the current frame becomes the
   /// keyframe at the last good pose, so that tracking resumes (with a jump) instead of staying lost.
   int max_lost_frames = 3;
+  /// When ICP fails a frame (no convergence, degenerate, a jump, too little overlap), retry with
+  /// FBR against the keyframe and ICP from its result before giving up on the frame. With method
+  /// icp the features are computed only then, with `features`; with fbr_icp the retry is ICP
+  /// from the constant-velocity guess instead.
+  bool recover_with_fbr = true;
+  FeatureSettings features;
 };
 
 /// One frame to track: the cloud in the camera frame, and its features for fbr and fbr_icp.
@@ -59,6 +65,8 @@ struct OdometryUpdate
   bool keyframe = false;
   /// Time went backwards (a looping bag): the odometry restarted at the identity.
   bool restarted = false;
+  /// The first registration failed and the retry (recover_with_fbr) tracked the frame.
+  bool recovered = false;
   Isometry T_odom_camera = Isometry::Identity();
   /// The registration against the keyframe: T_target_source is T_keyframe_frame.
   RegistrationResult registration;
@@ -82,9 +90,13 @@ public:
 private:
   void setKeyframe(const OdometryFrame& frame);
   RegistrationResult registerToKeyframe(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
+  RegistrationResult recover(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
+  /// Why `r` cannot be trusted as this frame's pose; empty when it can.
+  std::string rejection(const RegistrationResult& r) const;
 
   OdometrySettings settings_;
   std::unique_ptr<IcpTarget> keyframe_target_;
+  CloudNormal::ConstPtr keyframe_cloud_;
   std::shared_ptr<const FeatureSet> keyframe_features_;
   Isometry T_odom_keyframe_ = Isometry::Identity();
   Isometry T_odom_camera_ = Isometry::Identity();

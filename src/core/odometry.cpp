@@ -1,5 +1,6 @@
 #include <kinect_mapping/odometry.h>
 
+#include <chrono>
 #include <cmath>
 
 namespace kinect_mapping
@@ -39,6 +40,7 @@ Odometry::~Odometry() = default;
 void Odometry::reset(const Isometry& T_odom_camera)
 {
   keyframe_target_.reset();
+  keyframe_cloud_.reset();
   keyframe_features_.reset();
   has_keyframe_ = false;
   velocity_ = Isometry::Identity();
@@ -50,6 +52,7 @@ void Odometry::reset(const Isometry& T_odom_camera)
 void Odometry::setKeyframe(const OdometryFrame& frame)
 {
   keyframe_target_ = std::make_unique<IcpTarget>(frame.cloud, settings_.icp);
+  keyframe_cloud_ = frame.cloud;
   keyframe_features_ = frame.features;
   T_odom_keyframe_ = T_odom_camera_;
   has_keyframe_ = true;
@@ -75,6 +78,40 @@ RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, cons
       alignIcp(*keyframe_target_, *frame.cloud, fbr.converged ? fbr.T_target_source : guess, settings_.icp);
   refined.time_ms += fbr.time_ms;
   return refined;
+}
+
+RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry& guess)
+{
+  if (settings_.method == RegistrationMethod::FbrIcp)
+  {
+    // FBR's guess failed ICP; the motion model's may not.
+    return alignIcp(*keyframe_target_, *frame.cloud, guess, settings_.icp);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  if (!keyframe_features_)
+    keyframe_features_ = std::make_shared<FeatureSet>(computeFeatures(*keyframe_cloud_, settings_.features));
+  const std::shared_ptr<const FeatureSet> features =
+      frame.features ? frame.features : std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, settings_.features));
+  const double features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const RegistrationResult fbr = alignFeatures(*keyframe_features_, *features, settings_.fbr);
+  if (!fbr.converged) return fbr;
+  RegistrationResult refined = alignIcp(*keyframe_target_, *frame.cloud, fbr.T_target_source, settings_.icp);
+  refined.time_ms += fbr.time_ms + features_ms;
+  return refined;
+}
+
+std::string Odometry::rejection(const RegistrationResult& r) const
+{
+  const Isometry T_odom_frame = orthonormalized(T_odom_keyframe_ * r.T_target_source);
+  const Isometry step = orthonormalized(T_odom_camera_.inverse() * T_odom_frame);
+  if (!r.converged) return r.reason.empty() ? "registration did not converge" : r.reason;
+  if (r.degenerate) return "degenerate geometry (smallest eigenvalue " + std::to_string(r.min_eigenvalue) + ")";
+  if (settings_.method != RegistrationMethod::Fbr && r.fitness < settings_.min_fitness)
+    return "fitness " + std::to_string(r.fitness) + " below " + std::to_string(settings_.min_fitness);
+  if (step.translation().norm() > settings_.max_translation || rotationDeg(step) > settings_.max_rotation_deg)
+    return "jump of " + std::to_string(step.translation().norm()) + " m, " + std::to_string(rotationDeg(step)) +
+           " deg in one frame";
+  return "";
 }
 
 OdometryUpdate Odometry::track(const OdometryFrame& frame)
@@ -105,19 +142,27 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
       orthonormalized(settings_.constant_velocity ? T_odom_camera_ * velocity_ : T_odom_camera_);
   const Isometry guess = orthonormalized(T_odom_keyframe_.inverse() * predicted);
   update.registration = registerToKeyframe(frame, guess);
+  update.reason = rejection(update.registration);
+  if (!update.reason.empty() && settings_.recover_with_fbr && settings_.method != RegistrationMethod::Fbr)
+  {
+    RegistrationResult retry = recover(frame, guess);
+    const std::string retry_reason = rejection(retry);
+    if (retry_reason.empty())
+    {
+      retry.time_ms += update.registration.time_ms;
+      update.registration = retry;
+      update.recovered = true;
+      update.reason.clear();
+    }
+    else
+    {
+      update.registration.time_ms += retry.time_ms;
+      update.reason += "; the retry failed too: " + retry_reason;
+    }
+  }
   const RegistrationResult& r = update.registration;
-
   const Isometry T_odom_frame = orthonormalized(T_odom_keyframe_ * r.T_target_source);
   const Isometry step = orthonormalized(T_odom_camera_.inverse() * T_odom_frame);
-  if (!r.converged)
-    update.reason = r.reason.empty() ? "registration did not converge" : r.reason;
-  else if (r.degenerate)
-    update.reason = "degenerate geometry (smallest eigenvalue " + std::to_string(r.min_eigenvalue) + ")";
-  else if (settings_.method != RegistrationMethod::Fbr && r.fitness < settings_.min_fitness)
-    update.reason = "fitness " + std::to_string(r.fitness) + " below " + std::to_string(settings_.min_fitness);
-  else if (step.translation().norm() > settings_.max_translation || rotationDeg(step) > settings_.max_rotation_deg)
-    update.reason = "jump of " + std::to_string(step.translation().norm()) + " m, " +
-                    std::to_string(rotationDeg(step)) + " deg in one frame";
   if (!update.reason.empty() && r.converged && r.degenerate && settings_.constant_velocity)
   {
     // Through a view that cannot constrain every direction (a wall), dead-reckon on the last

@@ -98,6 +98,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "min_fitness", &s->min_fitness, 0.0, 1.0, &problems);
   read(source, "constant_velocity", &s->constant_velocity);
   read(source, "max_lost_frames", &s->max_lost_frames, 1, 1000000, &problems);
+  read(source, "recover_with_fbr", &s->recover_with_fbr);
 
   IcpSettings& icp = s->icp;
   readEnum(source, "icp/variant", &icp.variant, parseIcpVariant, "point_to_plane | generalized", &problems);
@@ -134,6 +135,9 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "fbr/refine_iterations", &fbr.refine_iterations, 0, 1000, &problems);
   read(source, "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
   fbr.num_threads = icp.num_threads;
+  // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
+  s->features.voxel_size = fbr.voxel_size;
+  s->features.num_threads = icp.num_threads;
   return problems;
 }
 

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/simulated_scene.h>
@@ -21,9 +22,11 @@ double orthonormalityError(const Isometry& T)
 
 struct Replay
 {
+  explicit Replay(const PipelineSettings& settings = PipelineSettings()) : pipeline(settings) {}
+
   SimulatedScene scene = makeIndoorRoom(1);
   SimulatedCameraSettings camera;
-  MappingPipeline pipeline{PipelineSettings()};
+  MappingPipeline pipeline;
 
   PipelineFrameResult process(int frame_index, double stamp)
   {
@@ -70,6 +73,41 @@ TEST(Odometry, RestartsWhenTimeGoesBackwards)
   EXPECT_TRUE(looped.odometry.keyframe);
   EXPECT_LT(looped.odometry.T_odom_camera.translation().norm(), 1e-9);
   EXPECT_LT(rotationDeg(looped.odometry.T_odom_camera), 1e-6);
+}
+
+// Every 15th frame of the loop (0.5 s apart, up to ~15 cm and ~10 degrees per step): ICP from the
+// constant-velocity guess loses most of them; retrying with FBR against the keyframe keeps them.
+TEST(Odometry, FbrRecoversFramesThatIcpLoses)
+{
+  constexpr int kGap = 15, kFrames = 12;
+  const auto run = [&](bool recover, int* recovered) {
+    PipelineSettings settings;
+    settings.odometry.recover_with_fbr = recover;
+    Replay replay(settings);
+    const Isometry T_world_first = scriptedCameraPose(0.0);
+    int tracked_well = 0;
+    *recovered = 0;
+    for (int k = 0; k < kFrames; ++k)
+    {
+      const int i = k * kGap;
+      const PipelineFrameResult result = replay.process(i, i / kFrameRate);
+      if (k == 0 || !result.odometry.tracked) continue;
+      *recovered += result.odometry.recovered;
+      const Isometry truth = T_world_first.inverse() * scriptedCameraPose(i / kFrameRate);
+      const Isometry error = truth.inverse() * result.odometry.T_odom_camera;
+      if (error.translation().norm() < 0.05 && rotationDeg(error) < 2.0) ++tracked_well;
+    }
+    return tracked_well;
+  };
+  int recovered_without = 0, recovered_with = 0;
+  const int without = run(false, &recovered_without);
+  const int with = run(true, &recovered_with);
+  std::printf("every %dth frame: %d/%d tracked within 5 cm / 2 deg by ICP alone, %d/%d with FBR recovery (%d recovered)\n",
+              kGap, without, kFrames - 1, with, kFrames - 1, recovered_with);
+  EXPECT_EQ(recovered_without, 0);
+  EXPECT_GT(recovered_with, 0);
+  EXPECT_GE(with, kFrames - 2);
+  EXPECT_GT(with, without);
 }
 
 int main(int argc, char** argv)
