@@ -96,6 +96,16 @@ Vec3 centroid(const std::vector<Vec3>& points, const Isometry& T)
   return (T * (sum / std::max<size_t>(1, points.size()))).cast<float>();
 }
 
+// Root-mean-square distance of the points from their centroid: how far a rotation of one radian
+// about the centroid moves a typical point.
+double spread(const std::vector<Vec3>& points)
+{
+  const Vec3 c = centroid(points, Isometry::Identity());
+  double sum = 0.0;
+  for (const auto& p : points) sum += (p - c).squaredNorm();
+  return std::sqrt(sum / std::max<size_t>(1, points.size()));
+}
+
 // Inverse variance of Kinect v1 axial noise (Nguyen et al. 2012), 1 at 1 m.
 double depthNoiseWeight(float depth)
 {
@@ -407,6 +417,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     }
     const bool finest = level_index + 1 == levels.size();
     const double min_distance = std::max(settings.min_correspondence_distance, 2.0 * level.voxel_size);
+    const double radius = std::max(1e-3, spread(src->points));
     converged = false;
     for (int iteration = 0; iteration < settings.max_iterations; ++iteration)
     {
@@ -417,11 +428,17 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
       // Levenberg-style damping keeps a nearly singular system (a wall) from exploding.
       Mat6 H = last.H;
       H.diagonal().array() += 1e-6 * (1.0 + H.diagonal().maxCoeff());
-      const Vec6 xi = H.ldlt().solve(-last.b);
+      Vec6 xi = H.ldlt().solve(-last.b);
       if (!xi.allFinite()) break;
+      // The linearization holds only as far as its correspondences reach: a step that would move
+      // a typical point farther than the correspondence distance is cut to that length, so a
+      // large motion is approached in bounded steps instead of overshot.
+      const double motion = xi.tail<3>().norm() + xi.head<3>().norm() * radius;
+      if (motion > distance) xi *= distance / motion;
       const Eigen::Translation3d to_pivot(pivot.cast<double>());
       T = to_pivot * expSE3(xi) * to_pivot.inverse() * T;
-      distance = std::max(min_distance, distance * shrink);
+      // The bound shrinks with the iterations, but not below what the estimate still moves.
+      distance = std::max(min_distance, std::min(distance, std::max(distance * shrink, 2.0 * std::min(motion, distance))));
       if (xi.head<3>().norm() < settings.rotation_tolerance && xi.tail<3>().norm() < settings.translation_tolerance)
       {
         converged = true;

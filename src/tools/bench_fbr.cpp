@@ -161,7 +161,7 @@ struct Capture
     down.leaf_size = voxel;
     CloudNormal::Ptr cloud_normals;
     if (organized)
-      cloud_normals = downsample(*computeOrganizedNormals(*cloud, OrganizedNormalSettings()), down);
+      cloud_normals = downsampleWithNormals(*cloud, OrganizedNormalSettings(), down);
     else
     {
       down.min_range = 0.0;
@@ -1198,13 +1198,15 @@ struct SequenceResult
   std::string first_loss;
 };
 
-SequenceResult runSequence(SimulatedFrames& sim, RegistrationMethod method, int step, int frames)
+SequenceResult runSequence(SimulatedFrames& sim, RegistrationMethod method, bool recover, int step, int frames)
 {
   OdometrySettings settings;
   settings.method = method;
+  settings.recover_with_fbr = recover;
   settings.fbr.voxel_size = kMainVoxel;
   FeatureSettings features;
   features.voxel_size = kMainVoxel;
+  settings.features = features;
   Odometry odometry(settings);
   Trajectory truth, estimate;
   SequenceResult result;
@@ -1218,7 +1220,7 @@ SequenceResult runSequence(SimulatedFrames& sim, RegistrationMethod method, int 
     down.leaf_size = kMainVoxel;
     OdometryFrame frame;
     frame.stamp = index / 30.0;
-    frame.cloud = downsample(*computeOrganizedNormals(*organized, OrganizedNormalSettings()), down);
+    frame.cloud = downsampleWithNormals(*organized, OrganizedNormalSettings(), down);
     if (method != RegistrationMethod::Icp)
       frame.features = std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, features));
     const OdometryUpdate update = odometry.track(frame);
@@ -1252,17 +1254,28 @@ void sequenceSection(std::ostringstream& md, SimulatedFrames& sim, const Options
      << " s, each step 5 times the motion a 30 Hz camera has between frames; then every 10th and every 15th frame, "
         "to find where each method loses track. Each frame goes through the chain's path (organized normals, 1 cm "
         "voxel grid, our features for fbr_icp) into `kinect_mapping::Odometry` with default settings but the "
-        "method. Tracked: frames whose registration was accepted. ATE: RMSE of the positions after a rigid "
-        "alignment (trajectory.h), over all frames (an untracked frame keeps the previous pose).\n\n"
+        "method and the recovery: icp alone; icp whose failed frames are retried with FBR against the keyframe "
+        "(`recover_with_fbr`, the default; features computed only for those frames); fbr_icp. Tracked: frames whose "
+        "registration was accepted. ATE: RMSE of the positions after a rigid alignment (trajectory.h), over all "
+        "frames (an untracked frame keeps the previous pose).\n\n"
      << "| frames used | method | frames | tracked | keyframes | ATE RMSE (cm) | ATE max (cm) | ms per frame | "
         "first frame not tracked |\n|---|---|---:|---:|---:|---:|---:|---:|---|\n";
+  struct Variant
+  {
+    RegistrationMethod method;
+    bool recover;
+    const char* name;
+  };
+  const Variant variants[] = {{RegistrationMethod::Icp, false, "icp, no recovery"},
+                              {RegistrationMethod::Icp, true, "icp + FBR recovery (default)"},
+                              {RegistrationMethod::FbrIcp, true, "fbr_icp"}};
   for (int step : {5, 10, 15})
-    for (RegistrationMethod method : {RegistrationMethod::Icp, RegistrationMethod::FbrIcp})
+    for (const Variant& variant : variants)
     {
       const int frames = static_cast<int>(seconds * 30.0 / step) + 1;
-      std::fprintf(stderr, "  sequence 1/%d %s\n", step, toString(method).c_str());
-      const SequenceResult r = runSequence(sim, method, step, frames);
-      md << "| 1/" << step << " | " << toString(method) << " | " << r.frames << " | " << r.tracked << " | "
+      std::fprintf(stderr, "  sequence 1/%d %s\n", step, variant.name);
+      const SequenceResult r = runSequence(sim, variant.method, variant.recover, step, frames);
+      md << "| 1/" << step << " | " << variant.name << " | " << r.frames << " | " << r.tracked << " | "
          << r.keyframes << " | " << format("%.1f", r.ate_rmse * 100.0) << " | " << format("%.1f", r.ate_max * 100.0)
          << " | " << format("%.0f", r.ms_per_frame) << " | " << (r.first_loss.empty() ? "–" : r.first_loss) << " |\n";
     }

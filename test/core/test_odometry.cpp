@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/simulated_scene.h>
@@ -33,6 +35,14 @@ struct Replay
     const RenderedFrame frame = renderFrame(scene, scriptedCameraPose(frame_index / kFrameRate), camera, frame_index);
     const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
                                2 * frame.width};
+    return pipeline.process(depth, camera.intrinsics, nullptr, stamp);
+  }
+
+  /// A camera 1.5 m in front of a flat wall: no keypoint is distinct, ICP cannot fix the slide.
+  PipelineFrameResult processWall(double stamp)
+  {
+    std::vector<uint16_t> wall(640 * 480, 1500);
+    const DepthImageView depth{reinterpret_cast<const uint8_t*>(wall.data()), 640, 480, 2 * 640};
     return pipeline.process(depth, camera.intrinsics, nullptr, stamp);
   }
 };
@@ -108,6 +118,36 @@ TEST(Odometry, FbrRecoversFramesThatIcpLoses)
   EXPECT_GT(recovered_with, 0);
   EXPECT_GE(with, kFrames - 2);
   EXPECT_GT(with, without);
+}
+
+// Bad input for FBR: a frame that leaves FBR nothing to match is not tracked, the pose stays where
+// it was and the map is not touched; the next good frame is tracked again.
+TEST(Odometry, FbrFailureKeepsThePoseAndTheMap)
+{
+  for (const char* method : {"fbr", "fbr_icp"})
+  {
+    PipelineSettings settings;
+    ASSERT_TRUE(parseRegistrationMethod(method, &settings.odometry.method));
+    Replay replay(settings);
+    ASSERT_TRUE(replay.process(0, 0.0).odometry.tracked) << method;
+    const PipelineFrameResult good = replay.process(1, 1 / kFrameRate);
+    ASSERT_TRUE(good.odometry.tracked) << method << ": " << good.odometry.reason;
+    const size_t map_points = replay.pipeline.map().size();
+    const Isometry pose = good.odometry.T_odom_camera;
+
+    const PipelineFrameResult wall = replay.processWall(2 / kFrameRate);
+    ASSERT_FALSE(wall.skipped) << wall.reason;
+    EXPECT_FALSE(wall.odometry.tracked) << method;
+    EXPECT_FALSE(wall.odometry.reason.empty()) << method;
+    // fbr keeps the pose; fbr_icp's ICP sees the wall as degenerate and dead-reckons on the last
+    // motion, which at 30 Hz is within millimetres of it.
+    EXPECT_LT((wall.odometry.T_odom_camera.translation() - pose.translation()).norm(), 0.01) << method;
+    if (std::string(method) == "fbr") EXPECT_TRUE(wall.odometry.T_odom_camera.isApprox(pose));
+    EXPECT_EQ(replay.pipeline.map().size(), map_points) << method;
+
+    const PipelineFrameResult after = replay.process(3, 3 / kFrameRate);
+    EXPECT_TRUE(after.odometry.tracked) << method << ": " << after.odometry.reason;
+  }
 }
 
 int main(int argc, char** argv)
