@@ -64,9 +64,11 @@
 #include <kinect_mapping/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 
+#include "bench_common.h"
 #include "command_line.h"
 
 using namespace kinect_mapping;
+using namespace kinect_mapping::bench;
 
 namespace
 {
@@ -100,47 +102,7 @@ const PaperRow kPaperNarf[] = {{1.3, 3}, {1.03, 3}, {0.99, 1}};
 const PaperRow kPaperPfh[] = {{4.54, 2}, {2.92, 3}, {1.98, 3}};
 const PaperRow kPaperFpfh[] = {{5.17, 2}, {3.19, 4}, {2.07, 2}};
 
-using Clock = std::chrono::steady_clock;
-double millisecondsSince(Clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
-double rotationErrorDeg(const Isometry& a, const Isometry& b)
-{
-  return Eigen::AngleAxisd((a.linear().transpose() * b.linear()).eval()).angle() * 180.0 / M_PI;
-}
-
-double translationError(const Isometry& a, const Isometry& b) { return (a.translation() - b.translation()).norm(); }
-
-Isometry toIsometry(const Eigen::Matrix4d& M)
-{
-  Isometry T = Isometry::Identity();
-  T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(M.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
-  T.translation() = M.topRightCorner<3, 1>();
-  return T;
-}
-
-double percentile(std::vector<double> values, double fraction)
-{
-  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }), values.end());
-  if (values.empty()) return std::nan("");
-  std::sort(values.begin(), values.end());
-  const double position = fraction * (values.size() - 1);
-  const size_t below = static_cast<size_t>(std::floor(position));
-  const size_t above = std::min(values.size() - 1, below + 1);
-  return values[below] + (position - below) * (values[above] - values[below]);
-}
-
-double median(const std::vector<double>& values) { return percentile(values, 0.5); }
-
-std::string format(const char* pattern, double value)
-{
-  if (!std::isfinite(value)) return "–";
-  char text[64];
-  std::snprintf(text, sizeof(text), pattern, value);
-  return text;
-}
 
 // ---- Inputs ---------------------------------------------------------------------------------
 
@@ -193,36 +155,6 @@ struct PairSet
   bool real = true;
   std::vector<Pair> pairs;
 };
-
-bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  for (const auto& field : blob.fields)
-    if (field.name == name) return true;
-  return false;
-}
-
-Cloud::Ptr loadPcd(const std::string& path)
-{
-  pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPCDFile(path, blob) != 0) throw std::runtime_error(path + ": cannot read");
-  auto cloud = std::make_shared<Cloud>();
-  if (hasField(blob, "rgb"))
-    pcl::fromPCLPointCloud2(blob, *cloud);
-  else if (hasField(blob, "rgba"))
-  {
-    pcl::PointCloud<pcl::PointXYZRGBA> colored;
-    pcl::fromPCLPointCloud2(blob, colored);
-    pcl::copyPointCloud(colored, *cloud);
-  }
-  else
-  {
-    pcl::PointCloud<pcl::PointXYZ> plain;
-    pcl::fromPCLPointCloud2(blob, plain);
-    pcl::copyPointCloud(plain, *cloud);
-  }
-  if (cloud->empty()) throw std::runtime_error(path + ": empty cloud");
-  return cloud;
-}
 
 CapturePtr capture(Cloud::ConstPtr cloud, bool organized)
 {
@@ -1285,15 +1217,7 @@ void sequenceSection(std::ostringstream& md, SimulatedFrames& sim, const Options
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "bench_fbr: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("bench_fbr", argc, argv, parseOptions, &options)) return 2;
   try
   {
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);

@@ -44,9 +44,11 @@
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/simulated_scene.h>
 
+#include "bench_common.h"
 #include "command_line.h"
 
 using namespace kinect_mapping;
+using namespace kinect_mapping::bench;
 
 namespace
 {
@@ -74,18 +76,6 @@ constexpr double kRotationTolerance = 5e-4;     // rad
 constexpr double kSuccessDeg = 1.0;
 constexpr double kSuccessMetres = 0.02;
 
-using Clock = std::chrono::steady_clock;
-double millisecondsSince(Clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-double rotationErrorDeg(const Isometry& a, const Isometry& b)
-{
-  return Eigen::AngleAxisd((a.linear().transpose() * b.linear()).eval()).angle() * 180.0 / M_PI;
-}
-
-double translationError(const Isometry& a, const Isometry& b) { return (a.translation() - b.translation()).norm(); }
 
 // A motion by `degrees` about `axis` through `pivot`, then by `shift`.
 Isometry motionAbout(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, double degrees,
@@ -120,36 +110,6 @@ struct PairSet
   double target_plane_radius = 0.04;
   std::vector<Pair> pairs;
 };
-
-bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  for (const auto& field : blob.fields)
-    if (field.name == name) return true;
-  return false;
-}
-
-Cloud::Ptr loadPcd(const std::string& path)
-{
-  pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPCDFile(path, blob) != 0) throw std::runtime_error(path + ": cannot read");
-  auto cloud = std::make_shared<Cloud>();
-  if (hasField(blob, "rgb"))
-    pcl::fromPCLPointCloud2(blob, *cloud);
-  else if (hasField(blob, "rgba"))
-  {
-    pcl::PointCloud<pcl::PointXYZRGBA> colored;
-    pcl::fromPCLPointCloud2(blob, colored);
-    pcl::copyPointCloud(colored, *cloud);
-  }
-  else
-  {
-    pcl::PointCloud<pcl::PointXYZ> plain;
-    pcl::fromPCLPointCloud2(blob, plain);
-    pcl::copyPointCloud(plain, *cloud);
-  }
-  if (cloud->empty()) throw std::runtime_error(path + ": empty cloud");
-  return cloud;
-}
 
 // The chain's preprocessing of a camera frame: image-neighbour normals, then the voxel grid.
 CloudNormal::Ptr prepareOrganized(const Cloud& organized, double voxel)
@@ -523,25 +483,6 @@ Overlap overlap(const Pair& pair, const pcl::KdTreeFLANN<pcl::PointXYZ>& tree, c
 
 // ---- Statistics and markdown ----------------------------------------------------------------
 
-double percentile(std::vector<double> values, double fraction)
-{
-  if (values.empty()) return std::nan("");
-  std::sort(values.begin(), values.end());
-  const double position = fraction * (values.size() - 1);
-  const size_t below = static_cast<size_t>(std::floor(position));
-  const size_t above = std::min(values.size() - 1, below + 1);
-  return values[below] + (position - below) * (values[above] - values[below]);
-}
-
-double median(const std::vector<double>& values) { return percentile(values, 0.5); }
-
-std::string format(const char* pattern, double value)
-{
-  if (!std::isfinite(value)) return "–";
-  char text[64];
-  std::snprintf(text, sizeof(text), pattern, value);
-  return text;
-}
 
 struct Record
 {
@@ -734,15 +675,7 @@ Options parseOptions(int argc, char** argv)
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "bench_registration: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("bench_registration", argc, argv, parseOptions, &options)) return 2;
   try
   {
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);

@@ -2,6 +2,7 @@
 // What the tools share for reading their command lines: a usage error (exit status 2) and typed
 // flag values with messages that name the flag.
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <stdexcept>
@@ -36,5 +37,22 @@ inline long integerFlag(const std::string& flag, const char* text, long min)
   if (value != std::floor(value) || value < min || value > std::numeric_limits<int>::max())
     throw UsageError(flag + " expects an integer >= " + std::to_string(min) + ", got '" + text + "'");
   return static_cast<long>(value);
+}
+
+/// Fills `*options` with `parse(argc, argv)`; a usage error is printed as "tool: message (see
+/// --help)" and gives false, for the tool to exit with status 2.
+template <typename Options, typename Parse>
+bool parseCommandLine(const char* tool, int argc, char** argv, const Parse& parse, Options* options)
+{
+  try
+  {
+    *options = parse(argc, argv);
+    return true;
+  }
+  catch (const UsageError& error)
+  {
+    std::fprintf(stderr, "%s: %s (see --help)\n", tool, error.what());
+    return false;
+  }
 }
 }  // namespace kinect_mapping

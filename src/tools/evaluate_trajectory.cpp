@@ -332,15 +332,7 @@ void printReport(const Options& options, size_t gt_poses, size_t est_poses, cons
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "evaluate_trajectory: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("evaluate_trajectory", argc, argv, parseOptions, &options)) return 2;
   try
   {
     const Trajectory ground_truth = readTumTrajectory(options.ground_truth_path);

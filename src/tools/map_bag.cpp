@@ -713,15 +713,7 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "map_bag: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("map_bag", argc, argv, parseOptions, &options)) return 2;
   try
   {
     const Settings settings = loadSettings(options);

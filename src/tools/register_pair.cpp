@@ -364,15 +364,7 @@ double millisecondsSince(std::chrono::steady_clock::time_point start)
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "register_pair: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("register_pair", argc, argv, parseOptions, &options)) return 2;
   try
   {
     // PCL's warnings about optional PCD fields would only clutter stderr.

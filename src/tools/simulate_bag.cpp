@@ -210,15 +210,7 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "simulate_bag: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("simulate_bag", argc, argv, parseOptions, &options)) return 2;
   const std::string temporary = options.output + ".tmp";
   const std::string groundtruth_temporary = options.groundtruth + ".tmp";
   try

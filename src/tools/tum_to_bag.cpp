@@ -586,15 +586,7 @@ Summary convert(const Options& options, const std::string& bag_path)
 int main(int argc, char** argv)
 {
   Options options;
-  try
-  {
-    options = parseOptions(argc, argv);
-  }
-  catch (const UsageError& error)
-  {
-    std::fprintf(stderr, "tum_to_bag: %s (see --help)\n", error.what());
-    return 2;
-  }
+  if (!parseCommandLine("tum_to_bag", argc, argv, parseOptions, &options)) return 2;
   const std::string temporary = options.output + ".tmp";
   installInterruptHandler();
   try

@@ -142,7 +142,10 @@ TEST(Odometry, FbrFailureKeepsThePoseAndTheMap)
     // fbr keeps the pose; fbr_icp's ICP sees the wall as degenerate and dead-reckons on the last
     // motion, which at 30 Hz is within millimetres of it.
     EXPECT_LT((wall.odometry.T_odom_camera.translation() - pose.translation()).norm(), 0.01) << method;
-    if (std::string(method) == "fbr") EXPECT_TRUE(wall.odometry.T_odom_camera.isApprox(pose));
+    if (std::string(method) == "fbr")
+    {
+      EXPECT_TRUE(wall.odometry.T_odom_camera.isApprox(pose));
+    }
     EXPECT_EQ(replay.pipeline.map().size(), map_points) << method;
 
     const PipelineFrameResult after = replay.process(3, 3 / kFrameRate);
