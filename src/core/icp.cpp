@@ -252,8 +252,14 @@ SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
 // Rotations are linearized about `pivot` (the source centroid in the target frame): about the
 // camera origin, a rotation and a translation of a distant object are nearly collinear and
 // Gauss-Newton overshoots.
+// A correspondence as the degeneracy measure sees it: the source point in the target frame and
+// the target's normal there.
+using PlaneMatch = std::pair<Vec3, Vec3>;
+
+// With `matches`, the accepted correspondences are also returned, in source order.
 Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
-                      const Vec3& pivot, double max_distance, const IcpSettings& settings)
+                      const Vec3& pivot, double max_distance, const IcpSettings& settings,
+                      std::vector<PlaneMatch>* matches = nullptr)
 {
   // A kernel much narrower than the correspondence bound down-weights exactly the large residuals
   // that carry an uncorrected motion, and Gauss-Newton crawls; so it widens with the bound.
@@ -268,6 +274,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
 
   const int threads = std::max(1, settings.num_threads);
   std::vector<Accumulator> partial(threads);
+  std::vector<std::vector<PlaneMatch>> partial_matches(matches ? threads : 0);
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int i = 0; i < n; ++i)
   {
@@ -280,6 +287,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const Vec3& q = target.points[j];
     const Vec3& nq = target.normals[j];
     if (std::abs(nq.dot(R * source.normals[i])) < min_normal_cosine) continue;
+    if (matches) partial_matches[omp_get_thread_num()].emplace_back(p, nq);
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
@@ -311,30 +319,20 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
   }
   Accumulator total;
   for (const auto& acc : partial) total.add(acc);
+  if (matches)
+  {
+    // A static schedule hands each thread one contiguous range, in thread order.
+    matches->clear();
+    for (const auto& part : partial_matches) matches->insert(matches->end(), part.begin(), part.end());
+  }
   return total;
 }
 
 // Smallest eigenvalue of the normal matrix of point-to-plane constraints, normalized so that it
 // does not depend on the number of points or the scene's size: rotations are measured about the
 // inliers' centroid and scaled by their spread.
-double degeneracyMeasure(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
-                         double max_distance, double max_normal_angle_deg)
+double degeneracyMeasure(const std::vector<PlaneMatch>& matches)
 {
-  const Eigen::Matrix3f R = T.linear().cast<float>();
-  const Vec3 t = T.translation().cast<float>();
-  const float max_sq = static_cast<float>(max_distance * max_distance);
-  std::vector<std::pair<Vec3, Vec3>> matches;
-  matches.reserve(source.points.size());
-  const float min_normal_cosine = static_cast<float>(std::cos(max_normal_angle_deg * M_PI / 180.0));
-  for (size_t i = 0; i < source.points.size(); ++i)
-  {
-    const Vec3 p = R * source.points[i] + t;
-    NearestWithin nearest(max_sq);
-    target.tree.findNeighbors(nearest, p.data(), nanoflann::SearchParams());
-    if (!nearest.found()) continue;
-    const Vec3& nq = target.normals[nearest.index()];
-    if (std::abs(nq.dot(R * source.normals[i])) >= min_normal_cosine) matches.emplace_back(p, nq);
-  }
   if (matches.size() < 6) return 0.0;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& m : matches) centroid += m.first.cast<double>();
@@ -449,13 +447,14 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   }
 
   const IcpTarget::Level& finest_level = *levels.back();
-  last = linearize(finest_level, full_source, T, centroid(full_source.points, T), distance, settings);
+  std::vector<PlaneMatch> matches;
+  last = linearize(finest_level, full_source, T, centroid(full_source.points, T), distance, settings, &matches);
   T = orthonormalized(T);
   result.T_target_source = T;
   result.inliers = last.inliers;
   result.fitness = static_cast<double>(last.inliers) / full_source.points.size();
   result.rms = last.inliers > 0 ? std::sqrt(last.squared_residuals / last.inliers) : 0.0;
-  result.min_eigenvalue = degeneracyMeasure(finest_level, full_source, T, distance, settings.max_normal_angle_deg);
+  result.min_eigenvalue = degeneracyMeasure(matches);
   result.degenerate = result.min_eigenvalue < settings.degeneracy_threshold;
   result.time_ms = elapsed_ms();
   if (!T.matrix().allFinite())
