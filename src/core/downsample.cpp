@@ -46,6 +46,22 @@ public:
     voxels_.reserve(capacity_ / 2);
     keys_.reserve(capacity_ / 2);
     last_key_ = kEmpty;
+    seen_.assign(kSeenWords, 0);
+  }
+
+  /// The voxel of `key` if the table has it. A small bit filter of the keys seen answers most
+  /// misses without touching the table.
+  Voxel* find(uint64_t key)
+  {
+    const uint32_t bit = seenBit(key);
+    if (!(seen_[bit >> 6] & (uint64_t(1) << (bit & 63)))) return nullptr;
+    size_t h = bucket(key);
+    while (table_[h].key != kEmpty)
+    {
+      if (table_[h].key == key) return &voxels_[table_[h].voxel];
+      h = (h + 1) & (capacity_ - 1);
+    }
+    return nullptr;
   }
 
   /// The index of the voxel of `key`, created empty on first sight. Neighbouring pixels of an
@@ -60,6 +76,8 @@ public:
       table_[h] = Slot{key, static_cast<uint32_t>(voxels_.size())};
       voxels_.emplace_back();
       keys_.push_back(key);
+      const uint32_t bit = seenBit(key);
+      seen_[bit >> 6] |= uint64_t(1) << (bit & 63);
       if (2 * voxels_.size() > capacity_) grow();
       last_voxel_ = static_cast<uint32_t>(voxels_.size() - 1);
     }
@@ -74,15 +92,27 @@ public:
   Voxel& at(uint64_t key) { return voxels_[indexOf(key)]; }
   Voxel& voxel(uint32_t index) { return voxels_[index]; }
 
-  void merge(const VoxelTable& other)
+  /// Moves the sums of the voxels that `earlier` also has into it and empties them here. Chunks
+  /// of an image share only the voxels along their seam, so `earlier` is searched, never grown.
+  void mergeSharedInto(VoxelTable* earlier)
   {
-    for (size_t i = 0; i < other.voxels_.size(); ++i) at(other.keys_[i]).add(other.voxels_[i]);
+    for (size_t i = 0; i < voxels_.size(); ++i)
+    {
+      if (voxels_[i].count == 0) continue;
+      Voxel* shared = earlier->find(keys_[i]);
+      if (!shared) continue;
+      shared->add(voxels_[i]);
+      voxels_[i] = Voxel();
+    }
   }
 
   const std::vector<Voxel>& voxels() const { return voxels_; }
 
 private:
   static constexpr uint64_t kEmpty = ~uint64_t(0);
+  static constexpr uint32_t kSeenBits = 19;  // 64 KB: stays in the core's cache
+  static constexpr size_t kSeenWords = (size_t(1) << kSeenBits) / 64;
+  static uint32_t seenBit(uint64_t key) { return static_cast<uint32_t>((key * 0xD6E8FEB86659FD93ull) >> (64 - kSeenBits)); }
   struct Slot
   {
     uint64_t key;
@@ -116,6 +146,7 @@ private:
   std::vector<Slot> table_;
   std::vector<Voxel> voxels_;
   std::vector<uint64_t> keys_;
+  std::vector<uint64_t> seen_;
   uint64_t last_key_ = kEmpty;
   uint32_t last_voxel_ = 0;
 };
@@ -154,53 +185,61 @@ void accumulate(Voxel* voxel, const Eigen::Vector3f& p, const PointNormal& point
   ++voxel->count;
 }
 
-// Runs `fill(table, begin, end)` over `items` split into one contiguous chunk per thread and
-// merges the chunks in order, so the result does not depend on scheduling. The tables belong to
-// the calling thread and are reused by its next call; the result is valid until then.
+// Runs `fill(table, begin, end)` over `items` split into one contiguous chunk per thread, then
+// moves each voxel that two chunks share into the earlier one: the voxels are the chunks' in
+// order, which does not depend on scheduling. The tables belong to the calling thread and are
+// reused by its next call; the result is valid until then.
 template <typename Fill>
-const VoxelTable& parallelTable(size_t items, size_t points_per_item, int num_threads, const Fill& fill)
+const std::vector<VoxelTable>& parallelTables(size_t items, size_t points_per_item, int num_threads, const Fill& fill)
 {
   const int chunks = static_cast<int>(std::max<size_t>(1, std::min<size_t>(std::max(1, num_threads), items)));
   thread_local std::vector<VoxelTable> calling_thread_tables;
   // Named outside the parallel region: there, the thread_local would be each worker's own.
   std::vector<VoxelTable>& tables = calling_thread_tables;
-  if (tables.size() < static_cast<size_t>(chunks)) tables.resize(chunks);
+  if (tables.size() != static_cast<size_t>(chunks)) tables.resize(chunks);
   for (int c = 0; c < chunks; ++c) tables[c].reset(items * points_per_item / chunks);
 #pragma omp parallel for num_threads(chunks) schedule(static, 1)
   for (int c = 0; c < chunks; ++c) fill(&tables[c], items * c / chunks, items * (c + 1) / chunks);
-  for (int c = 1; c < chunks; ++c) tables[0].merge(tables[c]);
-  return tables[0];
+  for (int c = 1; c < chunks; ++c)
+    for (int earlier = 0; earlier < c; ++earlier) tables[c].mergeSharedInto(&tables[earlier]);
+  return tables;
 }
 
 template <typename PointT>
-typename pcl::PointCloud<PointT>::Ptr toCloud(const VoxelTable& table, const DownsampleSettings& settings,
+typename pcl::PointCloud<PointT>::Ptr toCloud(const std::vector<VoxelTable>& tables, const DownsampleSettings& settings,
                                               bool with_normals, const pcl::PCLHeader& header)
 {
   auto out = std::make_shared<pcl::PointCloud<PointT>>();
   out->header = header;
-  out->reserve(table.voxels().size());
-  for (const Voxel& voxel : table.voxels())
+  size_t total = 0;
+  for (const VoxelTable& table : tables) total += table.voxels().size();
+  out->reserve(total);
+  for (const VoxelTable& table : tables)
   {
-    if (voxel.count < settings.min_points_per_voxel) continue;
-    PointT q;
-    q.getVector3fMap() = voxel.position / voxel.count;
-    const Eigen::Vector3f color = voxel.color / voxel.count;
-    q.r = static_cast<uint8_t>(color.x() + 0.5f);
-    q.g = static_cast<uint8_t>(color.y() + 0.5f);
-    q.b = static_cast<uint8_t>(color.z() + 0.5f);
-    q.a = 255;
-    if constexpr (std::is_same<PointT, PointNormal>::value)
+    for (const Voxel& voxel : table.voxels())
     {
-      if (with_normals)
+      // A voxel emptied by a merge has a count of 0.
+      if (voxel.count == 0 || voxel.count < settings.min_points_per_voxel) continue;
+      PointT q;
+      q.getVector3fMap() = voxel.position / voxel.count;
+      const Eigen::Vector3f color = voxel.color / voxel.count;
+      q.r = static_cast<uint8_t>(color.x() + 0.5f);
+      q.g = static_cast<uint8_t>(color.y() + 0.5f);
+      q.b = static_cast<uint8_t>(color.z() + 0.5f);
+      q.a = 255;
+      if constexpr (std::is_same<PointT, PointNormal>::value)
       {
-        // A voxel whose points had no normal between them has no surface to register against.
-        const float norm = voxel.normal.norm();
-        if (!(norm > 1e-6f)) continue;
-        q.getNormalVector3fMap() = voxel.normal / norm;
-        q.curvature = 0.0f;
+        if (with_normals)
+        {
+          // A voxel whose points had no normal between them has no surface to register against.
+          const float norm = voxel.normal.norm();
+          if (!(norm > 1e-6f)) continue;
+          q.getNormalVector3fMap() = voxel.normal / norm;
+          q.curvature = 0.0f;
+        }
       }
+      out->push_back(q);
     }
-    out->push_back(q);
   }
   out->is_dense = true;
   return out;
@@ -211,18 +250,18 @@ typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<Point
                                                      const DownsampleSettings& settings)
 {
   const float leaf = static_cast<float>(settings.leaf_size);
-  if (!(leaf > 0.0f)) return toCloud<PointT>(VoxelTable(), settings, false, cloud.header);
+  if (!(leaf > 0.0f)) return toCloud<PointT>({}, settings, false, cloud.header);
   const float inv_leaf = 1.0f / leaf;
   const RangeFilter range(settings);
-  const VoxelTable& table =
-      parallelTable(cloud.size(), 1, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
+  const std::vector<VoxelTable>& tables =
+      parallelTables(cloud.size(), 1, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
         for (size_t i = begin; i < end; ++i)
         {
           const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
           if (range.accepts(p)) accumulate(&chunk->at(voxelKey(p, inv_leaf)), p, cloud.points[i]);
         }
       });
-  return toCloud<PointT>(table, settings, std::is_same<PointT, PointNormal>::value, cloud.header);
+  return toCloud<PointT>(tables, settings, std::is_same<PointT, PointNormal>::value, cloud.header);
 }
 }  // namespace
 
@@ -241,12 +280,12 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
 {
   const float leaf = static_cast<float>(settings.leaf_size);
   if (organized.height <= 1 || !(leaf > 0.0f))
-    return toCloud<PointNormal>(VoxelTable(), settings, true, organized.header);
+    return toCloud<PointNormal>({}, settings, true, organized.header);
   const float inv_leaf = 1.0f / leaf;
   const RangeFilter range(settings);
   const OrganizedNormalEstimator estimator(organized, normal_settings);
   const int width = static_cast<int>(organized.width);
-  const VoxelTable& table = parallelTable(
+  const std::vector<VoxelTable>& tables = parallelTables(
       organized.height, organized.width, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
         // The pixel above usually shares the voxel when the one to the left does not: remember
         // the previous row's voxels and look in the table only for the rest.
@@ -274,6 +313,6 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
           above_voxel.swap(row_voxel);
         }
       });
-  return toCloud<PointNormal>(table, settings, true, organized.header);
+  return toCloud<PointNormal>(tables, settings, true, organized.header);
 }
 }  // namespace kinect_mapping
