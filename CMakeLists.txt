@@ -14,7 +14,7 @@ option(KINECT_MAPPING_WITH_OPEN3D "Build the benchmarks against Open3D when it i
 
 set(CATKIN_DEPS
   roscpp nodelet pluginlib pcl_ros pcl_conversions sensor_msgs geometry_msgs nav_msgs std_msgs
-  std_srvs tf2 tf2_ros tf2_eigen rosbag message_filters)
+  std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search
   kdtree sample_consensus)
@@ -26,6 +26,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENNI2 libopenni2)
 
 add_message_files(FILES Features.msg RegistrationStatus.msg)
+add_service_files(FILES SaveMap.srv SaveTrajectory.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
@@ -52,6 +53,34 @@ if(NODELET_SOURCES)
   add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp)
   install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 endif()
+
+# ---- Live capture (kinect_mapping/Capture) ----------------------------------------------------
+# The ROS-free device layer: modes, calibration files and the factory always; the OpenNI2 backend
+# (expected) and the libfreenect backend (optional, for a Kinect v1) when their libraries are found.
+pkg_check_modules(FREENECT libfreenect)
+find_library(OPENNI2_LIBRARY OpenNI2 HINTS ${OPENNI2_LIBRARY_DIRS})
+add_library(kinect_mapping_capture src/capture/capture_device.cpp)
+target_include_directories(kinect_mapping_capture PUBLIC include)
+target_link_libraries(kinect_mapping_capture PRIVATE yaml-cpp)
+if(OPENNI2_FOUND AND OPENNI2_LIBRARY)
+  target_sources(kinect_mapping_capture PRIVATE src/capture/openni2_device.cpp)
+  target_include_directories(kinect_mapping_capture SYSTEM PRIVATE ${OPENNI2_INCLUDE_DIRS})
+  target_link_libraries(kinect_mapping_capture PRIVATE ${OPENNI2_LIBRARY})
+  target_compile_definitions(kinect_mapping_capture PRIVATE KINECT_MAPPING_HAVE_OPENNI2)
+else()
+  message(WARNING "OpenNI2 (libopenni2-dev) not found: kinect_mapping/Capture has no openni2 backend")
+endif()
+if(FREENECT_FOUND)
+  target_sources(kinect_mapping_capture PRIVATE src/capture/freenect_device.cpp)
+  target_include_directories(kinect_mapping_capture SYSTEM PRIVATE ${FREENECT_INCLUDE_DIRS})
+  target_link_libraries(kinect_mapping_capture PRIVATE ${FREENECT_LINK_LIBRARIES})
+  target_compile_definitions(kinect_mapping_capture PRIVATE KINECT_MAPPING_HAVE_FREENECT)
+else()
+  message(STATUS "libfreenect (libfreenect-dev) not found: kinect_mapping/Capture has no libfreenect backend")
+endif()
+target_link_libraries(kinect_mapping_nodelets kinect_mapping_capture)
+install(TARGETS kinect_mapping_capture LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+# ------------------------------------------------------------------------------------------------
 
 # Tools: one executable per file in src/tools/, named after the file.
 set(OPEN3D_TOOLS bench_registration bench_fbr)
@@ -101,6 +130,34 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
   endforeach()
 
+  # ---- Capture tests: a fake Kinect as an OpenNI2 driver -------------------------------------
+  # OpenNI2 (Debian's build) loads every lib*.so.0 in OpenNI2/Drivers beside the libOpenNI2.so.0
+  # it was loaded from. A directory with a link to the real library and a Drivers folder holding
+  # only the fake Kinect (and the player of .oni files), put first on LD_LIBRARY_PATH, makes a
+  # process's OpenNI2 see the fake device alone.
+  if(OPENNI2_FOUND AND OPENNI2_LIBRARY)
+    set(FAKE_KINECT_OPENNI2_DIR ${CMAKE_CURRENT_BINARY_DIR}/fake_kinect_openni2)
+    get_filename_component(OPENNI2_LIBRARY_REAL ${OPENNI2_LIBRARY} REALPATH)
+    get_filename_component(OPENNI2_LIBRARY_DIR ${OPENNI2_LIBRARY_REAL} DIRECTORY)
+    file(MAKE_DIRECTORY ${FAKE_KINECT_OPENNI2_DIR}/OpenNI2/Drivers)
+    file(CREATE_LINK ${OPENNI2_LIBRARY_REAL} ${FAKE_KINECT_OPENNI2_DIR}/libOpenNI2.so.0 SYMBOLIC)
+    file(CREATE_LINK ${OPENNI2_LIBRARY_DIR}/OpenNI2/Drivers/libOniFile.so.0
+      ${FAKE_KINECT_OPENNI2_DIR}/OpenNI2/Drivers/libOniFile.so.0 SYMBOLIC)
+    add_library(FakeKinect SHARED test/fixtures/fake_oni_driver/fake_kinect_driver.cpp)
+    target_include_directories(FakeKinect SYSTEM PRIVATE ${OPENNI2_INCLUDE_DIRS})
+    set_target_properties(FakeKinect PROPERTIES SUFFIX ".so.0"
+      LIBRARY_OUTPUT_DIRECTORY ${FAKE_KINECT_OPENNI2_DIR}/OpenNI2/Drivers)
+    find_package(Threads REQUIRED)
+    target_link_libraries(FakeKinect Threads::Threads)
+    # The nodelet executable, for the test's manager: <prefix>/lib/nodelet beside share/nodelet/cmake
+    # (ROS packages) or lib/<arch>/cmake/nodelet (Debian).
+    find_program(NODELET_EXECUTABLE nodelet NO_DEFAULT_PATH
+      PATHS ${nodelet_DIR}/../../../lib/nodelet ${nodelet_DIR}/../../../nodelet /usr/lib/nodelet)
+    set(FAKE_KINECT_DEFINITIONS FAKE_KINECT_OPENNI2_DIR="${FAKE_KINECT_OPENNI2_DIR}"
+      NODELET_EXECUTABLE="${NODELET_EXECUTABLE}")
+  endif()
+  # ----------------------------------------------------------------------------------------------
+
   find_package(rostest REQUIRED)
   file(GLOB ROSTEST_SOURCES CONFIGURE_DEPENDS test/rostest/*.cpp)
   foreach(test_source ${ROSTEST_SOURCES})
@@ -111,5 +168,18 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
     # Rostests start the nodelets and run the tools.
     add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
+  endforeach()
+
+  # The capture tests drive the device layer and OpenNI2 itself through the fake Kinect.
+  foreach(test_name test_capture test_capture_device)
+    if(TARGET ${test_name})
+      target_link_libraries(${test_name} kinect_mapping_capture)
+      if(TARGET FakeKinect)
+        target_include_directories(${test_name} SYSTEM PRIVATE ${OPENNI2_INCLUDE_DIRS})
+        target_link_libraries(${test_name} ${OPENNI2_LIBRARY})
+        target_compile_definitions(${test_name} PRIVATE ${FAKE_KINECT_DEFINITIONS})
+        add_dependencies(${test_name} FakeKinect)
+      endif()
+    endif()
   endforeach()
 endif()

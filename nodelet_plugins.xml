@@ -17,4 +17,7 @@
   <class name="kinect_mapping/SimulatedCamera" type="kinect_mapping::SimulatedCameraNodelet" base_class_type="nodelet::Nodelet">
     <description>A simulated Kinect v1 in a procedurally built room, on the topics of openni2_launch, with the ground-truth pose as tf.</description>
   </class>
+  <class name="kinect_mapping/Capture" type="kinect_mapping::CaptureNodelet" base_class_type="nodelet::Nodelet">
+    <description>An RGB-D camera through OpenNI2 (Xtion / PrimeSense, .oni recordings) or libfreenect (Kinect v1), on the topics of openni2_launch; streams only while subscribed, reopens a device that was unplugged.</description>
+  </class>
 </library>

@@ -30,9 +30,12 @@
   <depend>tf2_eigen</depend>
   <depend>rosbag</depend>
   <depend>message_filters</depend>
+  <depend>tf2_msgs</depend>
+  <depend>diagnostic_msgs</depend>
   <depend>libpcl-all-dev</depend>
   <depend>eigen</depend>
   <depend>libopenni2-dev</depend>
+  <depend>libfreenect-dev</depend>
   <depend>libpng-dev</depend>
   <depend>yaml-cpp</depend>
 

@@ -31,6 +31,7 @@ registration:
   method: icp               # icp | fbr | fbr_icp
   leaf_size: 0.01           # m; the downsampling resolution (FBR's inlier distance derives from it)
   odom_frame: odom
+  base_frame: base_link        # the odometry is of this frame, moved by the camera through its static tf mount
   publish_tf: true
   keyframe_translation: 0.30   # m
   keyframe_rotation_deg: 20.0
@@ -71,3 +72,5 @@ map_accumulator:
   leaf_size: 0.01           # m; map voxel edge
   map_frame: map
   publish_rate: 1.0         # Hz; the map is published only while subscribed and changed
+  min_hits: 2               # keyframes that must see a voxel before the map shows it (1 = all)
+  prune_after_keyframes: 5  # an unconfirmed voxel goes once this many newer keyframes missed it; 0 = never

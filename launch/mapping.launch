@@ -1,16 +1,29 @@
-<!-- Live mapping from an RGB-D camera. Until kinect_mapping's own capture nodelet exists, start
-     the camera with openni2_launch (or any driver publishing the same topics) first. -->
+<!-- Live mapping from an RGB-D camera: kinect_mapping's capture nodelet (kinect_mapping/Capture)
+     runs the camera in the chain's manager and publishes /camera/...; with capture:=false another
+     driver (openni2_launch, a bag) publishes those topics instead. -->
 <launch>
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="manager" default="mapping_manager" doc="Name of the nodelet manager"/>
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
   <arg name="leaf_size" default="" doc="Voxel size (m) for downsampling, features and registration; empty = config's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
-  <arg name="depth_image" default="/camera/depth/image_raw" doc="Depth image topic (16UC1 mm or 32FC1 m)"/>
-  <arg name="depth_camera_info" default="/camera/depth/camera_info" doc="camera_info of the depth image"/>
-  <arg name="rgb_image" default="/camera/rgb/image_rect_color" doc="Color image registered to the depth image"/>
+  <arg name="depth_image" default="" doc="Depth image topic (16UC1 mm or 32FC1 m); empty = the camera's: /camera/depth/image_raw, or /camera/depth_registered/image_raw with capture and depth_registration"/>
+  <arg name="depth_camera_info" default="" doc="camera_info of the depth image; empty = the camera's, beside its depth image"/>
+  <arg name="rgb_image" default="" doc="Color image registered to the depth image; empty = /camera/rgb/image_raw with capture, /camera/rgb/image_rect_color (openni2_launch) without"/>
   <arg name="use_color" default="false" doc="Color the map (needs depth registered to color)"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
+  <arg name="base_frame" default="base_link" doc="Frame whose odometry is published (REP-105 base_link)"/>
+  <arg name="publish_camera_tf" default="true" doc="Publish base_frame -> camera_link -> optical frames (false when a robot description does)"/>
+  <arg name="base_to_camera" default="0 0 0 0 0 0" doc="'x y z yaw pitch roll' (m, rad) of camera_link in base_frame; the default makes the camera the base"/>
+  <arg name="capture" default="true" doc="Run the camera with kinect_mapping/Capture in the chain's manager, publishing /camera/...; false = another driver publishes them"/>
+  <arg name="backend" default="openni2" doc="Capture backend: openni2 (Xtion / PrimeSense, .oni files) | libfreenect (Kinect v1 with Debian's packages)"/>
+  <arg name="device" default="" doc="Capture device: empty = the first; #N = the N-th; a device URI; a serial number; or a recording file.oni"/>
+  <arg name="depth_registration" default="$(arg use_color)" doc="Capture: register depth to color (what use_color needs); depth then comes on /camera/depth_registered/"/>
+
+  <arg name="camera_depth" value="$(eval '/camera/depth_registered' if capture and depth_registration else '/camera/depth')"/>
+  <arg name="depth_image_topic" value="$(eval depth_image or camera_depth + '/image_raw')"/>
+  <arg name="depth_camera_info_topic" value="$(eval depth_camera_info or camera_depth + '/camera_info')"/>
+  <arg name="rgb_image_topic" value="$(eval rgb_image or ('/camera/rgb/image_raw' if capture else '/camera/rgb/image_rect_color'))"/>
 
   <group ns="$(arg namespace)">
     <include file="$(find kinect_mapping)/launch/includes/manager.launch.xml">
@@ -21,11 +34,20 @@
       <arg name="method" value="$(arg method)"/>
       <arg name="leaf_size" value="$(arg leaf_size)"/>
       <arg name="config" value="$(arg config)"/>
-      <arg name="depth_image" value="$(arg depth_image)"/>
-      <arg name="depth_camera_info" value="$(arg depth_camera_info)"/>
-      <arg name="rgb_image" value="$(arg rgb_image)"/>
+      <arg name="depth_image" value="$(arg depth_image_topic)"/>
+      <arg name="depth_camera_info" value="$(arg depth_camera_info_topic)"/>
+      <arg name="rgb_image" value="$(arg rgb_image_topic)"/>
       <arg name="use_color" value="$(arg use_color)"/>
+      <arg name="base_frame" value="$(arg base_frame)"/>
+      <arg name="publish_camera_tf" value="$(arg publish_camera_tf)"/>
+      <arg name="base_to_camera" value="$(arg base_to_camera)"/>
     </include>
   </group>
+  <include if="$(arg capture)" ns="camera" file="$(find kinect_mapping)/launch/includes/capture.launch.xml">
+    <arg name="manager" value="/$(arg namespace)/$(arg manager)"/>
+    <arg name="backend" value="$(arg backend)"/>
+    <arg name="device" value="$(arg device)"/>
+    <arg name="depth_registration" value="$(arg depth_registration)"/>
+  </include>
   <include if="$(arg rviz)" file="$(find kinect_mapping)/launch/includes/rviz.launch.xml"/>
 </launch>

@@ -33,5 +33,6 @@
     <arg name="rgb_image" value="$(arg rgb_image)"/>
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="capture" value="false"/>
   </include>
 </launch>

@@ -19,6 +19,7 @@
     <arg name="config" value="$(arg config)"/>
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="capture" value="false"/>
   </include>
   <node pkg="nodelet" type="nodelet" name="simulated_camera" ns="camera"
         args="load kinect_mapping/SimulatedCamera /mapping/mapping_manager">

@@ -1,5 +1,6 @@
 <!-- The mapping chain as nodelets in one manager: depth image to cloud, downsample, features,
-     registration, map. Topics are relative to the namespace that includes this file. -->
+     registration, map; and the static camera frames (camera_frames.launch.xml) unless
+     publish_camera_tf is false. Topics are relative to the namespace that includes this file. -->
 <launch>
   <arg name="manager" doc="Name of the nodelet manager to load into (already running)"/>
   <arg name="depth_image" doc="Depth image topic (16UC1 mm or 32FC1 m)"/>
@@ -11,11 +12,15 @@
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
   <arg name="odom_frame" default="odom" doc="Frame of the odometry"/>
   <arg name="map_frame" default="map" doc="Frame of the map"/>
+  <arg name="base_frame" default="base_link" doc="Frame whose odometry is published (REP-105 base_link)"/>
+  <arg name="publish_camera_tf" default="true" doc="Publish base_frame -> camera_link -> optical frames (false when a robot description does)"/>
+  <arg name="base_to_camera" default="0 0 0 0 0 0" doc="'x y z yaw pitch roll' (m, rad) of camera_link in base_frame; the default makes the camera the base"/>
   <arg name="bond" default="" doc="Pass --no-bond to keep nodelets alive when their loader dies"/>
 
   <rosparam command="load" file="$(arg config)"/>
   <param name="registration/method" value="$(arg method)"/>
   <param name="registration/odom_frame" value="$(arg odom_frame)"/>
+  <param name="registration/base_frame" value="$(arg base_frame)"/>
   <param name="map_accumulator/map_frame" value="$(arg map_frame)"/>
   <param name="depth_to_cloud/use_color" value="$(arg use_color)"/>
   <group if="$(eval arg('leaf_size') != '')">
@@ -23,6 +28,11 @@
     <param name="features/leaf_size" value="$(arg leaf_size)"/>
     <param name="registration/leaf_size" value="$(arg leaf_size)"/>
   </group>
+
+  <include if="$(arg publish_camera_tf)" file="$(find kinect_mapping)/launch/includes/camera_frames.launch.xml">
+    <arg name="base_frame" value="$(arg base_frame)"/>
+    <arg name="base_to_camera" value="$(arg base_to_camera)"/>
+  </include>
 
   <node pkg="nodelet" type="nodelet" name="depth_to_cloud" args="load kinect_mapping/DepthToCloud $(arg manager) $(arg bond)">
     <remap from="depth/image" to="$(arg depth_image)"/>

@@ -145,6 +145,8 @@ std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, Vox
 {
   std::vector<std::string> problems;
   read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  read(source, "min_hits", &s->min_hits, 1, 1000000, &problems);
+  read(source, "prune_after_keyframes", &s->prune_after_keyframes, 0, 1000000, &problems);
   return problems;
 }
 }  // namespace kinect_mapping

@@ -103,7 +103,8 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   result.odometry = odometry_.track(frame);
   result.times.registration = watch.lap();
   if (result.odometry.restarted) map_.clear();
-  if (result.odometry.tracked && result.odometry.keyframe) map_.insert(*with_normals, result.odometry.T_odom_camera);
+  if (result.odometry.tracked && result.odometry.keyframe)
+    map_.insertKeyframe(*with_normals, result.odometry.T_odom_camera, stamp);
   result.times.map = watch.lap();
   finish();
   return result;

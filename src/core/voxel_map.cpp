@@ -1,54 +1,173 @@
 #include <kinect_mapping/voxel_map.h>
 
+#include <utility>
+
 #include "voxel_key.h"
 
 namespace kinect_mapping
 {
+namespace
+{
+bool finite(const Isometry& T) { return T.matrix().allFinite(); }
+}  // namespace
+
 VoxelMap::VoxelMap(const VoxelMapSettings& settings)
   : settings_(settings), inv_leaf_(1.0f / static_cast<float>(settings.leaf_size))
 {
+  if (settings_.prune_after_keyframes > 0 && settings_.min_hits > 1)
+    unconfirmed_.resize(static_cast<size_t>(settings_.prune_after_keyframes) + 1);
 }
 
-void VoxelMap::add(const Eigen::Vector3f& p, const Eigen::Vector3f& color)
+bool VoxelMap::insertKeyframe(const CloudNormal& cloud, const Isometry& T_map_camera, double stamp)
 {
-  Voxel& voxel = voxels_[voxelKey(p, inv_leaf_)];
-  voxel.position_sum += p;
-  voxel.color_sum += color;
-  ++voxel.hits;
-}
-
-template <typename PointT>
-void VoxelMap::insert(const pcl::PointCloud<PointT>& cloud, const Isometry& T_map_camera)
-{
-  const Eigen::Matrix3f R = T_map_camera.linear().cast<float>();
-  const Eigen::Vector3f t = T_map_camera.translation().cast<float>();
+  if (!finite(T_map_camera)) return false;
+  MapKeyframe keyframe;
+  keyframe.stamp = stamp;
+  keyframe.T_map_camera = T_map_camera;
+  size_t valid = 0;
+  for (const auto& point : cloud.points) valid += point.getVector3fMap().allFinite();
+  keyframe.points.reserve(valid);
   for (const auto& point : cloud.points)
   {
     const Eigen::Vector3f p = point.getVector3fMap();
-    if (!p.allFinite()) continue;
-    add(R * p + t, Eigen::Vector3f(point.r, point.g, point.b));
+    if (p.allFinite()) keyframe.points.push_back({p, point.r, point.g, point.b, 255});
   }
+  keyframes_.push_back(std::move(keyframe));
+  insertPoints(keyframes_.back());
+  return true;
 }
 
-template void VoxelMap::insert(const Cloud&, const Isometry&);
-template void VoxelMap::insert(const CloudNormal&, const Isometry&);
-
-Cloud::Ptr VoxelMap::toCloud() const
+void VoxelMap::insertPoints(const MapKeyframe& keyframe)
 {
-  auto cloud = std::make_shared<Cloud>();
-  cloud->reserve(voxels_.size());
-  for (const auto& entry : voxels_)
+  ++sequence_;
+  unconfirmed_in_newest_ = 0;
+  const uint32_t min_hits = static_cast<uint32_t>(settings_.min_hits);
+  const uint32_t period = static_cast<uint32_t>(unconfirmed_.size());  // prune_after_keyframes + 1, or 0
+  std::vector<uint64_t>* candidates = period > 0 ? &unconfirmed_[sequence_ % period] : nullptr;
+
+  const Eigen::Matrix3f R = keyframe.T_map_camera.linear().cast<float>();
+  const Eigen::Vector3f t = keyframe.T_map_camera.translation().cast<float>();
+  for (const MapKeyframe::Point& point : keyframe.points)
   {
-    const Voxel& voxel = entry.second;
-    const float inv = 1.0f / voxel.hits;
+    const Eigen::Vector3f p = R * point.position + t;
+    const uint64_t key = voxelKey(p, inv_leaf_);
+    Voxel& voxel = voxels_[key];
+    // Hits count keyframes, not points: a noisy keyframe can put several points into one voxel.
+    if (voxel.last_keyframe != sequence_)
+    {
+      voxel.last_keyframe = sequence_;
+      ++voxel.hits;
+      if (voxel.hits == min_hits)
+        ++confirmed_;
+      else if (voxel.hits < min_hits)
+      {
+        ++unconfirmed_in_newest_;
+        if (candidates) candidates->push_back(key);
+      }
+    }
+    // Running means rather than sums: a float sum of many hits far from the origin loses the
+    // centimetres the voxel is about.
+    ++voxel.points;
+    const float weight = 1.0f / static_cast<float>(voxel.points);
+    voxel.position += (p - voxel.position) * weight;
+    voxel.color += (Eigen::Vector3f(point.r, point.g, point.b) - voxel.color) * weight;
+  }
+
+  if (!candidates || sequence_ < period) return;
+  // The keyframe prune_after_keyframes before this one: its voxels that no keyframe since has
+  // seen, and that are still unconfirmed, go.
+  const uint32_t stale = sequence_ + 1 - period;
+  std::vector<uint64_t>& list = unconfirmed_[stale % period];
+  for (const uint64_t key : list)
+  {
+    const auto it = voxels_.find(key);
+    if (it != voxels_.end() && it->second.last_keyframe == stale && it->second.hits < min_hits) voxels_.erase(it);
+  }
+  list.clear();
+}
+
+bool VoxelMap::rebuild(const std::vector<Isometry>& T_map_camera, std::string* error)
+{
+  const auto fail = [error](const std::string& why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (T_map_camera.size() != keyframes_.size())
+    return fail(std::to_string(T_map_camera.size()) + " poses for " + std::to_string(keyframes_.size()) +
+                " keyframes");
+  for (size_t i = 0; i < T_map_camera.size(); ++i)
+    if (!finite(T_map_camera[i])) return fail("the pose of keyframe " + std::to_string(i) + " is not finite");
+  clearVoxels();
+  for (size_t i = 0; i < keyframes_.size(); ++i)
+  {
+    keyframes_[i].T_map_camera = T_map_camera[i];
+    insertPoints(keyframes_[i]);
+  }
+  return true;
+}
+
+void VoxelMap::clearVoxels()
+{
+  // Assigning an empty table releases the buckets too (clear() keeps them).
+  voxels_ = {};
+  for (std::vector<uint64_t>& list : unconfirmed_) std::vector<uint64_t>().swap(list);
+  sequence_ = 0;
+  confirmed_ = 0;
+  unconfirmed_in_newest_ = 0;
+}
+
+void VoxelMap::clear()
+{
+  clearVoxels();
+  std::vector<MapKeyframe>().swap(keyframes_);
+}
+
+Cloud::Ptr VoxelMap::toCloud(double voxel_size) const
+{
+  const uint32_t min_hits = static_cast<uint32_t>(settings_.min_hits);
+  const auto shown = [&](const Voxel& voxel) { return voxel.hits >= min_hits || voxel.last_keyframe == sequence_; };
+  const auto makePoint = [](const Eigen::Vector3f& position, const Eigen::Vector3f& color) {
     Point p;
-    p.getVector3fMap() = voxel.position_sum * inv;
-    const Eigen::Vector3f c = voxel.color_sum * inv;
-    p.r = static_cast<uint8_t>(c.x() + 0.5f);
-    p.g = static_cast<uint8_t>(c.y() + 0.5f);
-    p.b = static_cast<uint8_t>(c.z() + 0.5f);
+    p.getVector3fMap() = position;
+    p.r = static_cast<uint8_t>(color.x() + 0.5f);
+    p.g = static_cast<uint8_t>(color.y() + 0.5f);
+    p.b = static_cast<uint8_t>(color.z() + 0.5f);
     p.a = 255;
-    cloud->push_back(p);
+    return p;
+  };
+
+  auto cloud = std::make_shared<Cloud>();
+  if (!(voxel_size > settings_.leaf_size))
+  {
+    cloud->reserve(size());
+    for (const auto& entry : voxels_)
+      if (shown(entry.second)) cloud->push_back(makePoint(entry.second.position, entry.second.color));
+  }
+  else
+  {
+    struct Cell
+    {
+      Eigen::Vector3d position = Eigen::Vector3d::Zero();
+      Eigen::Vector3d color = Eigen::Vector3d::Zero();
+      double weight = 0.0;
+    };
+    std::unordered_map<uint64_t, Cell> cells;
+    const float inv = static_cast<float>(1.0 / voxel_size);
+    for (const auto& entry : voxels_)
+    {
+      const Voxel& voxel = entry.second;
+      if (!shown(voxel)) continue;
+      Cell& cell = cells[voxelKey(voxel.position, inv)];
+      cell.position += voxel.position.cast<double>() * voxel.points;
+      cell.color += voxel.color.cast<double>() * voxel.points;
+      cell.weight += voxel.points;
+    }
+    cloud->reserve(cells.size());
+    for (const auto& entry : cells)
+    {
+      const Cell& cell = entry.second;
+      cloud->push_back(makePoint((cell.position / cell.weight).cast<float>(), (cell.color / cell.weight).cast<float>()));
+    }
   }
   cloud->is_dense = true;
   return cloud;
@@ -58,6 +177,10 @@ size_t VoxelMap::bytes() const
 {
   // Each node holds the key, the voxel and a next pointer; the table adds one bucket pointer.
   const size_t node = sizeof(uint64_t) + sizeof(Voxel) + sizeof(void*);
-  return voxels_.size() * node + voxels_.bucket_count() * sizeof(void*);
+  size_t total = voxels_.size() * node + voxels_.bucket_count() * sizeof(void*);
+  total += keyframes_.capacity() * sizeof(MapKeyframe);
+  for (const MapKeyframe& keyframe : keyframes_) total += keyframe.points.capacity() * sizeof(MapKeyframe::Point);
+  for (const std::vector<uint64_t>& list : unconfirmed_) total += list.capacity() * sizeof(uint64_t);
+  return total;
 }
 }  // namespace kinect_mapping

@@ -1,30 +1,96 @@
-// Inserts registered keyframes into the voxel map; publishes the merged cloud (latched, on a timer,
-// only while subscribed), the keyframe path and tf map -> odom.
+// Inserts registered keyframes into the voxel map on a worker thread; publishes the merged cloud
+// (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom and the map's
+// size on /diagnostics; saves the map and the trajectory, resets, pauses and resumes on request.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <fstream>
+#include <future>
 #include <mutex>
+#include <thread>
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/TransformStamped.h>
-#include <message_filters/subscriber.h>
-#include <message_filters/synchronizer.h>
-#include <message_filters/sync_policies/exact_time.h>
 #include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include <kinect_mapping/SaveMap.h>
+#include <kinect_mapping/SaveTrajectory.h>
+#include <kinect_mapping/map_io.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 #include <kinect_mapping/voxel_map.h>
 
 #include "ros_parameters.h"
+#include "static_transforms.h"
 
 namespace kinect_mapping
 {
+namespace
+{
+// A function as a callback of a ros::CallbackQueue.
+class FunctionCallback : public ros::CallbackInterface
+{
+public:
+  explicit FunctionCallback(std::function<void()> function) : function_(std::move(function)) {}
+  CallResult call() override
+  {
+    function_();
+    return Success;
+  }
+
+private:
+  std::function<void()> function_;
+};
+
+// The process's resident memory (bytes), from /proc; 0 where there is none.
+size_t residentBytes()
+{
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
+  return 0;
+}
+
+bool tracked(const nav_msgs::Odometry& odom) { return odom.pose.covariance[0] < 1.0; }
+
+// Frames in which the camera moved less add no pose to the trajectory: a camera standing still
+// must not grow memory with time. Well below the odometry's jitter on a moving camera.
+constexpr double kTrajectoryMinTranslation = 1e-3;  // m
+constexpr double kTrajectoryMinRotation = 1e-3;     // rad
+}  // namespace
+
 class MapAccumulatorNodelet : public nodelet::Nodelet
 {
-  using SyncPolicy = message_filters::sync_policies::ExactTime<CloudNormal, nav_msgs::Odometry>;
+public:
+  ~MapAccumulatorNodelet() override
+  {
+    if (service_spinner_) service_spinner_->stop();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
+    }
+    work_.notify_all();
+    if (worker_.joinable()) worker_.join();
+  }
+
+private:
+  // A keyframe waiting for the worker: its cloud and the pose of the frame its odometry is of.
+  struct PendingKeyframe
+  {
+    RosConstPtr<CloudNormal> cloud;
+    nav_msgs::OdometryConstPtr odom;
+  };
 
   void onInit() override
   {
@@ -41,81 +107,396 @@ class MapAccumulatorNodelet : public nodelet::Nodelet
       NODELET_ERROR("~publish_rate must be positive, got %f: using 1 Hz", publish_rate_);
       publish_rate_ = 1.0;
     }
+    path_.header.frame_id = map_frame_;
 
+    static_transforms_ = std::make_unique<StaticTransforms>(getMTNodeHandle());
     map_pub_ = nh.advertise<Cloud>("map_cloud", 1, true);
     path_pub_ = nh.advertise<nav_msgs::Path>("path", 1, true);
-    // On the multi-threaded queue: map -> odom must keep pace with the odometry while the timer
-    // is busy converting a large map.
-    odom_sub_ = getMTNodeHandle().subscribe("odom", 10, &MapAccumulatorNodelet::odomCallback, this);
-    cloud_filter_.subscribe(nh, "keyframe_cloud", 10);
-    odom_filter_.subscribe(nh, "odom", 10);
-    sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(10), cloud_filter_, odom_filter_);
-    sync_->registerCallback(&MapAccumulatorNodelet::keyframeCallback, this);
-    timer_ = nh.createTimer(ros::Duration(1.0 / publish_rate_), &MapAccumulatorNodelet::publishMap, this);
+    diagnostics_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 1);
+    // On the multi-threaded queue: map -> odom must keep pace with the odometry.
+    tf_odom_sub_ = getMTNodeHandle().subscribe("odom", 10, &MapAccumulatorNodelet::publishMapToOdom, this);
+    // The odometry and the keyframes on the single-threaded queue, in the order they were published.
+    odom_sub_ = nh.subscribe("odom", 50, &MapAccumulatorNodelet::odomCallback, this);
+    cloud_sub_ = nh.subscribe("keyframe_cloud", 10, &MapAccumulatorNodelet::keyframeCallback, this);
+    // A service of another nodelet, called from this one's service thread (see resetService).
+    registration_reset_ = nh.serviceClient<std_srvs::Trigger>("registration/reset");
+
+    // The services on a queue and thread of this nodelet's own, not the manager's: ~reset waits
+    // for the registration nodelet and for this one's single-threaded queue, and the manager's
+    // threads serve those; and a save writes files that may be large.
+    ros::NodeHandle services_nh = pnh;
+    services_nh.setCallbackQueue(&service_queue_);
+    services_ = {services_nh.advertiseService("save_map", &MapAccumulatorNodelet::saveMap, this),
+                 services_nh.advertiseService("save_trajectory", &MapAccumulatorNodelet::saveTrajectory, this),
+                 services_nh.advertiseService("reset", &MapAccumulatorNodelet::resetService, this),
+                 services_nh.advertiseService("pause", &MapAccumulatorNodelet::pauseService, this),
+                 services_nh.advertiseService("resume", &MapAccumulatorNodelet::resumeService, this)};
+    service_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &service_queue_);
+    service_spinner_->start();
+
+    worker_ = std::thread(&MapAccumulatorNodelet::work, this);
+    publish_timer_ = getMTNodeHandle().createTimer(ros::Duration(1.0 / publish_rate_), [this](const ros::TimerEvent&) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        publish_requested_ = true;
+      }
+      work_.notify_all();
+    });
+    diagnostics_timer_ =
+        getMTNodeHandle().createWallTimer(ros::WallDuration(1.0), &MapAccumulatorNodelet::publishDiagnostics, this);
   }
 
   // map -> odom is the identity until loop closure corrects it; it is stamped like each odometry
   // message so that map -> camera can be looked up at every frame's time.
-  void odomCallback(const nav_msgs::OdometryConstPtr& odom)
+  void publishMapToOdom(const nav_msgs::OdometryConstPtr& odom)
   {
-    geometry_msgs::TransformStamped transform;
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_map_odom_);
     transform.header.stamp = odom->header.stamp;
     transform.header.frame_id = map_frame_;
     transform.child_frame_id = odom->header.frame_id;
-    transform.transform.rotation.w = 1.0;
     tf_broadcaster_.sendTransform(transform);
   }
 
-  void keyframeCallback(const RosConstPtr<CloudNormal>& cloud, const nav_msgs::OdometryConstPtr& odom)
+  void odomCallback(const nav_msgs::OdometryConstPtr& odom)
   {
-    Isometry T_odom_camera;
-    tf2::fromMsg(odom->pose.pose, T_odom_camera);
-    if (!T_odom_camera.matrix().allFinite())
+    if (!last_odom_stamp_.isZero() && odom->header.stamp < last_odom_stamp_)
     {
-      NODELET_WARN_THROTTLE(5, "Skipping a keyframe with a non-finite pose");
+      NODELET_WARN("Time went backwards (%.3f s after %.3f s): the map, the path and the trajectory restart",
+                   odom->header.stamp.toSec(), last_odom_stamp_.toSec());
+      clearMap();
+      recent_odoms_.clear();
+      unmatched_clouds_.clear();
+    }
+    last_odom_stamp_ = odom->header.stamp;
+    recent_odoms_.push_back(odom);
+    while (recent_odoms_.size() > 60) recent_odoms_.pop_front();
+    if (tracked(*odom)) recordPose(*odom);
+    matchKeyframes();
+  }
+
+  void keyframeCallback(const RosConstPtr<CloudNormal>& cloud)
+  {
+    if (camera_frame_.empty())
+    {
+      // The trajectory is of the camera, whose frame only the clouds name: record the poses that
+      // came before.
+      camera_frame_ = cloud->header.frame_id;
+      for (const nav_msgs::OdometryConstPtr& odom : recent_odoms_)
+        if (tracked(*odom)) recordPose(*odom);
+    }
+    // The registration nodelet publishes a keyframe's odometry just before its cloud; over a
+    // network the cloud may come first and waits here for it.
+    unmatched_clouds_.push_back(cloud);
+    while (unmatched_clouds_.size() > 5) unmatched_clouds_.pop_front();
+    matchKeyframes();
+  }
+
+  void matchKeyframes()
+  {
+    for (auto cloud = unmatched_clouds_.begin(); cloud != unmatched_clouds_.end();)
+    {
+      const ros::Time stamp = pcl_conversions::fromPCL((*cloud)->header.stamp);
+      const auto odom = std::find_if(recent_odoms_.begin(), recent_odoms_.end(), [&](const nav_msgs::OdometryConstPtr& o) {
+        return std::abs((o->header.stamp - stamp).toSec()) < 1e-6;
+      });
+      if (odom == recent_odoms_.end())
+      {
+        ++cloud;
+        continue;
+      }
+      enqueue(*cloud, *odom);
+      cloud = unmatched_clouds_.erase(cloud);
+    }
+  }
+
+  void enqueue(const RosConstPtr<CloudNormal>& cloud, const nav_msgs::OdometryConstPtr& odom)
+  {
+    if (!tracked(*odom)) return;
+    if (paused_)
+    {
+      NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", odom->header.stamp.toSec());
       return;
     }
     {
-      std::lock_guard<std::mutex> lock(map_mutex_);
-      map_->insert(*cloud, T_odom_camera);
-      changed_ = true;
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending_.push_back({cloud, odom});
     }
+    work_.notify_all();
+  }
+
+  // T_map_camera of a frame, from its odometry (of the base, or of the camera when it has no
+  // mount); waits up to `patience` for the static mount to arrive.
+  bool cameraPose(const nav_msgs::Odometry& odom, const std::string& camera_frame, Isometry* T_map_camera,
+                  ros::WallDuration patience = ros::WallDuration(0))
+  {
+    Isometry T_odom_child, T_child_camera;
+    tf2::fromMsg(odom.pose.pose, T_odom_child);
+    std::string error;
+    const ros::WallTime deadline = ros::WallTime::now() + patience;
+    while (!static_transforms_->lookup(odom.child_frame_id, camera_frame, &T_child_camera, &error))
+    {
+      if (ros::WallTime::now() >= deadline || !ros::ok())
+      {
+        NODELET_WARN_THROTTLE(10, "No static tf %s -> %s (%s): %s", odom.child_frame_id.c_str(), camera_frame.c_str(),
+                              error.c_str(), patience.isZero() ? "no trajectory pose" : "keyframe not inserted");
+        return false;
+      }
+      ros::WallDuration(0.01).sleep();
+    }
+    *T_map_camera = orthonormalized(T_map_odom_ * T_odom_child * T_child_camera);
+    return T_map_camera->matrix().allFinite();
+  }
+
+  void recordPose(const nav_msgs::Odometry& odom)
+  {
+    Isometry T_map_camera;
+    if (camera_frame_.empty() || !cameraPose(odom, camera_frame_, &T_map_camera)) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!trajectory_.empty())
+    {
+      const Isometry step = trajectory_.back().pose.inverse() * T_map_camera;
+      if (step.translation().norm() < kTrajectoryMinTranslation &&
+          Eigen::AngleAxisd(step.linear()).angle() < kTrajectoryMinRotation)
+        return;
+    }
+    trajectory_.push_back({odom.header.stamp.toSec(), T_map_camera});
+  }
+
+  // The worker: inserts keyframes and converts the map for publishing, off the callback queues.
+  void work()
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (true)
+    {
+      work_.wait(lock, [this] { return stopping_ || !pending_.empty() || publish_requested_; });
+      if (stopping_) return;
+      if (!pending_.empty())
+      {
+        const PendingKeyframe keyframe = pending_.front();
+        pending_.pop_front();
+        const uint64_t generation = generation_;
+        lock.unlock();
+        insert(keyframe, generation);
+        lock.lock();
+        continue;
+      }
+      publish_requested_ = false;
+      if (!changed_ || map_pub_.getNumSubscribers() == 0) continue;
+      changed_ = false;
+      const Cloud::Ptr cloud = map_->toCloud();
+      const ros::Time stamp = path_.header.stamp;
+      lock.unlock();
+      cloud->header.frame_id = map_frame_;
+      pcl_conversions::toPCL(stamp, cloud->header.stamp);
+      map_pub_.publish(toBoost(cloud));
+      lock.lock();
+    }
+  }
+
+  void insert(const PendingKeyframe& keyframe, uint64_t generation)
+  {
+    const std::string& camera_frame = keyframe.cloud->header.frame_id;
+    Isometry T_map_camera;
+    if (!cameraPose(*keyframe.odom, camera_frame, &T_map_camera, ros::WallDuration(1.0))) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    // A reset while this keyframe waited for its mount: it belongs to the map before.
+    if (generation != generation_) return;
+    if (!map_->insertKeyframe(*keyframe.cloud, T_map_camera, keyframe.odom->header.stamp.toSec())) return;
+    changed_ = true;
     geometry_msgs::PoseStamped pose;
-    pose.header.stamp = odom->header.stamp;
+    pose.header.stamp = keyframe.odom->header.stamp;
     pose.header.frame_id = map_frame_;
-    pose.pose = odom->pose.pose;
+    Isometry T_odom_child;
+    tf2::fromMsg(keyframe.odom->pose.pose, T_odom_child);
+    pose.pose = tf2::toMsg(orthonormalized(T_map_odom_ * T_odom_child));
     path_.header = pose.header;
     path_.poses.push_back(pose);
     path_pub_.publish(path_);
+    updateStats();
   }
 
-  void publishMap(const ros::TimerEvent&)
+  // Empties the map, the path and the trajectory (under mutex_ or on the single-threaded queue).
+  void clearMap()
   {
-    if (map_pub_.getNumSubscribers() == 0) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++generation_;
+    pending_.clear();
+    map_->clear();
+    trajectory_.clear();
+    path_.poses.clear();
+    path_pub_.publish(path_);
+    changed_ = true;
+    updateStats();
+  }
+
+  void updateStats()
+  {
+    points_ = map_->size();
+    bytes_ = map_->bytes();
+    voxels_ = map_->voxelCount();
+    keyframes_ = map_->keyframes().size();
+  }
+
+  bool saveMap(SaveMap::Request& request, SaveMap::Response& response)
+  {
+    MapFileFormat format;
+    if (request.format.empty() ? !mapFileFormatFromPath(request.path, &format)
+                               : !parseMapFileFormat(request.format, &format))
+    {
+      response.message = request.format.empty()
+                             ? "cannot tell the format of '" + request.path + "': name it .pcd or .ply, or give format"
+                             : "format must be pcd or ply, got '" + request.format + "'";
+      return true;
+    }
+    if (!(request.voxel_size >= 0.0) || !std::isfinite(request.voxel_size))
+    {
+      response.message = "voxel_size must be 0 (the map's) or positive, got " + std::to_string(request.voxel_size);
+      return true;
+    }
     Cloud::Ptr cloud;
     {
-      std::lock_guard<std::mutex> lock(map_mutex_);
-      if (!changed_) return;
-      cloud = map_->toCloud();
-      changed_ = false;
+      std::lock_guard<std::mutex> lock(mutex_);
+      cloud = map_->toCloud(request.voxel_size);
     }
-    cloud->header.frame_id = map_frame_;
-    pcl_conversions::toPCL(path_.header.stamp, cloud->header.stamp);
-    map_pub_.publish(toBoost(cloud));
+    const SaveResult result = saveCloudAtomically(*cloud, request.path, format);
+    response.success = result.success;
+    response.message = result.message;
+    response.points = result.success ? result.count : 0;
+    if (result.success)
+      NODELET_INFO("~save_map: %s", result.message.c_str());
+    else
+      NODELET_WARN("~save_map failed: %s", result.message.c_str());
+    return true;
+  }
+
+  bool saveTrajectory(SaveTrajectory::Request& request, SaveTrajectory::Response& response)
+  {
+    Trajectory trajectory;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      trajectory = trajectory_;
+    }
+    const SaveResult result = saveTrajectoryAtomically(trajectory, request.path);
+    response.success = result.success;
+    response.message = result.message;
+    response.poses = result.success ? static_cast<uint32_t>(result.count) : 0;
+    if (result.success)
+      NODELET_INFO("~save_trajectory: %s", result.message.c_str());
+    else
+      NODELET_WARN("~save_trajectory failed: %s", result.message.c_str());
+    return true;
+  }
+
+  // Resets the odometry first (the registration nodelet's ~reset, which runs between two of its
+  // frames), then clears the map on this nodelet's single-threaded queue, behind every keyframe of
+  // the old odometry already delivered to it: none of those reaches the new map, and the first
+  // frame after the reset (published a registration later) is the new map's first keyframe.
+  bool resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+  {
+    std::string odometry = "odometry reset";
+    std_srvs::Trigger reset;
+    if (!registration_reset_.waitForExistence(ros::Duration(1.0)))
+      odometry = "odometry NOT reset: " + registration_reset_.getService() + " is not available";
+    else if (!registration_reset_.call(reset) || !reset.response.success)
+      odometry = "odometry NOT reset: " + registration_reset_.getService() + " failed " + reset.response.message;
+
+    auto cleared = std::make_shared<std::promise<void>>();
+    std::future<void> done = cleared->get_future();
+    getNodeHandle().getCallbackQueue()->addCallback(boost::make_shared<FunctionCallback>([this, cleared] {
+      clearMap();
+      unmatched_clouds_.clear();
+      recent_odoms_.clear();
+      cleared->set_value();
+    }));
+    if (done.wait_for(std::chrono::seconds(10)) != std::future_status::ready)
+    {
+      response.message = odometry + "; the map was not cleared within 10 s";
+      return true;
+    }
+    response.success = odometry == "odometry reset";
+    response.message = "map cleared, " + odometry;
+    NODELET_INFO("~reset: %s", response.message.c_str());
+    return true;
+  }
+
+  bool pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+  {
+    const bool was = paused_.exchange(true);
+    response.success = true;
+    response.message = was ? "already paused" : "paused: keyframes are tracked but not inserted";
+    NODELET_INFO("~pause: %s", response.message.c_str());
+    return true;
+  }
+
+  bool resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
+  {
+    const bool was = paused_.exchange(false);
+    response.success = true;
+    response.message = was ? "resumed: the next keyframe is inserted" : "not paused";
+    NODELET_INFO("~resume: %s", response.message.c_str());
+    return true;
+  }
+
+  void publishDiagnostics(const ros::WallTimerEvent&)
+  {
+    diagnostic_msgs::DiagnosticStatus status;
+    status.name = getName() + ": map";
+    status.hardware_id = map_frame_;
+    status.level = paused_ ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
+    status.message = paused_ ? "paused" : "mapping";
+    const auto value = [&status](const std::string& key, const std::string& text) {
+      diagnostic_msgs::KeyValue pair;
+      pair.key = key;
+      pair.value = text;
+      status.values.push_back(pair);
+    };
+    value("points", std::to_string(points_.load()));
+    value("bytes", std::to_string(bytes_.load()));
+    value("voxels", std::to_string(voxels_.load()));
+    value("keyframes", std::to_string(keyframes_.load()));
+    value("leaf_size", std::to_string(map_->settings().leaf_size));
+    value("paused", paused_ ? "true" : "false");
+    value("resident_bytes", std::to_string(residentBytes()));
+    auto array = boost::make_shared<diagnostic_msgs::DiagnosticArray>();
+    array->header.stamp = ros::Time::now();
+    array->status.push_back(status);
+    diagnostics_pub_.publish(array);
   }
 
   std::unique_ptr<VoxelMap> map_;
-  std::mutex map_mutex_;
-  bool changed_ = false;
   std::string map_frame_;
   double publish_rate_ = 1.0;
+  // The loop-closure correction; the identity until there is loop closure.
+  const Isometry T_map_odom_ = Isometry::Identity();
+  std::unique_ptr<StaticTransforms> static_transforms_;
+
+  // Only on the single-threaded queue.
+  std::string camera_frame_;  // the keyframes' frame: the trajectory is of it
+  ros::Time last_odom_stamp_;
+  std::deque<nav_msgs::OdometryConstPtr> recent_odoms_;
+  std::deque<RosConstPtr<CloudNormal>> unmatched_clouds_;
+
+  // Under mutex_.
+  std::mutex mutex_;
+  std::condition_variable work_;
+  std::deque<PendingKeyframe> pending_;
+  uint64_t generation_ = 0;  // counts clears: a keyframe queued before one is dropped
+  bool publish_requested_ = false, changed_ = false, stopping_ = false;
+  Trajectory trajectory_;
   nav_msgs::Path path_;
-  ros::Publisher map_pub_, path_pub_;
-  ros::Subscriber odom_sub_;
-  ros::Timer timer_;
-  message_filters::Subscriber<CloudNormal> cloud_filter_;
-  message_filters::Subscriber<nav_msgs::Odometry> odom_filter_;
-  std::unique_ptr<message_filters::Synchronizer<SyncPolicy>> sync_;
+
+  std::atomic<bool> paused_{false};
+  std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0};
+
+  std::thread worker_;
+  ros::CallbackQueue service_queue_;
+  std::unique_ptr<ros::AsyncSpinner> service_spinner_;
+  ros::Publisher map_pub_, path_pub_, diagnostics_pub_;
+  ros::Subscriber tf_odom_sub_, odom_sub_, cloud_sub_;
+  ros::ServiceClient registration_reset_;
+  std::vector<ros::ServiceServer> services_;
+  ros::Timer publish_timer_;
+  ros::WallTimer diagnostics_timer_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
 };
 }  // namespace kinect_mapping

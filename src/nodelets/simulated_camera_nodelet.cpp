@@ -1,5 +1,6 @@
 // A simulated Kinect v1 in a procedurally built room, publishing what openni2_launch publishes,
 // plus the ground-truth pose as tf: the data source when no camera is attached.
+#include <memory>
 #include <mutex>
 
 #include <geometry_msgs/TransformStamped.h>
@@ -13,6 +14,7 @@
 #include <kinect_mapping/simulated_scene.h>
 
 #include "image_messages.h"
+#include "static_transforms.h"
 
 namespace kinect_mapping
 {
@@ -31,6 +33,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     pnh.param<std::string>("world_frame", world_frame_, "world");
     pnh.param<std::string>("groundtruth_frame", groundtruth_frame_, "camera_groundtruth");
     pnh.param<std::string>("align_groundtruth_to", align_to_, "map");
+    pnh.param<std::string>("base_frame", base_frame_, "base_link");
     if (!(settings_.rate_hz > 0.0 && settings_.rate_hz <= 1000.0))
     {
       NODELET_ERROR("~rate must be in (0, 1000] Hz, got %f: using 30", settings_.rate_hz);
@@ -46,13 +49,23 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
 
     if (!align_to_.empty())
     {
-      // The estimate starts at the identity in the map frame: put the world where that makes the
-      // ground truth start on top of it.
-      geometry_msgs::TransformStamped T_map_world = tf2::eigenToTransform(scriptedCameraPose(0.0).inverse());
-      T_map_world.header.stamp = ros::Time::now();
-      T_map_world.header.frame_id = align_to_;
-      T_map_world.child_frame_id = world_frame_;
-      static_broadcaster_.sendTransform(T_map_world);
+      // The estimate's base starts at the identity in the map frame, the camera at its mount on
+      // the base: put the world where that makes the ground truth start on top of the camera. The
+      // mount comes from tf; without one (after a few seconds) the camera is the base.
+      static_transforms_ = std::make_unique<StaticTransforms>(getMTNodeHandle());
+      const ros::WallTime give_up = ros::WallTime::now() + ros::WallDuration(5.0);
+      align_timer_ = nh.createWallTimer(ros::WallDuration(0.1), [this, give_up](const ros::WallTimerEvent&) {
+        Isometry T_base_camera = Isometry::Identity();
+        const bool mounted = static_transforms_->lookup(base_frame_, frame_id_, &T_base_camera);
+        if (!mounted && ros::WallTime::now() < give_up) return;
+        geometry_msgs::TransformStamped T_map_world =
+            tf2::eigenToTransform(T_base_camera * scriptedCameraPose(0.0).inverse());
+        T_map_world.header.stamp = ros::Time::now();
+        T_map_world.header.frame_id = align_to_;
+        T_map_world.child_frame_id = world_frame_;
+        static_broadcaster_.sendTransform(T_map_world);
+        align_timer_.stop();
+      });
     }
     timer_ = nh.createWallTimer(ros::WallDuration(1.0 / settings_.rate_hz), &SimulatedCameraNodelet::tick, this);
   }
@@ -94,7 +107,9 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
   SimulatedCameraSettings settings_;
   SimulatedScene scene_;
   bool loop_ = true;
-  std::string frame_id_, world_frame_, groundtruth_frame_, align_to_;
+  std::string frame_id_, world_frame_, groundtruth_frame_, align_to_, base_frame_;
+  std::unique_ptr<StaticTransforms> static_transforms_;
+  ros::WallTimer align_timer_;
   unsigned frame_index_ = 0;
   ros::Time last_stamp_;
   ros::Publisher depth_pub_, depth_info_pub_, color_pub_, color_info_pub_;

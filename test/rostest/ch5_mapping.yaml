@@ -32,3 +32,6 @@ registration:
     ratio_test: 1.0
     ransac_iterations: 100000
     confidence: 0.99999
+map_accumulator:
+  # Five frames that barely overlap: a voxel one frame saw is no noise, show it.
+  min_hits: 1

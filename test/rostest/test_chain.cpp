@@ -1,5 +1,6 @@
 // The whole chain in one manager: rendered depth images of the simulated room with a known camera
-// motion go in; odometry, the map cloud and tf must come out, and bad input must not stop them.
+// motion go in; odometry (of base_link, REP-105), the map cloud and tf must come out, and bad
+// input must not stop them.
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -39,6 +40,10 @@ protected:
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
     while (depth_pub_.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
     ASSERT_GT(depth_pub_.getNumSubscribers(), 0u) << "depth_to_cloud never subscribed";
+    // The camera's mount, from pipeline.launch.xml's static frames.
+    std::string error;
+    ASSERT_TRUE(tf_buffer_.canTransform("base_link", kCameraFrame, ros::Time(0), ros::Duration(10.0), &error)) << error;
+    T_base_camera_ = tf2::transformToEigen(tf_buffer_.lookupTransform("base_link", kCameraFrame, ros::Time(0)));
   }
 
   void odomCallback(const nav_msgs::OdometryConstPtr& odom)
@@ -86,14 +91,19 @@ protected:
     return findOdometry(stamp);
   }
 
-  static Isometry pose(const nav_msgs::Odometry& odom)
+  // The camera's pose in the odom frame, from the odometry of the base.
+  Isometry cameraPose(const nav_msgs::Odometry& odom) const
   {
-    Isometry T;
-    tf2::fromMsg(odom.pose.pose, T);
-    return T;
+    EXPECT_EQ(odom.child_frame_id, "base_link");
+    Isometry T_odom_base;
+    tf2::fromMsg(odom.pose.pose, T_odom_base);
+    return T_odom_base * T_base_camera_;
   }
 
   ros::NodeHandle nh_;
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener tf_listener_{tf_buffer_};
+  Isometry T_base_camera_ = Isometry::Identity();
   ros::Publisher depth_pub_, info_pub_;
   ros::Subscriber odom_sub_, map_sub_;
   std::mutex mutex_;
@@ -111,8 +121,6 @@ double angleDeg(const Isometry& T) { return Eigen::AngleAxisd(T.linear()).angle(
 
 TEST_F(ChainTest, OdometryRecoversTheKnownMotionAndTheMapAndTfComeOut)
 {
-  tf2_ros::Buffer tf_buffer;
-  tf2_ros::TransformListener tf_listener(tf_buffer);
   const int frames = 30;
   const double frame_period = 1.0 / 15.0;  // every second frame of the 30 Hz path
   Isometry previous_truth, previous_estimate;
@@ -126,7 +134,7 @@ TEST_F(ChainTest, OdometryRecoversTheKnownMotionAndTheMapAndTfComeOut)
     const nav_msgs::OdometryConstPtr odom = track(truth, last_stamp, k);
     ASSERT_TRUE(odom) << "no odometry for frame " << k;
     EXPECT_LT(odom->pose.covariance[0], 1.0) << "frame " << k << " was not tracked";
-    const Isometry estimate = pose(*odom);
+    const Isometry estimate = cameraPose(*odom);
     if (k > 0)
     {
       const Isometry true_step = previous_truth.inverse() * truth;
@@ -145,8 +153,8 @@ TEST_F(ChainTest, OdometryRecoversTheKnownMotionAndTheMapAndTfComeOut)
   lock.unlock();
 
   std::string error;
-  EXPECT_TRUE(tf_buffer.canTransform("map", kCameraFrame, last_stamp, ros::Duration(5.0), &error)) << error;
-  EXPECT_TRUE(tf_buffer.canTransform("odom", kCameraFrame, last_stamp, ros::Duration(1.0), &error)) << error;
+  EXPECT_TRUE(tf_buffer_.canTransform("map", kCameraFrame, last_stamp, ros::Duration(5.0), &error)) << error;
+  EXPECT_TRUE(tf_buffer_.canTransform("odom", "base_link", last_stamp, ros::Duration(1.0), &error)) << error;
 }
 
 TEST_F(ChainTest, BadInputIsSkippedAndTheNextGoodFrameIsTracked)

@@ -136,6 +136,13 @@ TEST(Replay, Ch5OdometryFollowsGroundTruthAndTheMapFills)
   EXPECT_EQ(tracked.size(), static_cast<size_t>(kCh5Frames)) << "every frame should be tracked";
   ASSERT_GE(tracked.size(), 2u);
 
+  // The odometry is of base_link; the camera sits on it at the launch file's static mount.
+  std::string error;
+  ASSERT_TRUE(waitFor([&] { return buffer.canTransform("base_link", "camera_rgb_optical_frame", ros::Time(0), &error); }, 10))
+      << error;
+  const Isometry T_base_camera =
+      tf2::transformToEigen(buffer.lookupTransform("base_link", "camera_rgb_optical_frame", ros::Time(0)));
+
   // Relative to the first tracked frame, as test_tum_to_bag compares map_bag's trajectory.
   const Trajectory truth = ch5Poses();
   auto truthAt = [&](double stamp) -> const StampedPose* {
@@ -150,7 +157,7 @@ TEST(Replay, Ch5OdometryFollowsGroundTruthAndTheMapFills)
     const StampedPose* pose = truthAt(it->first);
     ASSERT_NE(pose, nullptr) << "odometry stamp " << it->first << " is no frame's";
     const Isometry expected = first->pose.inverse() * pose->pose;
-    const Isometry estimated = tracked.begin()->second.inverse() * it->second;
+    const Isometry estimated = T_base_camera.inverse() * tracked.begin()->second.inverse() * it->second * T_base_camera;
     const double translation = translationError(expected, estimated);
     const double rotation = rotationErrorDeg(expected, estimated);
     std::printf("replay: frame at %.3f: estimate off by %.3f m, %.2f deg\n", it->first, translation, rotation);

@@ -1,0 +1,38 @@
+#pragma once
+/// Saving maps and trajectories without ever leaving a half-written file: each is written to a
+/// temporary file beside its path and renamed over it only once complete.
+#include <cstddef>
+#include <string>
+
+#include <kinect_mapping/trajectory.h>
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+enum class MapFileFormat
+{
+  Pcd,  ///< binary PCD
+  Ply   ///< binary little-endian PLY
+};
+
+/// "pcd" | "ply" (case-insensitive).
+bool parseMapFileFormat(const std::string& name, MapFileFormat* format);
+/// The format a path's extension names (.pcd, .ply, case-insensitive).
+bool mapFileFormatFromPath(const std::string& path, MapFileFormat* format);
+std::string toString(MapFileFormat format);
+
+struct SaveResult
+{
+  bool success = false;
+  /// What was written, or why nothing was.
+  std::string message;
+  /// Points or poses written.
+  size_t count = 0;
+};
+
+/// Writes `cloud` to `path` in `format` (an empty cloud is a valid file with zero points). On any
+/// failure the temporary file is removed and an existing file at `path` is left as it was.
+SaveResult saveCloudAtomically(const Cloud& cloud, const std::string& path, MapFileFormat format);
+/// The same for a trajectory in the TUM format (see writeTumTrajectory).
+SaveResult saveTrajectoryAtomically(const Trajectory& trajectory, const std::string& path);
+}  // namespace kinect_mapping

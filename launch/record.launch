@@ -1,0 +1,32 @@
+<!-- Records the camera's topics and tf to a bag that replay.launch and map_bag read:
+     roslaunch kinect_mapping record.launch bag:=/path/run.bag  (Ctrl-C ends the recording).
+     With capture:=true it also runs the camera (kinect_mapping/Capture in a manager of its own);
+     by default it records whatever publishes /camera/... (mapping.launch, openni2_launch). -->
+<launch>
+  <arg name="bag" default="$(env HOME)/kinect_mapping.bag" doc="Path of the bag to write (rosbag may add the .active suffix while it records)"/>
+  <arg name="camera" default="camera" doc="Namespace of the camera topics"/>
+  <arg name="depth_registration" default="false" doc="Record depth_registered/ instead of depth/ (the camera registers depth to color)"/>
+  <arg name="color" default="true" doc="Record the color image and its camera_info too"/>
+  <arg name="capture" default="false" doc="Also start the camera here with kinect_mapping/Capture"/>
+  <arg name="backend" default="openni2" doc="With capture: openni2 | libfreenect"/>
+  <arg name="device" default="" doc="With capture: empty = the first device; #N; a URI; a serial; or file.oni"/>
+  <arg name="split_size" default="0" doc="Start a new bag every this many MB (0 = one bag)"/>
+
+  <arg name="depth" value="$(eval camera + ('/depth_registered' if depth_registration else '/depth'))"/>
+  <arg name="color_topics" value="$(eval '/' + camera + '/rgb/image_raw /' + camera + '/rgb/camera_info' if color else '')"/>
+  <arg name="split_flag" value="$(eval '--split --size=' + str(split_size) if int(split_size) > 0 else '')"/>
+
+  <group if="$(arg capture)" ns="$(arg camera)">
+    <include file="$(find kinect_mapping)/launch/includes/manager.launch.xml">
+      <arg name="name" value="capture_manager"/>
+    </include>
+    <include file="$(find kinect_mapping)/launch/includes/capture.launch.xml">
+      <arg name="manager" value="capture_manager"/>
+      <arg name="backend" value="$(arg backend)"/>
+      <arg name="device" value="$(arg device)"/>
+      <arg name="depth_registration" value="$(arg depth_registration)"/>
+    </include>
+  </group>
+  <node pkg="rosbag" type="record" name="recorder" output="screen"
+        args="-O $(arg bag) $(arg split_flag) /$(arg depth)/image_raw /$(arg depth)/camera_info $(arg color_topics) /tf /tf_static"/>
+</launch>

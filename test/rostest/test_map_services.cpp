@@ -1,0 +1,262 @@
+// The map accumulator's services while simulation.launch maps: ~save_map writes PCD and PLY
+// files with the map's points, ~save_trajectory a TUM file; ~pause stops the map's growth but not
+// the odometry; ~reset empties the map and restarts the odometry; ~resume grows the map again; a
+// save that cannot be written fails with the reason and leaves the old file. /diagnostics reports
+// the map's points and bytes throughout.
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <string>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <nav_msgs/Odometry.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+
+#include <kinect_mapping/SaveMap.h>
+#include <kinect_mapping/SaveTrajectory.h>
+#include <kinect_mapping/trajectory.h>
+#include <kinect_mapping/types.h>
+
+namespace fs = std::filesystem;
+using namespace kinect_mapping;
+
+namespace
+{
+const std::string kServices = "/mapping/map_accumulator/";
+
+template <typename Condition>
+bool waitFor(Condition condition, double seconds)
+{
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (!condition())
+  {
+    if (ros::WallTime::now() > deadline) return false;
+    ros::WallDuration(0.05).sleep();
+  }
+  return true;
+}
+
+std::string readFile(const fs::path& path)
+{
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+class MapServicesTest : public ::testing::Test
+{
+protected:
+  void SetUp() override
+  {
+    char pattern[] = "/tmp/test_map_services.XXXXXX";
+    ASSERT_TRUE(::mkdtemp(pattern));
+    dir_ = pattern;
+    diagnostics_sub_ = nh_.subscribe("/diagnostics", 10, &MapServicesTest::diagnosticsCallback, this);
+    odom_sub_ = nh_.subscribe<nav_msgs::Odometry>("/mapping/odom", 100, [this](const nav_msgs::OdometryConstPtr& odom) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++odoms_;
+      tracked_ += odom->pose.covariance[0] < 1.0;
+      min_translation_ = std::min(min_translation_, Eigen::Vector3d(odom->pose.pose.position.x, odom->pose.pose.position.y,
+                                                                    odom->pose.pose.position.z)
+                                                        .norm());
+    });
+    for (const char* name : {"save_map", "save_trajectory", "reset", "pause", "resume"})
+      ASSERT_TRUE(ros::service::waitForService(kServices + name, 30000)) << kServices << name;
+  }
+
+  void TearDown() override
+  {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+  }
+
+  void diagnosticsCallback(const diagnostic_msgs::DiagnosticArrayConstPtr& array)
+  {
+    for (const diagnostic_msgs::DiagnosticStatus& status : array->status)
+    {
+      if (status.name != "/mapping/map_accumulator: map") continue;
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++diagnostics_;
+      for (const diagnostic_msgs::KeyValue& value : status.values)
+      {
+        if (value.key == "points") points_ = std::stoull(value.value);
+        if (value.key == "bytes") bytes_ = std::stoull(value.value);
+        if (value.key == "keyframes") keyframes_ = std::stoull(value.value);
+      }
+    }
+  }
+
+  // Waits for two more diagnostics messages, so that the values are newer than what came before.
+  void freshDiagnostics()
+  {
+    int seen;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      seen = diagnostics_;
+    }
+    EXPECT_TRUE(waitFor([&] { std::lock_guard<std::mutex> lock(mutex_); return diagnostics_ >= seen + 2; }, 5))
+        << "no diagnostics";
+  }
+
+  size_t points()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return points_;
+  }
+  size_t keyframes()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return keyframes_;
+  }
+  int trackedOdometry()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return tracked_;
+  }
+
+  static std_srvs::Trigger::Response trigger(const std::string& name)
+  {
+    std_srvs::Trigger call;
+    EXPECT_TRUE(ros::service::call(kServices + name, call)) << name;
+    EXPECT_TRUE(call.response.success) << name << ": " << call.response.message;
+    return call.response;
+  }
+
+  static SaveMap::Response saveMap(const std::string& path, const std::string& format = "", double voxel_size = 0.0)
+  {
+    SaveMap call;
+    call.request.path = path;
+    call.request.format = format;
+    call.request.voxel_size = voxel_size;
+    EXPECT_TRUE(ros::service::call(kServices + "save_map", call));
+    return call.response;
+  }
+
+  ros::NodeHandle nh_;
+  fs::path dir_;
+  ros::Subscriber diagnostics_sub_, odom_sub_;
+  std::mutex mutex_;
+  int diagnostics_ = 0, odoms_ = 0, tracked_ = 0;
+  size_t points_ = 0, bytes_ = 0, keyframes_ = 0;
+  double min_translation_ = 1e9;
+};
+}  // namespace
+
+TEST_F(MapServicesTest, SaveMapPauseResetResume)
+{
+  ASSERT_TRUE(waitFor([&] { return points() > 10000 && keyframes() >= 2 && trackedOdometry() >= 10; }, 40))
+      << "the map did not grow: " << points() << " points, " << keyframes() << " keyframes, " << trackedOdometry()
+      << " tracked frames";
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    EXPECT_GT(bytes_, points_ * 16) << "bytes count the voxels and the kept keyframes";
+  }
+
+  // Saving while the map grows: each file holds what the response says.
+  const SaveMap::Response pcd = saveMap((dir_ / "map.pcd").string());
+  ASSERT_TRUE(pcd.success) << pcd.message;
+  EXPECT_GT(pcd.points, 10000u);
+  Cloud loaded;
+  ASSERT_EQ(pcl::io::loadPCDFile((dir_ / "map.pcd").string(), loaded), 0);
+  EXPECT_EQ(loaded.size(), pcd.points);
+  EXPECT_FALSE(fs::exists(dir_ / "map.pcd.tmp"));
+
+  const SaveMap::Response ply = saveMap((dir_ / "map_ply").string(), "ply", 0.05);
+  ASSERT_TRUE(ply.success) << ply.message;
+  Cloud loaded_ply;
+  ASSERT_EQ(pcl::io::loadPLYFile((dir_ / "map_ply").string(), loaded_ply), 0);
+  EXPECT_EQ(loaded_ply.size(), ply.points);
+  EXPECT_GT(ply.points, 0u);
+  EXPECT_LT(ply.points, pcd.points / 5) << "5 cm cubes hold many 1 cm voxels";
+
+  SaveTrajectory trajectory;
+  trajectory.request.path = (dir_ / "trajectory.txt").string();
+  ASSERT_TRUE(ros::service::call(kServices + "save_trajectory", trajectory));
+  ASSERT_TRUE(trajectory.response.success) << trajectory.response.message;
+  // Every tracked frame since the start in which the camera moved (the simulated one always does).
+  EXPECT_GE(trajectory.response.poses, 10u) << trackedOdometry() << " tracked frames seen by this test";
+  EXPECT_EQ(readTumTrajectory(trajectory.request.path).size(), trajectory.response.poses);
+
+  // Paused: the odometry goes on, the map stands still.
+  trigger("pause");
+  ros::WallDuration(0.5).sleep();  // a keyframe already queued may still go in
+  freshDiagnostics();
+  const size_t paused_points = points(), paused_keyframes = keyframes();
+  const int tracked_before = trackedOdometry();
+  ros::WallDuration(4.0).sleep();
+  freshDiagnostics();
+  EXPECT_GT(trackedOdometry(), tracked_before + 5) << "pausing the map must not stop the odometry";
+  EXPECT_EQ(points(), paused_points);
+  EXPECT_EQ(keyframes(), paused_keyframes);
+
+  // Reset (still paused): an empty map, and the odometry starts again at the identity.
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    min_translation_ = 1e9;
+  }
+  const std_srvs::Trigger::Response reset = trigger("reset");
+  EXPECT_NE(reset.message.find("odometry reset"), std::string::npos) << reset.message;
+  freshDiagnostics();
+  EXPECT_EQ(points(), 0u);
+  EXPECT_EQ(keyframes(), 0u);
+  const SaveMap::Response empty = saveMap((dir_ / "empty.pcd").string());
+  ASSERT_TRUE(empty.success) << empty.message;
+  EXPECT_EQ(empty.points, 0u);
+  EXPECT_TRUE(waitFor([&] { std::lock_guard<std::mutex> lock(mutex_); return min_translation_ < 1e-6; }, 10))
+      << "no odometry at the identity after the reset";
+
+  // Resumed: the map grows again.
+  trigger("resume");
+  EXPECT_TRUE(waitFor([&] { return points() > 10000; }, 20)) << points() << " points after resuming";
+}
+
+TEST_F(MapServicesTest, AFailedSaveSaysWhyAndLeavesTheOldFile)
+{
+  const SaveMap::Response missing = saveMap("/nonexistent_directory_of_test_map_services/map.pcd");
+  EXPECT_FALSE(missing.success);
+  EXPECT_NE(missing.message.find("No such file or directory"), std::string::npos) << missing.message;
+
+  const SaveMap::Response unknown = saveMap((dir_ / "map.xyz").string());
+  EXPECT_FALSE(unknown.success);
+  EXPECT_NE(unknown.message.find("pcd or .ply"), std::string::npos) << unknown.message;
+  EXPECT_FALSE(saveMap((dir_ / "map.pcd").string(), "obj").success);
+  EXPECT_FALSE(saveMap((dir_ / "map.pcd").string(), "", -1.0).success);
+
+  const fs::path path = dir_ / "map.pcd";
+  ASSERT_TRUE(saveMap(path.string()).success);
+  const std::string old = readFile(path);
+  // Unwritable: a read-only directory stops anyone but root, a directory where the temporary file
+  // goes stops root too.
+  fs::create_directory(path.string() + ".tmp");
+  fs::permissions(dir_, fs::perms::owner_read | fs::perms::owner_exec);
+  const SaveMap::Response failed = saveMap(path.string());
+  EXPECT_FALSE(failed.success);
+  EXPECT_NE(failed.message.find("map.pcd.tmp"), std::string::npos) << failed.message;
+  EXPECT_EQ(readFile(path), old);
+
+  SaveTrajectory trajectory;
+  trajectory.request.path = path.string();
+  ASSERT_TRUE(ros::service::call(kServices + "save_trajectory", trajectory));
+  EXPECT_FALSE(trajectory.response.success);
+  EXPECT_FALSE(trajectory.response.message.empty());
+  EXPECT_EQ(readFile(path), old);
+  fs::permissions(dir_, fs::perms::owner_all);
+}
+
+int main(int argc, char** argv)
+{
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_map_services");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}

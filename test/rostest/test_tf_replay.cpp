@@ -1,0 +1,230 @@
+// replay.launch with use_sim_time, looping a simulated 30 Hz bag: at the stamp of every tracked
+// frame, tf answers map -> camera_depth_optical_frame (map -> odom -> base_link -> camera_link ->
+// optical frame), in agreement with the odometry; each loop (time jumping back) restarts the
+// odometry and the map with a warning or two instead of a flood, and nothing in the log speaks of
+// extrapolation.
+#include <atomic>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
+#include <std_srvs/SetBool.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_msgs/TFMessage.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+#include <xmlrpcpp/XmlRpcValue.h>
+
+#include "tum_datasets.h"
+
+namespace fs = std::filesystem;
+using namespace kinect_mapping;
+using namespace kinect_mapping::test;
+
+namespace
+{
+const std::string kCamera = "camera_depth_optical_frame";
+// The bag's last stamp (simulate_bag starts at 1 s), and how far the chain may lag behind it.
+constexpr double kBagEnd = 4.0;
+constexpr double kLag = 1.0;
+
+// Writes a 3 s bag of the simulated loop to `bag` with simulate_bag and prints its path (the
+// .test file's param command reads it); returns the exit status.
+int prepareBag(const std::string& bag)
+{
+  const fs::path log = bag + ".log";
+  const int status = runCommand(toolPath("simulate_bag") + " --output " + bag + " --duration 3 --rate 30 --depth-encoding 32FC1", log);
+  if (status != 0)
+    std::fprintf(stderr, "test_tf_replay: simulate_bag failed (exit status %d):\n%s", status, readText(log).c_str());
+  fs::remove(log);
+  if (status == 0) std::printf("%s", bag.c_str());
+  return status;
+}
+
+bool hasSubscriber(const std::string& topic)
+{
+  XmlRpc::XmlRpcValue request, response, payload;
+  request[0] = ros::this_node::getName();
+  if (!ros::master::execute("getSystemState", request, response, payload, false)) return false;
+  XmlRpc::XmlRpcValue& subscribers = payload[1];
+  for (int i = 0; i < subscribers.size(); ++i)
+    if (static_cast<std::string>(subscribers[i][0]) == topic) return subscribers[i][1].size() > 0;
+  return false;
+}
+
+template <typename Condition>
+bool waitFor(Condition condition, double seconds)
+{
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (!condition())
+  {
+    if (ros::WallTime::now() > deadline) return false;
+    ros::WallDuration(0.02).sleep();
+  }
+  return true;
+}
+
+struct RemoveOnExit
+{
+  std::string path;
+  ~RemoveOnExit() { fs::remove(path); }
+};
+}  // namespace
+
+TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
+{
+  ros::NodeHandle nh;
+  std::string bag;
+  ASSERT_TRUE(nh.getParam("/test_tf_replay_bag", bag)) << "test_tf_replay.test sets /test_tf_replay_bag";
+  ASSERT_TRUE(fs::exists(bag)) << bag;
+  const RemoveOnExit remove_bag{bag};
+  bool sim_time = false;
+  ASSERT_TRUE(nh.getParam("/use_sim_time", sim_time) && sim_time) << "replay.launch sets use_sim_time";
+
+  std::mutex mutex;
+  std::deque<nav_msgs::OdometryConstPtr> odoms;
+  int loops = 0, tracked_after_last_loop = 0;
+  ros::Time last_stamp;
+  ros::Subscriber odom_sub = nh.subscribe<nav_msgs::Odometry>("/mapping/odom", 300, [&](const nav_msgs::OdometryConstPtr& odom) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!last_stamp.isZero() && odom->header.stamp < last_stamp)
+    {
+      ++loops;
+      tracked_after_last_loop = 0;
+    }
+    last_stamp = odom->header.stamp;
+    if (odom->pose.covariance[0] >= 1.0) return;
+    ++tracked_after_last_loop;
+    odoms.push_back(odom);
+  });
+  std::vector<std::string> extrapolation, chain_warnings;
+  ros::Subscriber log_sub = nh.subscribe<rosgraph_msgs::Log>("/rosout", 1000, [&](const rosgraph_msgs::LogConstPtr& log) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (log->msg.find("xtrapolat") != std::string::npos) extrapolation.push_back(log->name + ": " + log->msg);
+    if (log->level >= rosgraph_msgs::Log::WARN && log->name.find("mapping_manager") != std::string::npos)
+      chain_warnings.push_back(log->msg);
+  });
+  // The stamps of the chain's transforms as they arrive, beside the listener.
+  std::set<std::pair<std::string, ros::Time>> published;
+  ros::Subscriber tf_sub = nh.subscribe<tf2_msgs::TFMessage>("/tf", 1000, [&](const tf2_msgs::TFMessageConstPtr& message) {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const geometry_msgs::TransformStamped& t : message->transforms)
+      if (t.child_frame_id == "base_link" || t.child_frame_id == "odom") published.emplace(t.child_frame_id, t.header.stamp);
+  });
+  tf2_ros::Buffer buffer;
+  tf2_ros::TransformListener listener(buffer);
+
+  ASSERT_TRUE(waitFor([] { return hasSubscriber("/camera/depth/image"); }, 40))
+      << "the chain of replay.launch did not subscribe to the bag's depth images";
+  std::string error;
+  ASSERT_TRUE(waitFor([&] { return buffer.canTransform("base_link", kCamera, ros::Time(0), &error); }, 10)) << error;
+  const Isometry T_base_camera = tf2::transformToEigen(buffer.lookupTransform("base_link", kCamera, ros::Time(0)));
+  ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", 10000));
+  std_srvs::SetBool resume;
+  resume.request.data = false;
+  ASSERT_TRUE(ros::service::call("/player/pause_playback", resume)) << "cannot resume the player";
+
+  // Look up every tracked frame's camera pose at its stamp until two loops are done and the third
+  // pass has tracked frames too.
+  int looked_up = 0, agreed = 0, repeated_stamps = 0;
+  std::vector<std::string> failures;
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(45);
+  while (ros::WallTime::now() < deadline)
+  {
+    nav_msgs::OdometryConstPtr odom;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (loops >= 2 && tracked_after_last_loop >= 10 && odoms.empty()) break;
+      if (!odoms.empty())
+      {
+        odom = odoms.front();
+        odoms.pop_front();
+      }
+    }
+    if (!odom)
+    {
+      ros::WallDuration(0.01).sleep();
+      continue;
+    }
+    const ros::Time stamp = odom->header.stamp;
+    ++looked_up;
+    // Waits on the wall clock (a timeout on the simulated one stops with the bag) for the frame's
+    // own transforms, odom -> base_link and map -> odom: after a jump back, transforms at later
+    // stamps that were still on their way let canTransform() answer by interpolating before these
+    // arrive.
+    const bool arrived = waitFor(
+        [&] {
+          std::lock_guard<std::mutex> lock(mutex);
+          return published.count({"base_link", stamp}) && published.count({"odom", stamp});
+        },
+        3.0);
+    ros::WallDuration(0.02).sleep();  // the listener's queue is served by another thread
+    if (!arrived || !buffer.canTransform("map", kCamera, stamp, &error))
+    {
+      failures.push_back("at " + std::to_string(stamp.toSec()) + ": " + (arrived ? error : "not published"));
+      continue;
+    }
+    Isometry T_map_camera, T_odom_base;
+    try
+    {
+      T_map_camera = tf2::transformToEigen(buffer.lookupTransform("map", kCamera, stamp));
+    }
+    catch (const tf2::TransformException& exception)
+    {
+      // A loop's jump back may clear the buffer between the check and the lookup.
+      failures.push_back("at " + std::to_string(stamp.toSec()) + ": " + exception.what());
+      continue;
+    }
+    tf2::fromMsg(odom->pose.pose, T_odom_base);
+    // map -> odom is the identity (no loop closure yet).
+    const Isometry expected = T_odom_base * T_base_camera;
+    const bool agrees = (expected.translation() - T_map_camera.translation()).norm() < 1e-4 &&
+                        (expected.linear() - T_map_camera.linear()).norm() < 1e-4;
+    // A looping bag's stamps repeat: the last frames of one pass, which the chain finishes after
+    // the jump back, put transforms at stamps that the next pass reaches again, and a listener
+    // keeps the first it got. Only there may tf disagree with this pass's odometry.
+    const bool repeated = loops > 0 && stamp.toSec() > kBagEnd - kLag;
+    if (repeated)
+      ++repeated_stamps;
+    else
+      agreed += agrees;
+    if (!agrees)
+      std::printf("  tf disagrees with the odometry at %.3f s (pass %d) by %.3f m\n", stamp.toSec(), loops + 1,
+                  (expected.translation() - T_map_camera.translation()).norm());
+  }
+
+  std::lock_guard<std::mutex> lock(mutex);
+  std::printf("tf_replay: %d loops, %d tracked frames looked up, %d agreed with the odometry (%d at repeated "
+              "stamps not compared), %zu failed, %zu warnings from the chain\n",
+              loops, looked_up, agreed, repeated_stamps, failures.size(), chain_warnings.size());
+  for (const std::string& failure : failures) std::printf("  lookup failed %s\n", failure.c_str());
+  for (const std::string& warning : chain_warnings) std::printf("  chain: %s\n", warning.c_str());
+  EXPECT_GE(loops, 2) << "the bag should have looped twice";
+  EXPECT_GE(tracked_after_last_loop, 10) << "the odometry should track again after a loop";
+  EXPECT_GT(agreed, 30);
+  // The frames around a jump back may miss their transform while listeners clear their buffers.
+  EXPECT_LE(failures.size(), static_cast<size_t>(2 * loops + 2));
+  EXPECT_EQ(agreed, looked_up - repeated_stamps - static_cast<int>(failures.size()));
+  EXPECT_TRUE(extrapolation.empty()) << extrapolation.front();
+  // Each loop: the registration and the map accumulator say once that time went backwards, the
+  // registration perhaps that it dropped the frames from before the jump.
+  EXPECT_LE(chain_warnings.size(), static_cast<size_t>(3 * loops + 3));
+}
+
+int main(int argc, char** argv)
+{
+  if (argc == 3 && std::string(argv[1]) == "--prepare-bag") return prepareBag(argv[2]);
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_tf_replay");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
