@@ -764,9 +764,12 @@ int main(int argc, char** argv)
     for (const PairSet& set : sets)
       tableForSet(md, &set, set.name, results[set.name], all, set.pairs.front().has_truth);
     md << "\n## All pairs\n";
-    tableForSet(md, nullptr, "all with ground truth (milk, sim)", results["all with ground truth"], all, true);
-    tableForSet(md, nullptr, "all without ground truth (grabber, pairwise)", results["all without ground truth"], all,
-                false);
+    // With --only, one of the two kinds may have no pair at all.
+    if (results.count("all with ground truth"))
+      tableForSet(md, nullptr, "all with ground truth (milk, sim)", results["all with ground truth"], all, true);
+    if (results.count("all without ground truth"))
+      tableForSet(md, nullptr, "all without ground truth (grabber, pairwise)", results["all without ground truth"],
+                  all, false);
 
     const int frames = options.quick ? 20 : 90;
     std::fprintf(stderr, "bench_registration: odometry path over %d frames\n", frames);
