@@ -26,6 +26,28 @@ public:
   virtual bool get(const std::string& name, std::vector<double>* value) const = 0;
 };
 
+/// The names under `section/` of another source, read as if they were top-level.
+class SectionParameters : public ParameterSource
+{
+public:
+  SectionParameters(const ParameterSource& source, const std::string& section)
+    : source_(source), prefix_(section + "/")
+  {
+  }
+  bool get(const std::string& name, double* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, int* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, bool* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, std::string* value) const override { return source_.get(prefix_ + name, value); }
+  bool get(const std::string& name, std::vector<double>* value) const override
+  {
+    return source_.get(prefix_ + name, value);
+  }
+
+private:
+  const ParameterSource& source_;
+  std::string prefix_;
+};
+
 /// Each reader keeps the defaults for unset names and returns one message per invalid value
 /// (which is replaced by its default).
 std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source, DepthToCloudSettings* settings);

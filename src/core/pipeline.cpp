@@ -6,28 +6,6 @@ namespace kinect_mapping
 {
 namespace
 {
-// Reads the names of one section as if they were top-level.
-class SectionParameters : public ParameterSource
-{
-public:
-  SectionParameters(const ParameterSource& source, const std::string& section)
-    : source_(source), prefix_(section + "/")
-  {
-  }
-  bool get(const std::string& name, double* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, int* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, bool* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::string* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::vector<double>* value) const override
-  {
-    return source_.get(prefix_ + name, value);
-  }
-
-private:
-  const ParameterSource& source_;
-  std::string prefix_;
-};
-
 void append(std::vector<std::string>* all, const std::vector<std::string>& more)
 {
   all->insert(all->end(), more.begin(), more.end());

@@ -157,28 +157,6 @@ Options parseOptions(int argc, char** argv)
 
 // ---- Settings -------------------------------------------------------------------------------
 
-// The names of one section of a ParameterSource, as if they were top-level.
-class SectionParameters : public ParameterSource
-{
-public:
-  SectionParameters(const ParameterSource& source, const std::string& section)
-    : source_(source), prefix_(section + "/")
-  {
-  }
-  bool get(const std::string& name, double* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, int* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, bool* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::string* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::vector<double>* value) const override
-  {
-    return source_.get(prefix_ + name, value);
-  }
-
-private:
-  const ParameterSource& source_;
-  std::string prefix_;
-};
-
 struct Settings
 {
   PipelineSettings pipeline;
