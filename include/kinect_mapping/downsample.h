@@ -17,6 +17,10 @@ struct DownsampleSettings
   int min_points_per_voxel = 1;
   /// The cloud is split into this many contiguous parts, summed in parallel and merged in order.
   int num_threads = 2;
+  /// Organized input only: every pixel_stride-th pixel of every pixel_stride-th row is used
+  /// where pixels that far apart are still closer together than a leaf (a 1 cm voxel spans
+  /// 3-9 Kinect pixels within 2 m), and every pixel beyond. 1 uses every pixel.
+  int pixel_stride = 1;
 };
 
 /// One point per occupied voxel: the mean position and color of the points in it. NaN and

@@ -1,6 +1,7 @@
 #include <kinect_mapping/downsample.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -27,9 +28,10 @@ struct Voxel
   }
 };
 
-// Sums per voxel in an open-addressing table of (key, voxel) pairs, so that a probe touches one
-// cache line. The table grows as voxels appear, since a frame fills only a fraction of its
-// points' worth of voxels. Voxels stay in first-seen order, which keeps the output deterministic.
+// Sums per voxel, found through 4x4x4 blocks of voxels: a hash of the blocks gives each one a
+// dense array of 64 voxel indices. A frame touches a few thousand blocks, whose hash stays in
+// cache, where a flat hash of its ~100k voxels would miss the cache on nearly every new voxel.
+// Voxels stay in first-seen order, which keeps the output deterministic.
 class VoxelTable
 {
 public:
@@ -38,55 +40,66 @@ public:
   void reset(size_t expected_points)
   {
     size_t capacity = 1024;
-    while (capacity < expected_points / 4) capacity <<= 1;
-    capacity_ = std::max(capacity_, capacity);
-    table_.assign(capacity_, Slot{kEmpty, 0});
-    voxels_.clear();
-    keys_.clear();
-    voxels_.reserve(capacity_ / 2);
-    keys_.reserve(capacity_ / 2);
-    last_key_ = kEmpty;
-    seen_.assign(kSeenWords, 0);
-  }
-
-  /// The voxel of `key` if the table has it. A small bit filter of the keys seen answers most
-  /// misses without touching the table.
-  Voxel* find(uint64_t key)
-  {
-    const uint32_t bit = seenBit(key);
-    if (!(seen_[bit >> 6] & (uint64_t(1) << (bit & 63)))) return nullptr;
-    size_t h = bucket(key);
-    while (table_[h].key != kEmpty)
+    while (capacity < expected_points / 32) capacity <<= 1;
+    if (capacity > capacity_ || blocks_.empty())
     {
-      if (table_[h].key == key) return &voxels_[table_[h].voxel];
-      h = (h + 1) & (capacity_ - 1);
-    }
-    return nullptr;
-  }
-
-  /// The index of the voxel of `key`, created empty on first sight. Neighbouring pixels of an
-  /// organized cloud mostly fall into the same voxel, so the last one is remembered.
-  uint32_t indexOf(uint64_t key)
-  {
-    if (key == last_key_) return last_voxel_;
-    size_t h = bucket(key);
-    while (table_[h].key != kEmpty && table_[h].key != key) h = (h + 1) & (capacity_ - 1);
-    if (table_[h].key == kEmpty)
-    {
-      table_[h] = Slot{key, static_cast<uint32_t>(voxels_.size())};
-      voxels_.emplace_back();
-      keys_.push_back(key);
-      const uint32_t bit = seenBit(key);
-      seen_[bit >> 6] |= uint64_t(1) << (bit & 63);
-      if (2 * voxels_.size() > capacity_) grow();
-      last_voxel_ = static_cast<uint32_t>(voxels_.size() - 1);
+      capacity_ = std::max(capacity_, capacity);
+      blocks_.assign(capacity_, Block{kEmpty, 0});
     }
     else
     {
-      last_voxel_ = table_[h].voxel;
+      for (const uint32_t slot : used_slots_) blocks_[slot] = Block{kEmpty, 0};
+    }
+    used_slots_.clear();
+    block_voxels_.clear();
+    voxels_.clear();
+    keys_.clear();
+    last_key_ = last_block_ = kEmpty;
+  }
+
+  /// The voxel of `key` if the table has it.
+  Voxel* find(uint64_t key)
+  {
+    const size_t slot = slotOf(key & ~kLocalBits);
+    if (blocks_[slot].key == kEmpty) return nullptr;
+    const uint32_t index = block_voxels_[blocks_[slot].first + local(key)];
+    return index == kNone ? nullptr : &voxels_[index];
+  }
+
+  /// The index of the voxel of `key`, created empty on first sight. Neighbouring pixels of an
+  /// organized cloud mostly fall into the same voxel, and nearly always into the same block, so
+  /// the last of each is remembered.
+  uint32_t indexOf(uint64_t key)
+  {
+    if (key == last_key_) return last_voxel_;
+    const uint64_t block = key & ~kLocalBits;
+    if (block != last_block_)
+    {
+      const size_t slot = slotOf(block);
+      if (blocks_[slot].key == kEmpty)
+      {
+        blocks_[slot] = Block{block, static_cast<uint32_t>(block_voxels_.size())};
+        used_slots_.push_back(static_cast<uint32_t>(slot));
+        block_voxels_.resize(block_voxels_.size() + kBlockVoxels, kNone);
+        if (2 * used_slots_.size() > capacity_) grow();
+        last_first_ = static_cast<uint32_t>(block_voxels_.size() - kBlockVoxels);
+      }
+      else
+      {
+        last_first_ = blocks_[slot].first;
+      }
+      last_block_ = block;
+    }
+    uint32_t& index = block_voxels_[last_first_ + local(key)];
+    if (index == kNone)
+    {
+      index = static_cast<uint32_t>(voxels_.size());
+      voxels_.emplace_back();
+      keys_.push_back(key);
     }
     last_key_ = key;
-    return last_voxel_;
+    last_voxel_ = index;
+    return index;
   }
 
   Voxel& at(uint64_t key) { return voxels_[indexOf(key)]; }
@@ -110,45 +123,53 @@ public:
 
 private:
   static constexpr uint64_t kEmpty = ~uint64_t(0);
-  static constexpr uint32_t kSeenBits = 19;  // 64 KB: stays in the core's cache
-  static constexpr size_t kSeenWords = (size_t(1) << kSeenBits) / 64;
-  static uint32_t seenBit(uint64_t key) { return static_cast<uint32_t>((key * 0xD6E8FEB86659FD93ull) >> (64 - kSeenBits)); }
-  struct Slot
+  static constexpr uint32_t kNone = ~uint32_t(0);
+  static constexpr int kBlockVoxels = 64;
+  // The two low bits of each axis of a voxel key (see voxelKey) index the voxel in its block.
+  static constexpr uint64_t kLocalBits = 0x3ull | (0x3ull << 21) | (0x3ull << 42);
+  static uint32_t local(uint64_t key)
+  {
+    return static_cast<uint32_t>((key & 0x3) | ((key >> 19) & 0xC) | ((key >> 38) & 0x30));
+  }
+  struct Block
   {
     uint64_t key;
-    uint32_t voxel;
+    uint32_t first;  // of its kBlockVoxels entries in block_voxels_
   };
 
-  // Voxels of one 4x4x4 block share 64 consecutive slots, so that the next voxel of a scan line
-  // is usually in a cache line already loaded instead of a random one.
-  size_t bucket(uint64_t key) const
+  // The block's slot: its own, or the empty one where it would go.
+  size_t slotOf(uint64_t block) const
   {
-    constexpr uint64_t kLow = 0x3ull | (0x3ull << 21) | (0x3ull << 42);
-    const uint64_t block = key & ~kLow;
-    const uint64_t local = (key & 0x3) | ((key >> 19) & 0xC) | ((key >> 38) & 0x30);
-    const int block_bits = __builtin_ctzll(capacity_) - 6;
-    return static_cast<size_t>(((block * 0x9E3779B97F4A7C15ull) >> (64 - block_bits)) << 6 | local);
+    size_t h = static_cast<size_t>((block * 0x9E3779B97F4A7C15ull) >> 32) & (capacity_ - 1);
+    while (blocks_[h].key != kEmpty && blocks_[h].key != block) h = (h + 1) & (capacity_ - 1);
+    return h;
   }
 
   void grow()
   {
     capacity_ <<= 1;
-    table_.assign(capacity_, Slot{kEmpty, 0});
-    for (uint32_t i = 0; i < keys_.size(); ++i)
+    std::vector<Block> old;
+    old.swap(blocks_);
+    blocks_.assign(capacity_, Block{kEmpty, 0});
+    used_slots_.clear();
+    for (const Block& b : old)
     {
-      size_t h = bucket(keys_[i]);
-      while (table_[h].key != kEmpty) h = (h + 1) & (capacity_ - 1);
-      table_[h] = Slot{keys_[i], i};
+      if (b.key == kEmpty) continue;
+      const size_t slot = slotOf(b.key);
+      blocks_[slot] = b;
+      used_slots_.push_back(static_cast<uint32_t>(slot));
     }
   }
 
   size_t capacity_ = 1024;
-  std::vector<Slot> table_;
+  std::vector<Block> blocks_;
+  // The occupied slots, so that reset() empties only those.
+  std::vector<uint32_t> used_slots_;
+  std::vector<uint32_t> block_voxels_;
   std::vector<Voxel> voxels_;
   std::vector<uint64_t> keys_;
-  std::vector<uint64_t> seen_;
-  uint64_t last_key_ = kEmpty;
-  uint32_t last_voxel_ = 0;
+  uint64_t last_key_ = kEmpty, last_block_ = kEmpty;
+  uint32_t last_voxel_ = 0, last_first_ = 0;
 };
 
 class RangeFilter
@@ -275,6 +296,30 @@ CloudNormal::Ptr downsample(const CloudNormal& cloud, const DownsampleSettings& 
   return downsampleImpl(cloud, settings);
 }
 
+namespace
+{
+// The angle between neighbouring pixels (rad, ~1/fx), from the middle row of an organized cloud:
+// for a pinhole camera x/z steps by exactly that from one pixel to the next. 0 when the row has
+// too few valid neighbours to tell.
+float pixelAngle(const Cloud& organized)
+{
+  std::vector<float> steps;
+  const size_t row = organized.height / 2;
+  for (size_t u = 1; u < organized.width; ++u)
+  {
+    const Point& a = organized.points[row * organized.width + u - 1];
+    const Point& b = organized.points[row * organized.width + u];
+    if (!a.getVector3fMap().allFinite() || !b.getVector3fMap().allFinite() || !(a.z > 0.0f) || !(b.z > 0.0f))
+      continue;
+    steps.push_back(std::abs(b.x / b.z - a.x / a.z));
+  }
+  if (steps.size() < 10) return 0.0f;
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  const float angle = steps[steps.size() / 2];
+  return std::isfinite(angle) ? angle : 0.0f;
+}
+}  // namespace
+
 CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNormalSettings& normal_settings,
                                        const DownsampleSettings& settings)
 {
@@ -285,6 +330,11 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
   const RangeFilter range(settings);
   const OrganizedNormalEstimator estimator(organized, normal_settings);
   const int width = static_cast<int>(organized.width);
+  const int stride = std::max(1, settings.pixel_stride);
+  // Nearer than this, pixels `stride` apart are less than a leaf apart, and the pixels between
+  // them are skipped.
+  const float angle = stride > 1 ? pixelAngle(organized) : 0.0f;
+  const float all_pixels_from = angle > 0.0f ? leaf / (stride * angle) : 0.0f;
   const std::vector<VoxelTable>& tables = parallelTables(
       organized.height, organized.width, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
         // The pixel above usually shares the voxel when the one to the left does not: remember
@@ -294,11 +344,19 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
         std::vector<uint32_t> above_voxel(width, 0), row_voxel(width, 0);
         for (int v = static_cast<int>(begin); v < static_cast<int>(end); ++v)
         {
-          for (int u = 0; u < width; ++u)
+          const bool sampled_row = v % stride == 0;
+          for (int u = 0, column = 0; u < width; ++u, column = column + 1 == stride ? 0 : column + 1)
           {
-            row_key[u] = kNone;
             const Point& point = organized.points[v * width + u];
             const Eigen::Vector3f p = point.getVector3fMap();
+            if (!(sampled_row && column == 0) && !(p.z() >= all_pixels_from))
+            {
+              // Skipped: the pixel below compares against the last voxel of this column.
+              row_key[u] = above_key[u];
+              row_voxel[u] = above_voxel[u];
+              continue;
+            }
+            row_key[u] = kNone;
             if (!range.accepts(p)) continue;
             const uint64_t key = voxelKey(p, inv_leaf);
             const uint32_t index = key == above_key[u] ? above_voxel[u] : chunk->indexOf(key);

@@ -222,28 +222,27 @@ struct SourceLevel
 };
 
 // The valid points of `cloud`, thinned by an even stride to at most `max_points` (0 = all).
+// Only the kept points are copied: a frame has ~100k points and keeps a few thousand.
 SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
 {
+  const auto valid = [](const PointNormal& p) {
+    return p.getVector3fMap().allFinite() && p.getNormalVector3fMap().allFinite();
+  };
+  const size_t count = static_cast<size_t>(std::count_if(cloud.points.begin(), cloud.points.end(), valid));
+  const size_t kept = max_points > 0 ? std::min(count, static_cast<size_t>(max_points)) : count;
   SourceLevel level;
-  level.points.reserve(cloud.size());
-  level.normals.reserve(cloud.size());
+  level.points.reserve(kept);
+  level.normals.reserve(kept);
+  // The k-th kept point is the floor(k * count / kept)-th valid one.
+  const double stride = kept > 0 ? static_cast<double>(count) / kept : 1.0;
+  size_t valid_index = 0;
   for (const auto& p : cloud.points)
   {
-    if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
+    if (level.points.size() == kept) break;
+    if (!valid(p)) continue;
+    if (valid_index++ != static_cast<size_t>(level.points.size() * stride)) continue;
     level.points.push_back(p.getVector3fMap());
     level.normals.push_back(p.getNormalVector3fMap());
-  }
-  if (max_points > 0 && level.points.size() > static_cast<size_t>(max_points))
-  {
-    const double stride = static_cast<double>(level.points.size()) / max_points;
-    for (int k = 0; k < max_points; ++k)
-    {
-      const size_t from = static_cast<size_t>(k * stride);
-      level.points[k] = level.points[from];
-      level.normals[k] = level.normals[from];
-    }
-    level.points.resize(max_points);
-    level.normals.resize(max_points);
   }
   return level;
 }

@@ -26,12 +26,12 @@ public:
     Eigen::Vector3f du, dv;
     if (!difference(p, u - step_, v, u + step_, v, &du) || !difference(p, u, v - step_, u, v + step_, &dv))
       return false;
-    Eigen::Vector3f n = dv.cross(du);
-    const float norm = n.norm();
-    if (!(norm > 1e-12f)) return false;
-    n /= norm;
-    if (n.dot(p) > 0.0f) n = -n;
-    *normal = n;
+    const Eigen::Vector3f n = dv.cross(du);
+    // Tested on the squared norm so that the branch does not wait for the square root.
+    const float squared_norm = n.squaredNorm();
+    if (!(squared_norm > 1e-24f)) return false;
+    const float scale = (n.dot(p) > 0.0f ? -1.0f : 1.0f) / std::sqrt(squared_norm);
+    *normal = n * scale;
     return true;
   }
 

@@ -51,6 +51,7 @@ std::vector<std::string> readDownsampleSettings(const ParameterSource& source, D
   read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
   read(source, "min_points_per_voxel", &s->min_points_per_voxel, 1, 1000000, &problems);
   read(source, "num_threads", &s->num_threads, 1, 256, &problems);
+  read(source, "pixel_stride", &s->pixel_stride, 1, 16, &problems);
   return problems;
 }
 

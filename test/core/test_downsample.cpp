@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <set>
 #include <tuple>
 
 #include <pcl/filters/voxel_grid.h>
@@ -180,6 +181,42 @@ TEST(Downsample, OnePassWithNormalsEqualsNormalsThenVoxelGrid)
   unorganized.width = office.size();
   unorganized.height = 1;
   EXPECT_TRUE(downsampleWithNormals(unorganized, OrganizedNormalSettings(), DownsampleSettings())->empty());
+}
+
+// A pixel stride skips only pixels whose neighbours on the stride grid are less than a leaf away:
+// its voxels are a subset of the full image's, and nearly every full-image voxel has one of them
+// within a voxel.
+TEST(Downsample, PixelStrideKeepsTheSurfacesCovered)
+{
+  const Cloud office = loadOffice();
+  DownsampleSettings settings;
+  settings.max_range = 5.0;
+  const CloudNormal::Ptr full = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
+  settings.pixel_stride = 2;
+  const CloudNormal::Ptr strided = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
+  ASSERT_GT(full->size(), 10000u);
+  ASSERT_LT(strided->size(), full->size());
+  const float inv_leaf = static_cast<float>(1.0 / settings.leaf_size);
+  const auto cell = [inv_leaf](const PointNormal& p) {
+    return Eigen::Vector3i((p.getVector3fMap() * inv_leaf).array().floor().cast<int>());
+  };
+  std::set<std::tuple<int, int, int>> full_cells, strided_cells;
+  for (const PointNormal& p : full->points) full_cells.insert({cell(p).x(), cell(p).y(), cell(p).z()});
+  for (const PointNormal& p : strided->points) strided_cells.insert({cell(p).x(), cell(p).y(), cell(p).z()});
+  size_t outside = 0, covered = 0;
+  for (const auto& c : strided_cells) outside += !full_cells.count(c);
+  for (const auto& [x, y, z] : full_cells)
+  {
+    bool near = false;
+    for (int dx = -1; dx <= 1 && !near; ++dx)
+      for (int dy = -1; dy <= 1 && !near; ++dy)
+        for (int dz = -1; dz <= 1 && !near; ++dz) near = strided_cells.count({x + dx, y + dy, z + dz}) > 0;
+    covered += near;
+  }
+  // A voxel whose normal came out differently can be missing; none can be new.
+  EXPECT_EQ(outside, 0u);
+  EXPECT_GT(static_cast<double>(covered) / full_cells.size(), 0.99);
+  for (const PointNormal& p : strided->points) ASSERT_NEAR(p.getNormalVector3fMap().norm(), 1.0f, 1e-4f);
 }
 
 TEST(Downsample, ThreadCountDoesNotChangeTheVoxels)
