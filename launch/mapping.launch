@@ -1,6 +1,9 @@
 <!-- Live mapping from an RGB-D camera: kinect_mapping's capture nodelet (kinect_mapping/Capture)
      runs the camera in the chain's manager and publishes /camera/...; with capture:=false another
-     driver (openni2_launch, a bag) publishes those topics instead. -->
+     driver (openni2_launch, a bag) publishes those topics instead.
+     camera_manager:=NAME runs the camera in a manager of its own, /camera/NAME (with
+     camera_machine, on another machine: see split_machines.launch); its images then reach the
+     chain serialized, as plain ROS topics. Zero-copy only holds within one manager. -->
 <launch>
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="manager" default="mapping_manager" doc="Name of the nodelet manager"/>
@@ -19,6 +22,12 @@
   <arg name="backend" default="openni2" doc="Capture backend: openni2 (Xtion / PrimeSense, .oni files) | libfreenect (Kinect v1 with Debian's packages)"/>
   <arg name="device" default="" doc="Capture device: empty = the first; #N = the N-th; a device URI; a serial number; or a recording file.oni"/>
   <arg name="depth_registration" default="$(arg use_color)" doc="Capture: register depth to color (what use_color needs); depth then comes on /camera/depth_registered/"/>
+  <arg name="camera_manager" default="" doc="Run the camera in a nodelet manager of this name of its own, /camera/NAME (the capture, or simulation.launch's simulated camera, loads into it): its images reach the chain serialized; empty = in the chain's manager, zero-copy"/>
+  <arg name="camera_machine" default="" doc="With camera_manager: machine (a &lt;machine&gt; tag of the including file, see split_machines.launch) to run the camera's manager and capture on; empty = the default machine"/>
+
+  <arg name="load_map" default="" doc="Map file (.pcd / .ply, from ~save_map or the autosave) to continue mapping on; empty = start from an empty map"/>
+  <arg name="autosave_period" default="0" doc="Seconds between saves of the map to autosave_path (atomic: a crash loses at most this much); 0 = off"/>
+  <arg name="autosave_path" default="" doc="Map file (.pcd / .ply) the autosave writes; restart with load_map:=the same path"/>
 
   <arg name="camera_depth" value="$(eval '/camera/depth_registered' if capture and depth_registration else '/camera/depth')"/>
   <arg name="depth_image_topic" value="$(eval depth_image or camera_depth + '/image_raw')"/>
@@ -42,9 +51,18 @@
       <arg name="publish_camera_tf" value="$(arg publish_camera_tf)"/>
       <arg name="base_to_camera" value="$(arg base_to_camera)"/>
     </include>
+    <param name="map_accumulator/load_map" type="str" value="$(arg load_map)"/>
+    <param name="map_accumulator/autosave_period" type="double" value="$(arg autosave_period)"/>
+    <param name="map_accumulator/autosave_path" type="str" value="$(arg autosave_path)"/>
   </group>
+  <arg name="camera_manager_path" value="$(eval '/camera/' + camera_manager if camera_manager else '/' + namespace + '/' + manager)"/>
+  <include if="$(eval camera_manager != '')" ns="camera" file="$(find kinect_mapping)/launch/includes/manager.launch.xml">
+    <arg name="name" value="$(arg camera_manager)"/>
+    <arg name="machine" value="$(arg camera_machine)"/>
+  </include>
   <include if="$(arg capture)" ns="camera" file="$(find kinect_mapping)/launch/includes/capture.launch.xml">
-    <arg name="manager" value="/$(arg namespace)/$(arg manager)"/>
+    <arg name="manager" value="$(arg camera_manager_path)"/>
+    <arg name="machine" value="$(arg camera_machine)"/>
     <arg name="backend" value="$(arg backend)"/>
     <arg name="device" value="$(arg device)"/>
     <arg name="depth_registration" value="$(arg depth_registration)"/>

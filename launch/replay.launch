@@ -8,6 +8,7 @@
   <arg name="loop" default="false" doc="Play the bag in a loop (time jumps back at every loop)"/>
   <arg name="pause" default="false" doc="Start paused (e.g. until the chain is up); resume with: rosservice call /player/pause_playback false"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
+  <arg name="groundtruth" default="true" doc="With rviz: show the bag's ground truth (world -> camera_groundtruth on /tf, as tum_to_bag and simulate_bag write it) beside the estimate, aligned to it when both first appear"/>
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="leaf_size" default="" doc="Voxel size (m) for downsampling, features and registration; empty = config's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
@@ -23,6 +24,9 @@
   <node pkg="rosbag" type="play" name="player" required="false"
         args="--clock --quiet -r $(arg rate) -s $(arg start) $(arg loop_flag) $(arg pause_flag) $(arg bag)"/>
 
+  <arg name="load_map" default="" doc="Map file (.pcd / .ply) to continue mapping on; empty = an empty map"/>
+  <arg name="autosave_period" default="0" doc="Seconds between atomic saves of the map to autosave_path; 0 = off"/>
+  <arg name="autosave_path" default="" doc="Map file (.pcd / .ply) the autosave writes"/>
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="$(arg namespace)"/>
     <arg name="method" value="$(arg method)"/>
@@ -34,5 +38,12 @@
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="capture" value="false"/>
+    <arg name="load_map" value="$(arg load_map)"/>
+    <arg name="autosave_period" value="$(arg autosave_period)"/>
+    <arg name="autosave_path" value="$(arg autosave_path)"/>
   </include>
+  <node if="$(eval arg('rviz') and arg('groundtruth'))" pkg="kinect_mapping" type="align_groundtruth" name="align_groundtruth">
+    <param name="map_frame" value="map"/>
+    <param name="camera_frame" value="camera_rgb_optical_frame"/>
+  </node>
 </launch>

@@ -1,5 +1,6 @@
-<!-- Mapping with no camera attached: the simulated Kinect, in the same manager as the chain, on
-     the topics of openni2_launch, with its ground-truth pose as tf beside the estimate. -->
+<!-- Mapping with no camera attached: the simulated Kinect, in the same manager as the chain (or
+     with camera_manager:=NAME in /camera/NAME, a manager of its own), on the topics of
+     openni2_launch, with its ground-truth pose as tf beside the estimate (rviz:=true shows both). -->
 <launch>
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
   <arg name="rate" default="30" doc="Frames per second of the simulated camera"/>
@@ -10,7 +11,11 @@
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
   <arg name="leaf_size" default="" doc="Voxel size (m); empty = config's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
+  <arg name="camera_manager" default="" doc="Run the simulated camera in a nodelet manager of this name of its own (/camera/NAME): its images reach the chain serialized; empty = in the chain's manager"/>
 
+  <arg name="load_map" default="" doc="Map file (.pcd / .ply) to continue mapping on; empty = an empty map"/>
+  <arg name="autosave_period" default="0" doc="Seconds between atomic saves of the map to autosave_path; 0 = off"/>
+  <arg name="autosave_path" default="" doc="Map file (.pcd / .ply) the autosave writes"/>
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="mapping"/>
     <arg name="manager" value="mapping_manager"/>
@@ -20,9 +25,15 @@
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="capture" value="false"/>
+    <arg name="load_map" value="$(arg load_map)"/>
+    <arg name="autosave_period" value="$(arg autosave_period)"/>
+    <arg name="autosave_path" value="$(arg autosave_path)"/>
+    <arg name="camera_manager" value="$(arg camera_manager)"/>
   </include>
+  <!-- $(eval) must be a whole attribute, so the manager's path is an arg of its own. -->
+  <arg name="camera_manager_path" value="$(eval '/camera/' + camera_manager if camera_manager else '/mapping/mapping_manager')"/>
   <node pkg="nodelet" type="nodelet" name="simulated_camera" ns="camera"
-        args="load kinect_mapping/SimulatedCamera /mapping/mapping_manager">
+        args="load kinect_mapping/SimulatedCamera $(arg camera_manager_path)">
     <param name="rate" value="$(arg rate)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="noise" value="$(arg noise)"/>

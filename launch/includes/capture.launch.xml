@@ -17,9 +17,11 @@
   <arg name="depth_frame_id" default="camera_depth_optical_frame" doc="frame_id of unregistered depth images"/>
   <arg name="rgb_frame_id" default="camera_rgb_optical_frame" doc="frame_id of color images and of registered depth"/>
   <arg name="bond" default="" doc="Pass --no-bond to keep the nodelet alive when its loader dies"/>
+  <arg name="machine" default="" doc="Machine (a &lt;machine&gt; tag of the including file) to run the loader on, usually the manager's; empty = the default machine"/>
 
   <arg name="depth_namespace" value="$(eval 'depth_registered' if depth_registration else 'depth')"/>
-  <node pkg="nodelet" type="nodelet" name="capture" args="load kinect_mapping/Capture $(arg manager) $(arg bond)">
+  <node pkg="nodelet" type="nodelet" name="capture" args="load kinect_mapping/Capture $(arg manager) $(arg bond)"
+        machine="$(arg machine)">
     <param name="backend" type="str" value="$(arg backend)"/>
     <param name="device" type="str" value="$(arg device)"/>
     <param name="depth_mode" type="str" value="$(arg depth_mode)"/>

@@ -1,8 +1,11 @@
 <!-- The mapping chain as nodelets in one manager: depth image to cloud, downsample, features,
      registration, map; and the static camera frames (camera_frames.launch.xml) unless
-     publish_camera_tf is false. Topics are relative to the namespace that includes this file. -->
+     publish_camera_tf is false. Topics are relative to the namespace that includes this file.
+     depth_to_cloud_manager puts depth_to_cloud in another manager (e.g. the camera's): the
+     chain is then split after it, its clouds serialized between the two processes. -->
 <launch>
   <arg name="manager" doc="Name of the nodelet manager to load into (already running)"/>
+  <arg name="depth_to_cloud_manager" default="$(arg manager)" doc="Manager of depth_to_cloud (already running); the default is the chain's"/>
   <arg name="depth_image" doc="Depth image topic (16UC1 mm or 32FC1 m)"/>
   <arg name="depth_camera_info" doc="camera_info of the depth image"/>
   <arg name="rgb_image" default="rgb/image" doc="Color image registered to the depth image (used with use_color)"/>
@@ -34,7 +37,7 @@
     <arg name="base_to_camera" value="$(arg base_to_camera)"/>
   </include>
 
-  <node pkg="nodelet" type="nodelet" name="depth_to_cloud" args="load kinect_mapping/DepthToCloud $(arg manager) $(arg bond)">
+  <node pkg="nodelet" type="nodelet" name="depth_to_cloud" args="load kinect_mapping/DepthToCloud $(arg depth_to_cloud_manager) $(arg bond)">
     <remap from="depth/image" to="$(arg depth_image)"/>
     <remap from="depth/camera_info" to="$(arg depth_camera_info)"/>
     <remap from="rgb/image" to="$(arg rgb_image)"/>
