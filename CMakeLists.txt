@@ -11,10 +11,18 @@ string(REPLACE "-O2" "-O3" CMAKE_CXX_FLAGS_RELWITHDEBINFO "${CMAKE_CXX_FLAGS_REL
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 option(KINECT_MAPPING_WITH_OPEN3D "Build the benchmarks against Open3D when it is found" ON)
+# scripts/check_asan.sh builds with it (in build/asan) and runs the gtests and a nodelet rostest.
+option(KINECT_MAPPING_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(KINECT_MAPPING_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# compile_commands.json for clang-tidy (scripts/tidy.sh).
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 set(CATKIN_DEPS
   roscpp nodelet pluginlib pcl_ros pcl_conversions sensor_msgs geometry_msgs nav_msgs std_msgs
-  std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs)
+  std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search
   kdtree sample_consensus)
@@ -28,6 +36,8 @@ pkg_check_modules(OPENNI2 libopenni2)
 add_message_files(FILES Features.msg RegistrationStatus.msg)
 add_service_files(FILES SaveMap.srv SaveTrajectory.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+# Run-time parameters of the nodelets (dynamic_reconfigure); before catkin_package, as it requires.
+generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg/Registration.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -50,7 +60,7 @@ file(GLOB NODELET_SOURCES CONFIGURE_DEPENDS src/nodelets/*.cpp)
 if(NODELET_SOURCES)
   add_library(kinect_mapping_nodelets ${NODELET_SOURCES})
   target_link_libraries(kinect_mapping_nodelets kinect_mapping_core ${catkin_LIBRARIES})
-  add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp)
+  add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
   install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 endif()
 

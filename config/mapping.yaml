@@ -75,3 +75,22 @@ map_accumulator:
   publish_rate: 1.0         # Hz; the map is published only while subscribed and changed
   min_hits: 2               # keyframes that must see a voxel before the map shows it (1 = all)
   prune_after_keyframes: 5  # an unconfirmed voxel goes once this many newer keyframes missed it; 0 = never
+  loop_closure:             # keyframe pose graph: loops verified by FBR + ICP, then optimized
+    enabled: true
+    leaf_size: 0.01         # m; the chain's downsampling resolution (registration/leaf_size)
+    num_threads: 2
+    candidate_radius: 1.0   # m; older keyframes whose camera is this close are candidates (covers the drift)
+    candidate_max_angle_deg: 45.0   # ... and whose optical axis is within this angle
+    min_keyframe_separation: 10     # ... and that lie at least this many keyframes back
+    max_candidates: 2       # nearest candidates verified per new keyframe (each costs FBR + ICP)
+    min_fbr_inliers: 20     # FBR RANSAC inliers a loop needs
+    min_fitness: 0.4        # ICP fitness (fraction of points with a correspondence) a loop needs
+    min_inliers: 1000       # ICP inliers a loop needs
+    max_rms: 0.015          # m; ICP inlier RMS a loop may have at most
+    max_correction: 0.5     # m; a loop moving the keyframes' relative pose more is a wrong match
+    max_correction_deg: 20.0
+    odometry_translation_sigma: 0.01   # m; per keyframe-to-keyframe odometry edge
+    odometry_rotation_sigma_deg: 0.5
+    loop_translation_sigma: 0.01       # m; per loop edge
+    loop_rotation_sigma_deg: 0.5
+    max_iterations: 30      # Levenberg-Marquardt iterations per optimization

@@ -88,5 +88,5 @@ struct FeatureSet
 /// Keypoints and descriptors of a cloud with normals (the chain's downsampled frame, or the output of
 /// computeNormals); the cloud is expected to be downsampled to about settings.voxel_size. Points or
 /// normals that are not finite are ignored. Empty when no keypoint gets a descriptor.
-FeatureSet computeFeatures(const CloudNormal& cloud, const FeatureSettings& settings);
+FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& settings);
 }  // namespace kinect_mapping

@@ -35,4 +35,9 @@ struct SaveResult
 SaveResult saveCloudAtomically(const Cloud& cloud, const std::string& path, MapFileFormat format);
 /// The same for a trajectory in the TUM format (see writeTumTrajectory).
 SaveResult saveTrajectoryAtomically(const Trajectory& trajectory, const std::string& path);
+
+/// Reads a map written by saveCloudAtomically, PCD or PLY as the extension says, into `cloud`
+/// (an empty map is a success). A missing, truncated or unreadable file returns false with the
+/// reason in `error` and leaves `cloud` empty.
+bool loadCloud(const std::string& path, Cloud* cloud, std::string* error);
 }  // namespace kinect_mapping

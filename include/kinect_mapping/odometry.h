@@ -49,6 +49,10 @@ struct OdometrySettings
   FeatureSettings features;
 };
 
+/// Coordinates farther than this from the camera (m) are not a depth camera's: a frame holding
+/// one (or a non-finite point or normal) is rejected before it reaches the registration.
+constexpr double kMaxFrameCoordinate = 1000.0;
+
 /// One frame to track: the cloud in the camera frame, and its features for fbr and fbr_icp.
 struct OdometryFrame
 {
@@ -86,6 +90,11 @@ public:
 
   const Isometry& pose() const { return T_odom_camera_; }
   const OdometrySettings& settings() const { return settings_; }
+  /// Takes the thresholds of `settings` that are safe to change between frames (keyframe_*,
+  /// max_translation, max_rotation_deg, min_fitness, constant_velocity, max_lost_frames,
+  /// recover_with_fbr); the method, ICP, FBR and feature settings stay: the keyframe's search
+  /// structures were built with them.
+  void setThresholds(const OdometrySettings& settings);
 
 private:
   void setKeyframe(const OdometryFrame& frame);

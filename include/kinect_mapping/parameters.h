@@ -7,6 +7,7 @@
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/features.h>
+#include <kinect_mapping/loop_closure.h>
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/odometry.h>
 #include <kinect_mapping/voxel_map.h>
@@ -57,4 +58,7 @@ std::vector<std::string> readOrganizedNormalSettings(const ParameterSource& sour
 std::vector<std::string> readFeatureSettings(const ParameterSource& source, FeatureSettings* settings);
 std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* settings);
 std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* settings);
+/// The loop-closure bounds; its registration settings keep what they hold (the odometry's in the
+/// pipeline) but for leaf_size and num_threads.
+std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, LoopClosureSettings* settings);
 }  // namespace kinect_mapping

@@ -7,9 +7,11 @@
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/features.h>
+#include <kinect_mapping/keyframe_mapper.h>
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/odometry.h>
 #include <kinect_mapping/parameters.h>
+#include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/voxel_map.h>
 
 namespace kinect_mapping
@@ -23,9 +25,11 @@ struct PipelineSettings
   FeatureSettings features;
   OdometrySettings odometry;
   VoxelMapSettings map;
+  LoopClosureSettings loop_closure;
 };
 
-/// Reads each stage from its section ("downsample/leaf_size", ...), named after the nodelets.
+/// Reads each stage from its section ("downsample/leaf_size", ...), named after the nodelets; loop
+/// closure verifies with the registration's ICP, FBR and features settings.
 std::vector<std::string> readPipelineSettings(const ParameterSource& source, PipelineSettings* settings);
 
 /// Milliseconds spent in each stage of one frame.
@@ -36,6 +40,7 @@ struct StageTimes
   double downsample = 0.0;
   double features = 0.0;
   double registration = 0.0;
+  /// Inserting a keyframe, with its loop closure and, after a closure, the map's rebuild.
   double map = 0.0;
   double total = 0.0;
 };
@@ -46,6 +51,8 @@ struct PipelineFrameResult
   bool skipped = false;
   std::string reason;
   OdometryUpdate odometry;
+  /// The keyframe's insertion and loop closure (inserted is false on other frames).
+  KeyframeInsertion keyframe;
   StageTimes times;
 };
 
@@ -59,12 +66,33 @@ public:
                               const ColorImageView* color, double stamp);
 
   const VoxelMap& map() const { return map_; }
+  const KeyframeMapper& mapper() const { return mapper_; }
   const Odometry& odometry() const { return odometry_; }
   const PipelineSettings& settings() const { return settings_; }
+  /// Every tracked frame's camera pose in the map frame, loop-closure corrected: a frame moves with
+  /// the correction of the keyframe it was tracked against. Frames before an odometry restart keep
+  /// the corrections they had then.
+  Trajectory trajectory() const;
+  /// The same frames at their odometry poses, as without loop closure.
+  Trajectory odometryTrajectory() const;
+  /// Loops closed over the whole run, restarts included.
+  size_t loopsClosed() const { return loops_before_restart_ + mapper_.loopsClosed(); }
 
 private:
+  struct TrackedFrame
+  {
+    double stamp;
+    Isometry T_odom_camera;
+    long keyframe;  // index in mapper_ of the newest keyframe at the frame, -1 before the first
+  };
+  Trajectory corrected(const std::vector<TrackedFrame>& frames) const;
+
   PipelineSettings settings_;
   Odometry odometry_;
   VoxelMap map_;
+  KeyframeMapper mapper_;
+  std::vector<TrackedFrame> frames_;  // since the last restart
+  Trajectory trajectory_before_restart_, odometry_before_restart_;
+  size_t loops_before_restart_ = 0;
 };
 }  // namespace kinect_mapping

@@ -101,9 +101,9 @@ struct RenderedFrame
 /// Ray-casts the scene from camera pose `T_world_camera`; `frame_index` selects the noise sample.
 RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera,
                           const SimulatedCameraSettings& settings, unsigned frame_index = 0);
-/// Same, into `frame`, reusing its buffers (no allocation at a steady frame size).
+/// Same, into `output`, reusing its buffers (no allocation at a steady frame size).
 void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
-                 unsigned frame_index, RenderedFrame* frame);
+                 unsigned frame_index, RenderedFrame* output);
 
 /// Distance along the ray (world frame, `direction` need not be unit) to the first surface, in
 /// units of |direction|; +inf when nothing is hit. The exact depth the noise-free render uses.

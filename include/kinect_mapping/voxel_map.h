@@ -51,6 +51,14 @@ public:
   /// non-finite pose returns false with the reason in `error` and leaves the map as it was.
   bool rebuild(const std::vector<Isometry>& T_map_camera, std::string* error = nullptr);
 
+  /// Adds a map saved before (in the map frame: a ~save_map file read back) as confirmed voxels,
+  /// one per voxel its points fall into, that keyframes then refine; the prior is kept through
+  /// rebuild() (it does not move) and forgotten by clear(). Non-finite points are skipped; returns
+  /// the number of voxels it added or confirmed.
+  size_t insertPrior(const Cloud& cloud);
+  /// Points of the prior kept for rebuild().
+  size_t priorSize() const { return prior_.size(); }
+
   /// One point per shown voxel, at the mean of the points that fell into it. A `voxel_size`
   /// larger than the leaf size merges the voxels into cubes of that edge (weighted by points).
   Cloud::Ptr toCloud(double voxel_size = 0.0) const;
@@ -75,12 +83,14 @@ private:
     uint32_t last_keyframe = 0;  // sequence number of the newest of them
   };
   void insertPoints(const MapKeyframe& keyframe);
+  size_t insertPriorPoints(size_t first);
   void clearVoxels();
 
   VoxelMapSettings settings_;
   float inv_leaf_;
   std::unordered_map<uint64_t, Voxel> voxels_;
   std::vector<MapKeyframe> keyframes_;
+  std::vector<MapKeyframe::Point> prior_;  // map frame
   uint32_t sequence_ = 0;  // number of the newest keyframe in the voxel table (1 = the first)
   size_t confirmed_ = 0;   // voxels with hits >= min_hits
   size_t unconfirmed_in_newest_ = 0;

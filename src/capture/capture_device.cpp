@@ -64,10 +64,10 @@ std::vector<std::string> captureBackends()
 {
   std::vector<std::string> names;
 #ifdef KINECT_MAPPING_HAVE_OPENNI2
-  names.push_back("openni2");
+  names.emplace_back("openni2");
 #endif
 #ifdef KINECT_MAPPING_HAVE_FREENECT
-  names.push_back("libfreenect");
+  names.emplace_back("libfreenect");
 #endif
   return names;
 }

@@ -33,7 +33,9 @@ Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& int
   };
   if (!intrinsics.valid() || !std::isfinite(intrinsics.fx) || !std::isfinite(intrinsics.fy) ||
       !std::isfinite(intrinsics.cx) || !std::isfinite(intrinsics.cy))
-    return fail("invalid intrinsics (focal lengths must be positive and finite)");
+    return fail("invalid intrinsics fx " + std::to_string(intrinsics.fx) + ", fy " + std::to_string(intrinsics.fy) +
+                ", cx " + std::to_string(intrinsics.cx) + ", cy " + std::to_string(intrinsics.cy) +
+                " (focal lengths must be positive, all finite)");
   if (!depth.data || depth.width <= 0 || depth.height <= 0)
     return fail("empty depth image");
   if (depth.width != intrinsics.width || depth.height != intrinsics.height)

@@ -125,8 +125,8 @@ void thinSurface(const Vectors& points, const Vectors& normals, double spacing, 
     const auto it = cell_of.emplace(cellKey(cellOf(points[i], inv_cell)), static_cast<int>(count.size()));
     if (it.second)
     {
-      sum_p.push_back(Eigen::Vector3f::Zero());
-      sum_n.push_back(Eigen::Vector3f::Zero());
+      sum_p.emplace_back(Eigen::Vector3f::Zero());
+      sum_n.emplace_back(Eigen::Vector3f::Zero());
       count.push_back(0);
     }
     const int c = it.first->second;
@@ -495,7 +495,7 @@ FeatureSet::Descriptors pfhDescriptors(const Surface& surface, const Vectors& ke
       neighbours.clear();
       for (const auto& n : near) neighbours.push_back(n.second);
       const int count = static_cast<int>(neighbours.size());
-      const float increment = 100.0f / static_cast<float>(count * (count - 1) / 2);
+      const float increment = 100.0f / (0.5f * static_cast<float>(count) * static_cast<float>(count - 1));
       float histogram[kSize] = {};
       for (int a = 0; a < count; ++a)
         for (int b = a + 1; b < count; ++b)

@@ -157,8 +157,8 @@ struct IcpTarget::Level
     for (const auto& p : cloud.points)
     {
       if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
-      points.push_back(p.getVector3fMap());
-      normals.push_back(p.getNormalVector3fMap());
+      points.emplace_back(p.getVector3fMap());
+      normals.emplace_back(p.getNormalVector3fMap());
     }
     if (with_covariances)
     {
@@ -241,8 +241,8 @@ SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
     if (level.points.size() == kept) break;
     if (!valid(p)) continue;
     if (valid_index++ != static_cast<size_t>(level.points.size() * stride)) continue;
-    level.points.push_back(p.getVector3fMap());
-    level.normals.push_back(p.getNormalVector3fMap());
+    level.points.emplace_back(p.getVector3fMap());
+    level.normals.emplace_back(p.getNormalVector3fMap());
   }
   return level;
 }

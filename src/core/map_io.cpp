@@ -9,6 +9,7 @@
 #include <functional>
 #include <stdexcept>
 
+#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
@@ -143,5 +144,30 @@ SaveResult saveTrajectoryAtomically(const Trajectory& trajectory, const std::str
     result.message = "wrote " + std::to_string(trajectory.size()) + " poses to " + path;
   }
   return result;
+}
+bool loadCloud(const std::string& path, Cloud* cloud, std::string* error)
+{
+  cloud->clear();
+  const auto fail = [&](const std::string& why) {
+    cloud->clear();
+    if (error) *error = why;
+    return false;
+  };
+  MapFileFormat format;
+  if (!mapFileFormatFromPath(path, &format)) return fail("cannot tell the format of '" + path + "': name it .pcd or .ply");
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) return fail("cannot read " + path + ": " + std::strerror(errno));
+    if (probe.peek() == std::ifstream::traits_type::eof()) return fail(path + " is empty");
+  }
+  // PCL's readers print their own reasons on the console and return nonzero; a binary file
+  // shorter than its header says is among the failures. Read untyped first: PCL's conversion of
+  // zero points indexes an empty buffer (undefined behaviour, UBSan reports it), and an empty map
+  // (saveCloudAtomically writes one) has none to convert.
+  pcl::PCLPointCloud2 blob;
+  const int status = format == MapFileFormat::Pcd ? pcl::io::loadPCDFile(path, blob) : pcl::io::loadPLYFile(path, blob);
+  if (status < 0) return fail("cannot read " + path + " as " + toString(format) + " (PCL's reader failed)");
+  if (static_cast<size_t>(blob.width) * blob.height > 0) pcl::fromPCLPointCloud2(blob, *cloud);
+  return true;
 }
 }  // namespace kinect_mapping

@@ -11,6 +11,32 @@ double rotationDeg(const Isometry& T)
 {
   return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI;
 }
+
+// Why the cloud cannot be registered; empty when it can. The search grids key cells by integer
+// coordinates, which a non-finite or huge point overflows.
+std::string invalidPoints(const CloudNormal& cloud)
+{
+  size_t positions = 0, normals = 0, huge = 0;
+  const float limit = static_cast<float>(kMaxFrameCoordinate);
+  for (const PointNormal& p : cloud.points)
+  {
+    const Eigen::Vector3f position = p.getVector3fMap();
+    if (!position.allFinite())
+      ++positions;
+    else if (position.cwiseAbs().maxCoeff() > limit)
+      ++huge;
+    if (!p.getNormalVector3fMap().allFinite()) ++normals;
+  }
+  std::string reason;
+  const auto add = [&reason](size_t count, const std::string& what) {
+    if (count == 0) return;
+    reason += (reason.empty() ? "" : ", ") + std::to_string(count) + " points " + what;
+  };
+  add(positions, "with a non-finite position");
+  add(huge, "farther than " + std::to_string(static_cast<int>(limit)) + " m from the camera");
+  add(normals, "with a non-finite normal");
+  return reason;
+}
 }  // namespace
 
 bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method)
@@ -36,6 +62,19 @@ std::string toString(RegistrationMethod method)
 Odometry::Odometry(const OdometrySettings& settings) : settings_(settings) {}
 
 Odometry::~Odometry() = default;
+
+void Odometry::setThresholds(const OdometrySettings& s)
+{
+  settings_.keyframe_translation = s.keyframe_translation;
+  settings_.keyframe_rotation_deg = s.keyframe_rotation_deg;
+  settings_.keyframe_min_fitness = s.keyframe_min_fitness;
+  settings_.max_translation = s.max_translation;
+  settings_.max_rotation_deg = s.max_rotation_deg;
+  settings_.min_fitness = s.min_fitness;
+  settings_.constant_velocity = s.constant_velocity;
+  settings_.max_lost_frames = s.max_lost_frames;
+  settings_.recover_with_fbr = s.recover_with_fbr;
+}
 
 void Odometry::reset(const Isometry& T_odom_camera)
 {
@@ -128,6 +167,8 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     update.reason = "empty cloud";
     return update;
   }
+  update.reason = invalidPoints(*frame.cloud);
+  if (!update.reason.empty()) return update;
   if (!has_keyframe_)
   {
     last_stamp_ = frame.stamp;

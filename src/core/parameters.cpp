@@ -150,4 +150,33 @@ std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, Vox
   read(source, "prune_after_keyframes", &s->prune_after_keyframes, 0, 1000000, &problems);
   return problems;
 }
+
+std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, LoopClosureSettings* s)
+{
+  std::vector<std::string> problems;
+  read(source, "enabled", &s->enabled);
+  read(source, "candidate_radius", &s->candidate_radius, 0.0, kHuge, &problems);
+  read(source, "candidate_max_angle_deg", &s->candidate_max_angle_deg, 0.0, 180.0, &problems);
+  read(source, "min_keyframe_separation", &s->min_keyframe_separation, 1, 1000000, &problems);
+  read(source, "max_candidates", &s->max_candidates, 0, 1000, &problems);
+  read(source, "min_fbr_inliers", &s->min_fbr_inliers, 3, 100000000, &problems);
+  read(source, "min_fitness", &s->min_fitness, 0.0, 1.0, &problems);
+  read(source, "min_inliers", &s->min_inliers, 0, 100000000, &problems);
+  read(source, "max_rms", &s->max_rms, 0.0, kHuge, &problems);
+  read(source, "max_correction", &s->max_correction, 0.0, kHuge, &problems);
+  read(source, "max_correction_deg", &s->max_correction_deg, 0.0, 180.0, &problems);
+  read(source, "odometry_translation_sigma", &s->odometry_translation_sigma, 1e-6, kHuge, &problems);
+  read(source, "odometry_rotation_sigma_deg", &s->odometry_rotation_sigma_deg, 1e-6, 180.0, &problems);
+  read(source, "loop_translation_sigma", &s->loop_translation_sigma, 1e-6, kHuge, &problems);
+  read(source, "loop_rotation_sigma_deg", &s->loop_rotation_sigma_deg, 1e-6, 180.0, &problems);
+  read(source, "max_iterations", &s->max_iterations, 1, 10000, &problems);
+  // Verification registers clouds of the chain's resolution, described as the Features nodelet does.
+  double leaf_size = s->fbr.voxel_size;
+  read(source, "leaf_size", &leaf_size, 1e-4, 10.0, &problems);
+  s->fbr.voxel_size = s->features.voxel_size = leaf_size;
+  int threads = s->icp.num_threads;
+  read(source, "num_threads", &threads, 1, 256, &problems);
+  s->icp.num_threads = s->fbr.num_threads = s->features.num_threads = threads;
+  return problems;
+}
 }  // namespace kinect_mapping

@@ -38,12 +38,45 @@ std::vector<std::string> readPipelineSettings(const ParameterSource& source, Pip
   // A recovery by FBR describes frames as the Features nodelet would.
   settings->odometry.features = settings->features;
   append(&problems, readVoxelMapSettings(SectionParameters(source, "map_accumulator"), &settings->map));
+  settings->loop_closure.features = settings->features;
+  settings->loop_closure.fbr = settings->odometry.fbr;
+  settings->loop_closure.icp = settings->odometry.icp;
+  // Loop closure runs in the map accumulator: its parameters are that nodelet's ~loop_closure/...
+  append(&problems, readLoopClosureSettings(SectionParameters(source, "map_accumulator/loop_closure"),
+                                            &settings->loop_closure));
   return problems;
 }
 
 MappingPipeline::MappingPipeline(const PipelineSettings& settings)
-  : settings_(settings), odometry_(settings.odometry), map_(settings.map)
+  : settings_(settings), odometry_(settings.odometry), map_(settings.map), mapper_(settings.loop_closure)
 {
+}
+
+Trajectory MappingPipeline::corrected(const std::vector<TrackedFrame>& frames) const
+{
+  Trajectory trajectory;
+  trajectory.reserve(frames.size());
+  for (const TrackedFrame& frame : frames)
+  {
+    const Isometry correction = frame.keyframe >= 0 ? mapper_.correction(frame.keyframe) : Isometry::Identity();
+    trajectory.push_back({frame.stamp, orthonormalized(correction * frame.T_odom_camera)});
+  }
+  return trajectory;
+}
+
+Trajectory MappingPipeline::trajectory() const
+{
+  Trajectory trajectory = trajectory_before_restart_;
+  const Trajectory now = corrected(frames_);
+  trajectory.insert(trajectory.end(), now.begin(), now.end());
+  return trajectory;
+}
+
+Trajectory MappingPipeline::odometryTrajectory() const
+{
+  Trajectory trajectory = odometry_before_restart_;
+  for (const TrackedFrame& frame : frames_) trajectory.push_back({frame.stamp, frame.T_odom_camera});
+  return trajectory;
 }
 
 PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
@@ -74,15 +107,27 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   OdometryFrame frame;
   frame.stamp = stamp;
   frame.cloud = with_normals;
+  std::shared_ptr<FeatureSet> features;
   if (settings_.odometry.method != RegistrationMethod::Icp)
-    frame.features = std::make_shared<FeatureSet>(computeFeatures(*with_normals, settings_.features));
+    frame.features = features = std::make_shared<FeatureSet>(computeFeatures(*with_normals, settings_.features));
   result.times.features = watch.lap();
 
   result.odometry = odometry_.track(frame);
   result.times.registration = watch.lap();
-  if (result.odometry.restarted) map_.clear();
+  if (result.odometry.restarted)
+  {
+    const Trajectory before = corrected(frames_);
+    trajectory_before_restart_.insert(trajectory_before_restart_.end(), before.begin(), before.end());
+    for (const TrackedFrame& old : frames_) odometry_before_restart_.push_back({old.stamp, old.T_odom_camera});
+    frames_.clear();
+    loops_before_restart_ += mapper_.loopsClosed();
+    mapper_.clear();
+    map_.clear();
+  }
   if (result.odometry.tracked && result.odometry.keyframe)
-    map_.insertKeyframe(*with_normals, result.odometry.T_odom_camera, stamp);
+    result.keyframe = mapper_.insertKeyframe(&map_, with_normals, result.odometry.T_odom_camera, stamp, features);
+  if (result.odometry.tracked)
+    frames_.push_back({stamp, result.odometry.T_odom_camera, static_cast<long>(mapper_.size()) - 1});
   result.times.map = watch.lap();
   finish();
   return result;

@@ -137,6 +137,7 @@ struct Hit
 // Per-frame, per-box data: the camera origin in the box frame, the box's image footprint, its
 // distance from the camera (a lower bound on any hit's range, for early exit) and per-face
 // constants of the shading.
+// NOLINTNEXTLINE(bugprone-reserved-identifier): clang names the loop of the implicit copy of the array members __i0.
 struct PreparedBox
 {
   const SceneBox* box = nullptr;

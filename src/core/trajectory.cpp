@@ -229,8 +229,8 @@ AteResult computeAte(const Trajectory& ground_truth, const Trajectory& estimate,
   std::vector<Eigen::Vector3d> gt_positions, est_positions;
   for (const Match& match : result.matches)
   {
-    gt_positions.push_back(ground_truth[match.first].pose.translation());
-    est_positions.push_back(estimate[match.second].pose.translation());
+    gt_positions.emplace_back(ground_truth[match.first].pose.translation());
+    est_positions.emplace_back(estimate[match.second].pose.translation());
   }
   result.T_gt_est = alignRigid(est_positions, gt_positions);
   for (size_t k = 0; k < gt_positions.size(); ++k)

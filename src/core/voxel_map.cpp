@@ -1,5 +1,6 @@
 #include <kinect_mapping/voxel_map.h>
 
+#include <algorithm>
 #include <utility>
 
 #include "voxel_key.h"
@@ -98,12 +99,48 @@ bool VoxelMap::rebuild(const std::vector<Isometry>& T_map_camera, std::string* e
   for (size_t i = 0; i < T_map_camera.size(); ++i)
     if (!finite(T_map_camera[i])) return fail("the pose of keyframe " + std::to_string(i) + " is not finite");
   clearVoxels();
+  insertPriorPoints(0);
   for (size_t i = 0; i < keyframes_.size(); ++i)
   {
     keyframes_[i].T_map_camera = T_map_camera[i];
     insertPoints(keyframes_[i]);
   }
   return true;
+}
+
+size_t VoxelMap::insertPrior(const Cloud& cloud)
+{
+  const size_t first = prior_.size();
+  for (const Point& point : cloud.points)
+    if (point.getVector3fMap().allFinite())
+      prior_.push_back({point.getVector3fMap(), point.r, point.g, point.b, 255});
+  return insertPriorPoints(first);
+}
+
+size_t VoxelMap::insertPriorPoints(size_t first)
+{
+  // A saved map holds only what was shown: voxels confirmed then, or seen by the newest keyframe
+  // of the time. Both count as confirmed now, or a restart would prune the map it continues.
+  const uint32_t min_hits = static_cast<uint32_t>(std::max(settings_.min_hits, 1));
+  size_t confirmed = 0;
+  for (size_t i = first; i < prior_.size(); ++i)
+  {
+    const MapKeyframe::Point& point = prior_[i];
+    Voxel& voxel = voxels_[voxelKey(point.position, inv_leaf_)];
+    if (voxel.hits < min_hits)
+    {
+      // Shown already as seen by the newest keyframe: counted in unconfirmed_in_newest_.
+      if (voxel.hits > 0 && voxel.last_keyframe == sequence_) --unconfirmed_in_newest_;
+      voxel.hits = min_hits;
+      ++confirmed_;
+      ++confirmed;
+    }
+    ++voxel.points;
+    const float weight = 1.0f / static_cast<float>(voxel.points);
+    voxel.position += (point.position - voxel.position) * weight;
+    voxel.color += (Eigen::Vector3f(point.r, point.g, point.b) - voxel.color) * weight;
+  }
+  return confirmed;
 }
 
 void VoxelMap::clearVoxels()
@@ -120,6 +157,7 @@ void VoxelMap::clear()
 {
   clearVoxels();
   std::vector<MapKeyframe>().swap(keyframes_);
+  std::vector<MapKeyframe::Point>().swap(prior_);
 }
 
 Cloud::Ptr VoxelMap::toCloud(double voxel_size) const
@@ -181,6 +219,7 @@ size_t VoxelMap::bytes() const
   total += keyframes_.capacity() * sizeof(MapKeyframe);
   for (const MapKeyframe& keyframe : keyframes_) total += keyframe.points.capacity() * sizeof(MapKeyframe::Point);
   for (const std::vector<uint64_t>& list : unconfirmed_) total += list.capacity() * sizeof(uint64_t);
+  total += prior_.capacity() * sizeof(MapKeyframe::Point);
   return total;
 }
 }  // namespace kinect_mapping

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstring>
+#include <memory>
 #include <mutex>
 
 #include <nodelet/nodelet.h>
@@ -87,7 +88,7 @@ private:
     ros::NodeHandle device_nh(pnh);
     device_nh.setCallbackQueue(&device_queue_);
     timer_ = device_nh.createWallTimer(ros::WallDuration(0.1), &CaptureNodelet::poll, this);
-    spinner_.reset(new ros::AsyncSpinner(1, &device_queue_));
+    spinner_ = std::make_unique<ros::AsyncSpinner>(1, &device_queue_);
     spinner_->start();
   }
 

@@ -1,8 +1,10 @@
 // Depth image + camera_info (+ registered color) -> organized cloud, subscribing only while the
-// cloud has subscribers (depth_image_proc's pattern).
+// cloud has subscribers (depth_image_proc's pattern). The depth range can change at run time
+// (cfg/DepthToCloud.cfg).
 #include <deque>
 #include <mutex>
 
+#include <dynamic_reconfigure/server.h>
 #include <nodelet/nodelet.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <pcl_ros/point_cloud.h>
@@ -12,10 +14,13 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <kinect_mapping/DepthToCloudConfig.h>
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
+#include "reconfigure.h"
 #include "ros_parameters.h"
+#include "throttled_warnings.h"
 
 namespace kinect_mapping
 {
@@ -29,6 +34,14 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     pnh.param("use_color", use_color_, false);
     pnh.param("max_color_delay", max_color_delay_, 0.02);
     pnh.param("queue_size", queue_size_, 5);
+    reconfigure_ = std::make_unique<dynamic_reconfigure::Server<DepthToCloudConfig>>(pnh);
+    reconfigure_->setCallback([this](DepthToCloudConfig& config, uint32_t) {
+      std::lock_guard<std::mutex> lock(data_mutex_);
+      for (const std::string& problem : applyReconfigure(&config, applied_, &settings_, readDepthToCloudSettings))
+        if (!first_reconfigure_) NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+      first_reconfigure_ = false;
+      applied_ = config;
+    });
 
     std::lock_guard<std::mutex> lock(connect_mutex_);
     const auto connect = boost::bind(&DepthToCloudNodelet::connectCallback, this);
@@ -84,15 +97,18 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     namespace enc = sensor_msgs::image_encodings;
     sensor_msgs::CameraInfoConstPtr info;
     sensor_msgs::ImageConstPtr color;
+    DepthToCloudSettings settings;
     {
       std::lock_guard<std::mutex> lock(data_mutex_);
       info = info_;
+      settings = settings_;
       if (use_color_) color = colorNear(depth->header.stamp);
     }
     if (!info)
     {
-      NODELET_WARN_THROTTLE(5, "No camera_info received yet on %s: skipping depth images",
-                            getNodeHandle().resolveName("depth/camera_info").c_str());
+      KM_WARN_THROTTLED(warnings_, "no camera_info",
+                        "No camera_info received yet on " + getNodeHandle().resolveName("depth/camera_info") +
+                            ": skipping depth images");
       return;
     }
     DepthImageView view{depth->data.data(), static_cast<int>(depth->width), static_cast<int>(depth->height),
@@ -103,18 +119,18 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       view.encoding = DepthEncoding::Metres32;
     else
     {
-      NODELET_WARN_THROTTLE(5, "Unsupported depth encoding '%s' (expected 16UC1 or 32FC1): skipping",
-                            depth->encoding.c_str());
+      KM_WARN_THROTTLED(warnings_, "encoding " + depth->encoding,
+                        "Unsupported depth encoding '" + depth->encoding + "' (expected 16UC1 or 32FC1): skipping");
       return;
     }
     if (depth->is_bigendian)
     {
-      NODELET_WARN_THROTTLE(5, "Big-endian depth images are not supported: skipping");
+      KM_WARN_THROTTLED(warnings_, "big-endian", "Big-endian depth images are not supported: skipping");
       return;
     }
     if (depth->data.size() < static_cast<size_t>(depth->step) * depth->height)
     {
-      NODELET_WARN_THROTTLE(5, "Depth image holds fewer bytes than step x height: skipping");
+      KM_WARN_THROTTLED(warnings_, "bytes", "Depth image holds fewer bytes than step x height: skipping");
       return;
     }
 
@@ -134,14 +150,15 @@ class DepthToCloudNodelet : public nodelet::Nodelet
                                   static_cast<int>(color->height), static_cast<int>(color->step),
                                   color->encoding == enc::BGR8};
     else if (use_color_)
-      NODELET_WARN_THROTTLE(10, "No rgb8/bgr8 color image within %.3f s of the depth image: cloud without color",
-                            max_color_delay_);
+      KM_WARN_THROTTLED(warnings_, "color", "No rgb8/bgr8 color image within " + std::to_string(max_color_delay_) +
+                                                " s of the depth image: cloud without color");
 
     std::string error;
-    Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings_, color_ok ? &color_view : nullptr, &error);
+    Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings, color_ok ? &color_view : nullptr, &error);
     if (!cloud)
     {
-      NODELET_WARN_THROTTLE(5, "Skipping depth image: %s", error.c_str());
+      // Each distinct error throttled on its own: a stream repeats the same one.
+      KM_WARN_THROTTLED(warnings_, error, "Skipping depth image: " + error);
       return;
     }
     pcl_conversions::toPCL(depth->header, cloud->header);
@@ -150,7 +167,6 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     cloud_pub_.publish(toBoost(cloud));
   }
 
-  DepthToCloudSettings settings_;
   bool use_color_ = false;
   double max_color_delay_ = 0.02;
   int queue_size_ = 5;
@@ -159,7 +175,13 @@ class DepthToCloudNodelet : public nodelet::Nodelet
   ros::Publisher cloud_pub_;
   ros::Subscriber depth_sub_, info_sub_, color_sub_;
 
-  std::mutex data_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<DepthToCloudConfig>> reconfigure_;
+  ThrottledWarnings warnings_;
+
+  std::mutex data_mutex_;  // also orders settings_ changes (reconfigure) between messages
+  DepthToCloudSettings settings_;
+  DepthToCloudConfig applied_ = DepthToCloudConfig::__getDefault__();
+  bool first_reconfigure_ = true;
   sensor_msgs::CameraInfoConstPtr info_;
   std::deque<sensor_msgs::ImageConstPtr> colors_;
 };

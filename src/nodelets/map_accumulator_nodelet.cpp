@@ -1,7 +1,9 @@
-// Inserts registered keyframes into the voxel map on a worker thread; publishes the merged cloud
-// (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom and the map's
-// size on /diagnostics; saves the map and the trajectory, resets, pauses and resumes on request.
+// Inserts registered keyframes into the voxel map on a worker thread, closes loops over them there
+// (KeyframeMapper) and rebuilds the map from the corrected poses; publishes the merged cloud
+// (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom (the loop-closure
+// correction) and the map's size on /diagnostics; saves the map and the trajectory, resets, pauses and resumes on request.
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
@@ -26,6 +28,7 @@
 
 #include <kinect_mapping/SaveMap.h>
 #include <kinect_mapping/SaveTrajectory.h>
+#include <kinect_mapping/keyframe_mapper.h>
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 #include <kinect_mapping/voxel_map.h>
@@ -100,6 +103,11 @@ private:
     for (const std::string& problem : readVoxelMapSettings(RosParameters(pnh), &settings))
       NODELET_ERROR("%s", problem.c_str());
     map_ = std::make_unique<VoxelMap>(settings);
+    LoopClosureSettings loop_closure;
+    for (const std::string& problem :
+         readLoopClosureSettings(SectionParameters(RosParameters(pnh), "loop_closure"), &loop_closure))
+      NODELET_ERROR("%s", problem.c_str());
+    mapper_ = std::make_unique<KeyframeMapper>(loop_closure);
     pnh.param<std::string>("map_frame", map_frame_, "map");
     pnh.param("publish_rate", publish_rate_, 1.0);
     if (!(publish_rate_ > 0.0))
@@ -144,13 +152,92 @@ private:
     });
     diagnostics_timer_ =
         getMTNodeHandle().createWallTimer(ros::WallDuration(1.0), &MapAccumulatorNodelet::publishDiagnostics, this);
+    startLoadAndAutosave(pnh);
+  }
+
+  // ~load_map (read on a thread of its own, not to hold up onInit and the manager) and the
+  // periodic ~autosave (on the services' thread, like ~save_map).
+  void startLoadAndAutosave(ros::NodeHandle& pnh)
+  {
+    std::string load_path;
+    pnh.param<std::string>("load_map", load_path, "");
+    pnh.param<std::string>("autosave_path", autosave_path_, "");
+    double period = 0.0;
+    pnh.param("autosave_period", period, 0.0);
+    if (!load_path.empty())
+    {
+      prior_loaded_ = false;
+      loading_ = std::async(std::launch::async, [this, load_path] { loadPrior(load_path); });
+    }
+    if (!std::isfinite(period) || period < 0.0)
+    {
+      NODELET_ERROR("~autosave_period must be 0 (off) or positive seconds, got %f: autosave is off", period);
+      period = 0.0;
+    }
+    if (period > 0.0 && autosave_path_.empty())
+      NODELET_ERROR("~autosave_period is %.1f s but ~autosave_path is empty: autosave is off", period);
+    else if (period > 0.0 && !mapFileFormatFromPath(autosave_path_, &autosave_format_))
+      NODELET_ERROR("~autosave_path '%s' must end in .pcd or .ply: autosave is off", autosave_path_.c_str());
+    else if (period > 0.0)
+    {
+      ros::NodeHandle autosave_nh = pnh;
+      autosave_nh.setCallbackQueue(&service_queue_);
+      autosave_timer_ = autosave_nh.createWallTimer(ros::WallDuration(period), &MapAccumulatorNodelet::autosave, this);
+      NODELET_INFO("Autosaving the map to %s every %.1f s", autosave_path_.c_str(), period);
+    }
+  }
+
+  // The map of an earlier run: its points become confirmed voxels that mapping continues on.
+  void loadPrior(const std::string& path)
+  {
+    Cloud cloud;
+    std::string error;
+    const ros::WallTime start = ros::WallTime::now();
+    if (!loadCloud(path, &cloud, &error))
+      NODELET_ERROR("~load_map: %s; mapping starts from an empty map", error.c_str());
+    else
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const size_t voxels = map_->insertPrior(cloud);
+      changed_ = true;
+      updateStats();
+      NODELET_INFO("~load_map: %zu points (%zu voxels) from %s in %.2f s", cloud.size(), voxels, path.c_str(),
+                   (ros::WallTime::now() - start).toSec());
+    }
+    prior_loaded_ = true;
+  }
+
+  // Saves the map when it changed since the last autosave, atomically (a kill during the save
+  // leaves the previous file). Not before ~load_map is in: the file may be the one being loaded.
+  void autosave(const ros::WallTimerEvent&)
+  {
+    if (!prior_loaded_) return;
+    Cloud::Ptr cloud;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const std::array<size_t, 3> state = {static_cast<size_t>(generation_), map_->keyframes().size(), map_->size()};
+      if (state == autosaved_state_) return;
+      autosaved_state_ = state;
+      cloud = map_->toCloud();
+    }
+    const SaveResult result = saveCloudAtomically(*cloud, autosave_path_, autosave_format_);
+    if (result.success)
+      NODELET_DEBUG("autosave: %s", result.message.c_str());
+    else
+      NODELET_WARN_THROTTLE(60, "autosave failed: %s", result.message.c_str());
+  }
+
+  Isometry mapToOdom()
+  {
+    std::lock_guard<std::mutex> lock(correction_mutex_);
+    return T_map_odom_;
   }
 
   // map -> odom is the identity until loop closure corrects it; it is stamped like each odometry
   // message so that map -> camera can be looked up at every frame's time.
   void publishMapToOdom(const nav_msgs::OdometryConstPtr& odom)
   {
-    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_map_odom_);
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(mapToOdom());
     transform.header.stamp = odom->header.stamp;
     transform.header.frame_id = map_frame_;
     transform.child_frame_id = odom->header.frame_id;
@@ -224,16 +311,16 @@ private:
     work_.notify_all();
   }
 
-  // T_map_camera of a frame, from its odometry (of the base, or of the camera when it has no
-  // mount); waits up to `patience` for the static mount to arrive.
-  bool cameraPose(const nav_msgs::Odometry& odom, const std::string& camera_frame, Isometry* T_map_camera,
-                  ros::WallDuration patience = ros::WallDuration(0))
+  // T_odom_camera of a frame, from its odometry (of the base, or of the camera when it has no
+  // mount), and the mount; waits up to `patience` for the static mount to arrive.
+  bool cameraPose(const nav_msgs::Odometry& odom, const std::string& camera_frame, Isometry* T_odom_camera,
+                  Isometry* T_child_camera, ros::WallDuration patience = ros::WallDuration(0))
   {
-    Isometry T_odom_child, T_child_camera;
+    Isometry T_odom_child;
     tf2::fromMsg(odom.pose.pose, T_odom_child);
     std::string error;
     const ros::WallTime deadline = ros::WallTime::now() + patience;
-    while (!static_transforms_->lookup(odom.child_frame_id, camera_frame, &T_child_camera, &error))
+    while (!static_transforms_->lookup(odom.child_frame_id, camera_frame, T_child_camera, &error))
     {
       if (ros::WallTime::now() >= deadline || !ros::ok())
       {
@@ -243,14 +330,15 @@ private:
       }
       ros::WallDuration(0.01).sleep();
     }
-    *T_map_camera = orthonormalized(T_map_odom_ * T_odom_child * T_child_camera);
-    return T_map_camera->matrix().allFinite();
+    *T_odom_camera = orthonormalized(T_odom_child * *T_child_camera);
+    return T_odom_camera->matrix().allFinite();
   }
 
   void recordPose(const nav_msgs::Odometry& odom)
   {
-    Isometry T_map_camera;
-    if (camera_frame_.empty() || !cameraPose(odom, camera_frame_, &T_map_camera)) return;
+    Isometry T_odom_camera, T_child_camera;
+    if (camera_frame_.empty() || !cameraPose(odom, camera_frame_, &T_odom_camera, &T_child_camera)) return;
+    const Isometry T_map_camera = orthonormalized(mapToOdom() * T_odom_camera);
     std::lock_guard<std::mutex> lock(mutex_);
     if (!trajectory_.empty())
     {
@@ -296,23 +384,88 @@ private:
   void insert(const PendingKeyframe& keyframe, uint64_t generation)
   {
     const std::string& camera_frame = keyframe.cloud->header.frame_id;
-    Isometry T_map_camera;
-    if (!cameraPose(*keyframe.odom, camera_frame, &T_map_camera, ros::WallDuration(1.0))) return;
+    Isometry T_odom_camera, T_child_camera;
+    if (!cameraPose(*keyframe.odom, camera_frame, &T_odom_camera, &T_child_camera, ros::WallDuration(1.0))) return;
+    const double stamp = keyframe.odom->header.stamp.toSec();
+    // The mapper is this thread's alone: a reset (generation_) clears it here, before the first
+    // keyframe of the new map.
+    if (generation != mapper_generation_)
+    {
+      mapper_->clear();
+      mapper_generation_ = generation;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      // A reset while this keyframe waited for its mount: it belongs to the map before.
+      if (generation != generation_) return;
+      if (!map_->insertKeyframe(*keyframe.cloud, mapper_->T_map_camera(T_odom_camera), stamp)) return;
+      changed_ = true;
+      updateStats();
+    }
+    // Off the map's lock: verifying a loop (FBR and ICP) takes a fraction of a second.
+    const LoopClosureUpdate update = mapper_->addKeyframe(toPcl(keyframe.cloud), T_odom_camera, stamp);
+    if (update.loops_closed > 0)
+    {
+      const Isometry correction = mapper_->T_map_odom();
+      {
+        std::lock_guard<std::mutex> lock(correction_mutex_);
+        T_map_odom_ = correction;
+      }
+      loops_ = mapper_->loopsClosed();
+      NODELET_INFO("Loop closed at keyframe %zu (%zu loops): map -> odom moved to %.3f m, %.2f deg; checks %.0f ms, "
+                   "optimization %.1f ms",
+                   mapper_->size() - 1, mapper_->loopsClosed(), correction.translation().norm(),
+                   Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI, update.check_ms, update.optimize_ms);
+      rebuild(generation);
+    }
+    publishPath(generation, T_child_camera.inverse(), keyframe.odom->header.stamp);
+  }
+
+  // Rebuilds a copy of the map at the corrected poses without holding the map's lock (saving,
+  // publishing and the callbacks carry on meanwhile), then swaps it in.
+  void rebuild(uint64_t generation)
+  {
+    VoxelMap copy(map_->settings());
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (generation != generation_ || !mapper_->rebuildNeeded(*map_)) return;
+      copy = *map_;
+    }
+    const ros::WallTime start = ros::WallTime::now();
+    std::string error;
+    if (!copy.rebuild(mapper_->poses(), &error))
+    {
+      NODELET_WARN("Map not rebuilt after the loop closure: %s", error.c_str());
+      return;
+    }
     std::lock_guard<std::mutex> lock(mutex_);
-    // A reset while this keyframe waited for its mount: it belongs to the map before.
-    if (generation != generation_) return;
-    if (!map_->insertKeyframe(*keyframe.cloud, T_map_camera, keyframe.odom->header.stamp.toSec())) return;
+    // Reset or given a prior meanwhile: the copy is of a map that is gone.
+    if (generation != generation_ || copy.keyframes().size() != map_->keyframes().size() ||
+        copy.priorSize() != map_->priorSize())
+      return;
+    *map_ = std::move(copy);
     changed_ = true;
-    geometry_msgs::PoseStamped pose;
-    pose.header.stamp = keyframe.odom->header.stamp;
-    pose.header.frame_id = map_frame_;
-    Isometry T_odom_child;
-    tf2::fromMsg(keyframe.odom->pose.pose, T_odom_child);
-    pose.pose = tf2::toMsg(orthonormalized(T_map_odom_ * T_odom_child));
-    path_.header = pose.header;
-    path_.poses.push_back(pose);
-    path_pub_.publish(path_);
     updateStats();
+    NODELET_INFO("Map rebuilt from %zu corrected keyframes in %.2f s", map_->keyframes().size(),
+                 (ros::WallTime::now() - start).toSec());
+  }
+
+  // The path of the odometry's frame (the base) through the keyframes, at their corrected poses.
+  void publishPath(uint64_t generation, const Isometry& T_camera_child, const ros::Time& stamp)
+  {
+    const Trajectory poses = mapper_->keyframePoses(T_camera_child);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (generation != generation_) return;
+    path_.header.stamp = stamp;
+    path_.header.frame_id = map_frame_;
+    path_.poses.resize(poses.size());
+    for (size_t i = 0; i < poses.size(); ++i)
+    {
+      path_.poses[i].header.stamp.fromSec(poses[i].timestamp);
+      path_.poses[i].header.frame_id = map_frame_;
+      path_.poses[i].pose = tf2::toMsg(poses[i].pose);
+    }
+    path_pub_.publish(path_);
   }
 
   // Empties the map, the path and the trajectory (under mutex_ or on the single-threaded queue).
@@ -327,6 +480,9 @@ private:
     path_pub_.publish(path_);
     changed_ = true;
     updateStats();
+    loops_ = 0;
+    std::lock_guard<std::mutex> correction_lock(correction_mutex_);
+    T_map_odom_ = Isometry::Identity();
   }
 
   void updateStats()
@@ -454,6 +610,7 @@ private:
     value("bytes", std::to_string(bytes_.load()));
     value("voxels", std::to_string(voxels_.load()));
     value("keyframes", std::to_string(keyframes_.load()));
+    value("loops_closed", std::to_string(loops_.load()));
     value("leaf_size", std::to_string(map_->settings().leaf_size));
     value("paused", paused_ ? "true" : "false");
     value("resident_bytes", std::to_string(residentBytes()));
@@ -466,8 +623,12 @@ private:
   std::unique_ptr<VoxelMap> map_;
   std::string map_frame_;
   double publish_rate_ = 1.0;
-  // The loop-closure correction; the identity until there is loop closure.
-  const Isometry T_map_odom_ = Isometry::Identity();
+  // The loop-closure correction: set by the worker, read by the tf and trajectory callbacks.
+  std::mutex correction_mutex_;
+  Isometry T_map_odom_ = Isometry::Identity();
+  // Keyframes and loop closure: the worker's alone (cleared by it after a reset, see insert()).
+  std::unique_ptr<KeyframeMapper> mapper_;
+  uint64_t mapper_generation_ = 0;
   std::unique_ptr<StaticTransforms> static_transforms_;
 
   // Only on the single-threaded queue.
@@ -486,7 +647,7 @@ private:
   nav_msgs::Path path_;
 
   std::atomic<bool> paused_{false};
-  std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0};
+  std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0}, loops_{0};
 
   std::thread worker_;
   ros::CallbackQueue service_queue_;
@@ -498,6 +659,16 @@ private:
   ros::Timer publish_timer_;
   ros::WallTimer diagnostics_timer_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
+
+  // ~load_map and ~autosave.
+  std::string autosave_path_;
+  MapFileFormat autosave_format_ = MapFileFormat::Pcd;
+  ros::WallTimer autosave_timer_;
+  std::array<size_t, 3> autosaved_state_{};  // generation, keyframes, points of the last autosave
+  std::atomic<bool> prior_loaded_{true};
+  // Last, so that it is destroyed first: its destructor waits for the loading thread, which uses
+  // the members above.
+  std::future<void> loading_;
 };
 }  // namespace kinect_mapping
 

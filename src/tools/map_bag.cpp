@@ -8,9 +8,11 @@
 //
 // Output, each written as NAME.tmp and renamed, so a reader never sees half a file:
 //   DIR/map.pcd         the voxel map, binary PCD, PointXYZRGB in the map frame
-//   DIR/trajectory.txt  TUM format: depth image stamp and camera pose, one line per tracked frame
+//   DIR/trajectory.txt  TUM format: depth image stamp and camera pose, one line per tracked frame,
+//                       corrected by loop closure (each frame by the keyframe it was tracked against)
 //   DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points for every frame
-//   DIR/summary.json    counts, timing statistics, per-stage medians
+//   DIR/summary.json    counts, timing statistics, per-stage medians, loops closed, and the ATE
+//                       when the bag carries ground truth (simulate_bag, tum_to_bag) or --groundtruth
 // The map frame is the first tracked frame's camera frame (evaluate_trajectory aligns anyway).
 #include <algorithm>
 #include <cerrno>
@@ -43,6 +45,8 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/trajectory.h>
@@ -60,9 +64,11 @@ const char* const kUsage =
     "\n"
     "Runs the mapping pipeline of the nodelets over a bag as fast as possible and writes\n"
     "  DIR/map.pcd         voxel map (binary PCD, map frame = first tracked camera frame)\n"
-    "  DIR/trajectory.txt  TUM trajectory: depth stamp and camera pose of every tracked frame\n"
+    "  DIR/trajectory.txt  TUM trajectory: depth stamp and camera pose of every tracked frame,\n"
+    "                      corrected by loop closure\n"
     "  DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points per frame\n"
-    "  DIR/summary.json    frames, tracked, failures, fps, ms/frame and per-stage medians, map size\n"
+    "  DIR/summary.json    frames, tracked, failures, fps, ms/frame and per-stage medians, map size,\n"
+    "                      loops closed, ATE against the ground truth when there is one\n"
     "\n"
     "Options:\n"
     "  --bag IN.bag           bag to read (required)\n"
@@ -77,6 +83,9 @@ const char* const kUsage =
     "  --rgb-topic T          color image, used when depth_to_cloud/use_color is true\n"
     "                         (default /camera/rgb/image_color)\n"
     "  --rgb-info-topic T     default /camera/rgb/camera_info\n"
+    "  --no-loop-closure      map with the odometry alone (loop_closure/enabled: false)\n"
+    "  --groundtruth FILE     TUM trajectory to compute the ATE against (default: the bag's /tf\n"
+    "                         world -> camera_groundtruth, as simulate_bag and tum_to_bag write it)\n"
     "  -h, --help             this help\n"
     "\n"
     "Ctrl-C stops after the current frame and still writes the results so far (exit status 130).\n"
@@ -99,6 +108,8 @@ struct Options
   std::string depth_info_topic = "/camera/depth/camera_info";
   std::string rgb_topic = "/camera/rgb/image_color";
   std::string rgb_info_topic = "/camera/rgb/camera_info";
+  bool no_loop_closure = false;
+  std::string groundtruth;  // empty: from the bag's /tf, if any
 };
 
 
@@ -134,6 +145,10 @@ Options parseOptions(int argc, char** argv)
       options.rgb_topic = value();
     else if (arg == "--rgb-info-topic")
       options.rgb_info_topic = value();
+    else if (arg == "--no-loop-closure")
+      options.no_loop_closure = true;
+    else if (arg == "--groundtruth")
+      options.groundtruth = value();
     else
       throw UsageError("unknown argument " + arg);
   }
@@ -181,6 +196,7 @@ Settings loadSettings(const Options& options)
                      name.c_str());
   }
   if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
+  if (options.no_loop_closure) settings.pipeline.loop_closure.enabled = false;
   return settings;
 }
 
@@ -288,12 +304,26 @@ struct FrameStats
   StageTimes times;
 };
 
+// What loop closure did over the run.
+struct LoopStats
+{
+  size_t loops_closed = 0;
+  std::vector<double> check_ms;     // per verified candidate: features (first use), FBR, ICP
+  std::vector<double> keyframe_ms;  // per keyframe with candidates: all its checks
+  std::vector<double> optimize_ms;  // per optimization
+  std::vector<double> rebuild_ms;   // per rebuild of the map
+};
+
 struct RunResult
 {
   std::string depth_topic;
   size_t total = 0;  // depth images in the selected time range
   std::vector<FrameStats> frames;
-  Trajectory trajectory;
+  Trajectory trajectory;           // loop-closure corrected
+  Trajectory odometry_trajectory;  // the odometry's poses of the same frames
+  Trajectory groundtruth;
+  std::string groundtruth_source;
+  LoopStats loops;
   double wall_seconds = 0.0;
   bool interrupted = false;
 };
@@ -359,6 +389,8 @@ public:
       throw std::runtime_error(options_.bag + ": no depth image on " + result_.depth_topic +
                                " in the selected time range");
 
+    readGroundTruth(types);
+
     topics_ = {result_.depth_topic};
     for (const std::string& topic : {options_.depth_info_topic, options_.rgb_info_topic})
       if (types.count(topic)) topics_.push_back(topic);
@@ -402,6 +434,9 @@ public:
     }
     if (pending && !g_interrupted) processFrame(*pending, pending_time);
     result_.interrupted = g_interrupted != 0;
+    result_.trajectory = pipeline_.trajectory();
+    result_.odometry_trajectory = pipeline_.odometryTrajectory();
+    result_.loops.loops_closed = pipeline_.loopsClosed();
     result_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     progress_->update(result_.frames.size(), lost_, true);
     progress_->finish();
@@ -414,6 +449,51 @@ public:
   const MappingPipeline& pipeline() const { return pipeline_; }
 
 private:
+  // The ground truth for the ATE: --groundtruth, else the bag's world -> camera_groundtruth.
+  void readGroundTruth(const std::map<std::string, std::string>& types)
+  {
+    if (!options_.groundtruth.empty())
+    {
+      result_.groundtruth = readTumTrajectory(options_.groundtruth);
+      result_.groundtruth_source = options_.groundtruth;
+      return;
+    }
+    const auto tf = types.find("/tf");
+    if (tf == types.end() || tf->second != "tf2_msgs/TFMessage") return;
+    for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery("/tf")))
+    {
+      const tf2_msgs::TFMessageConstPtr transforms = message.instantiate<tf2_msgs::TFMessage>();
+      if (!transforms) continue;
+      for (const geometry_msgs::TransformStamped& transform : transforms->transforms)
+        if (transform.child_frame_id == "camera_groundtruth")
+          result_.groundtruth.push_back({transform.header.stamp.toSec(), tf2::transformToEigen(transform)});
+    }
+    if (!result_.groundtruth.empty()) result_.groundtruth_source = options_.bag + " /tf camera_groundtruth";
+  }
+
+  void recordLoopClosure(const KeyframeInsertion& keyframe, double stamp)
+  {
+    if (!keyframe.inserted) return;
+    const LoopClosureUpdate& update = keyframe.loop_closure;
+    const LoopClosure& loops = pipeline_.mapper().loopClosure();
+    for (const LoopCheck& check : update.checks)
+    {
+      result_.loops.check_ms.push_back(check.time_ms);
+      char text[256];
+      std::snprintf(text, sizeof(text),
+                    "map_bag: keyframe %zu (%.3f s) vs %zu (%.3f s): %s (FBR %d inliers; ICP fitness %.2f, rms %.4f m; "
+                    "correction %.3f m, %.2f deg)",
+                    check.query, loops.stamp(check.query), check.candidate, loops.stamp(check.candidate),
+                    check.accepted ? "loop closed" : check.reason.c_str(),
+                    check.fbr.inliers, check.icp.fitness, check.icp.rms, check.correction, check.correction_deg);
+      if (check.accepted || verbose_loops_) progress_->message(text);
+    }
+    if (!update.checks.empty()) result_.loops.keyframe_ms.push_back(update.check_ms);
+    if (update.loops_closed > 0) result_.loops.optimize_ms.push_back(update.optimize_ms);
+    if (keyframe.rebuilt) result_.loops.rebuild_ms.push_back(keyframe.rebuild_ms);
+    if (!keyframe.reason.empty()) warn("keyframe " + std::to_string(stamp) + ": " + keyframe.reason);
+  }
+
   std::string chooseDepthTopic(const std::map<std::string, std::string>& types) const
   {
     const auto isImage = [&](const std::string& topic) {
@@ -509,10 +589,8 @@ private:
         stats.map_points = pipeline_.map().size();
         if (frame.odometry.restarted)
           warn("time went backwards at " + std::to_string(stats.stamp) + ": odometry and map restarted");
-        if (stats.tracked)
-          result_.trajectory.push_back({stats.stamp, frame.odometry.T_odom_camera});
-        else
-          warn("frame " + std::to_string(stats.stamp) + " lost: " + frame.odometry.reason);
+        if (!stats.tracked) warn("frame " + std::to_string(stats.stamp) + " lost: " + frame.odometry.reason);
+        recordLoopClosure(frame.keyframe, stats.stamp);
       }
     }
     if (!problem.empty())
@@ -538,6 +616,7 @@ private:
   std::deque<sensor_msgs::ImageConstPtr> colors_;
   size_t lost_ = 0;
   size_t warnings_ = 0;
+  bool verbose_loops_ = std::getenv("MAP_BAG_VERBOSE_LOOPS") != nullptr;
 };
 
 // ---- Output ---------------------------------------------------------------------------------
@@ -635,6 +714,47 @@ std::string jsonString(const std::string& text)
   return quoted + "\"";
 }
 
+// The trajectories against the ground truth.
+struct Accuracy
+{
+  bool available = false;
+  std::string problem;  // why not, when there is ground truth
+  size_t matches = 0;
+  double ate_rmse = 0.0;
+  double ate_max = 0.0;
+  double odometry_ate_rmse = 0.0;
+};
+
+Accuracy evaluate(const RunResult& run)
+{
+  Accuracy accuracy;
+  if (run.groundtruth.empty()) return accuracy;
+  try
+  {
+    const AteResult ate = computeAte(run.groundtruth, run.trajectory);
+    accuracy.matches = ate.matches.size();
+    accuracy.ate_rmse = ate.rmse;
+    accuracy.ate_max = ate.max;
+    accuracy.odometry_ate_rmse = computeAte(run.groundtruth, run.odometry_trajectory).rmse;
+    accuracy.available = true;
+  }
+  catch (const std::exception& error)
+  {
+    accuracy.problem = error.what();
+  }
+  return accuracy;
+}
+
+double mean(const std::vector<double>& values)
+{
+  return values.empty() ? 0.0 : std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+}
+
+double maximum(const std::vector<double>& values)
+{
+  return values.empty() ? 0.0 : *std::max_element(values.begin(), values.end());
+}
+
 struct Summary
 {
   size_t frames = 0;
@@ -668,7 +788,7 @@ Summary summarize(const RunResult& run)
 }
 
 std::string summaryJson(const Options& options, const Settings& settings, const RunResult& run,
-                        const Summary& summary, const VoxelMap& map)
+                        const Summary& summary, const VoxelMap& map, const Accuracy& accuracy)
 {
   // Stage medians over the frames that ran the whole chain; a skipped frame stops early.
   std::map<std::string, std::vector<double>> stages;
@@ -704,8 +824,26 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
     json << (i ? ", " : "") << "\"" << kStages[i] << "\": " << median(stages[kStages[i]]);
   json << "},\n"
        << "  \"map_points\": " << map.size() << ",\n"
-       << "  \"map_bytes\": " << map.bytes() << "\n"
-       << "}\n";
+       << "  \"map_bytes\": " << map.bytes() << ",\n"
+       << "  \"keyframes\": " << map.keyframes().size() << ",\n";
+  const LoopStats& loops = run.loops;
+  json << "  \"loop_closure\": " << (settings.pipeline.loop_closure.enabled ? "true" : "false") << ",\n"
+       << "  \"loops_closed\": " << loops.loops_closed << ",\n"
+       << "  \"loop_checks\": " << loops.check_ms.size() << ",\n"
+       << "  \"loop_check_ms_mean\": " << mean(loops.check_ms) << ",\n"
+       << "  \"loop_check_ms_max\": " << maximum(loops.check_ms) << ",\n"
+       << "  \"loop_keyframe_ms_mean\": " << mean(loops.keyframe_ms) << ",\n"
+       << "  \"loop_optimize_ms_mean\": " << mean(loops.optimize_ms) << ",\n"
+       << "  \"loop_optimize_ms_max\": " << maximum(loops.optimize_ms) << ",\n"
+       << "  \"map_rebuilds\": " << loops.rebuild_ms.size() << ",\n"
+       << "  \"map_rebuild_ms_max\": " << maximum(loops.rebuild_ms);
+  if (accuracy.available)
+    json << ",\n  \"groundtruth\": " << jsonString(run.groundtruth_source) << ",\n"
+         << "  \"ate_matches\": " << accuracy.matches << ",\n"
+         << "  \"ate_rmse\": " << accuracy.ate_rmse << ",\n"
+         << "  \"ate_max\": " << accuracy.ate_max << ",\n"
+         << "  \"ate_odometry_rmse\": " << accuracy.odometry_ate_rmse;
+  json << "\n}\n";
   return json.str();
 }
 }  // namespace
@@ -723,6 +861,10 @@ int main(int argc, char** argv)
     installInterruptHandler();
     const RunResult run = mapper.run();
     const Summary summary = summarize(run);
+    const Accuracy accuracy = evaluate(run);
+    if (!accuracy.problem.empty())
+      std::fprintf(stderr, "map_bag: warning: no ATE against %s: %s\n", run.groundtruth_source.c_str(),
+                   accuracy.problem.c_str());
     const VoxelMap& map = mapper.pipeline().map();
 
     const std::string dir = options.output + "/";
@@ -731,13 +873,23 @@ int main(int argc, char** argv)
                     [&](const std::string& path) { writeTumTrajectory(path, run.trajectory); });
     writeAtomically(dir + "stats.csv", [&](const std::string& path) { writeText(path, statsCsv(run.frames)); });
     writeAtomically(dir + "summary.json", [&](const std::string& path) {
-      writeText(path, summaryJson(options, settings, run, summary, map));
+      writeText(path, summaryJson(options, settings, run, summary, map, accuracy));
     });
 
     std::printf("map_bag: %zu frames%s, %zu tracked (%zu lost), %.1f fps, %.1f ms/frame median, map %zu points\n"
                 "map_bag: wrote %smap.pcd, trajectory.txt, stats.csv, summary.json\n",
                 summary.frames, run.interrupted ? " (interrupted)" : "", summary.tracked,
                 summary.frames - summary.tracked, summary.fps, summary.ms_median, map.size(), dir.c_str());
+    if (settings.pipeline.loop_closure.enabled)
+      std::printf("map_bag: loop closure: %zu loops closed, %zu candidates checked (%.1f ms each, mean), "
+                  "%.1f ms per optimization (mean)\n",
+                  run.loops.loops_closed, run.loops.check_ms.size(), mean(run.loops.check_ms),
+                  mean(run.loops.optimize_ms));
+    else
+      std::printf("map_bag: loop closure: off (--no-loop-closure)\n");
+    if (accuracy.available)
+      std::printf("map_bag: ATE rmse %.4f m, max %.4f m over %zu frames (odometry alone: rmse %.4f m)\n",
+                  accuracy.ate_rmse, accuracy.ate_max, accuracy.matches, accuracy.odometry_ate_rmse);
     return run.interrupted ? 130 : 0;
   }
   catch (const std::exception& error)

@@ -216,7 +216,7 @@ Camera readCameraFile(const std::string& path, Camera camera)
     const size_t colon = line.find(':');
     if (colon == std::string::npos)
       failAt(path, line_number, "expected 'key: value'");
-    auto trim = [](std::string text) {
+    auto trim = [](const std::string& text) {
       const size_t first = text.find_first_not_of(" \t\r\"'");
       const size_t last = text.find_last_not_of(" \t\r\"'");
       return first == std::string::npos ? std::string() : text.substr(first, last - first + 1);

@@ -18,6 +18,8 @@
 #include <pcl/io/pcd_io.h>
 #include <ros/package.h>
 #include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <kinect_mapping/trajectory.h>
@@ -151,6 +153,53 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
   std::printf("ATE over %zu frames: rmse %.4f m, max %.4f m\n", ate.matches.size(), ate.rmse, ate.max);
   // The target; the whole loop measured 6.6 mm (README).
   EXPECT_LE(ate.rmse, 0.02);
+}
+
+// The whole loop at every 5th frame (180 frames, about a minute under load): the camera comes back
+// to where it started, loop closure closes it and the corrected trajectory is nearer the ground
+// truth than the odometry (measured 7.4 -> 2.4 mm). --no-loop-closure maps with the odometry alone.
+TEST_F(MapBagTest, LoopClosureLowersTheAteAndCanBeTurnedOff)
+{
+  const fs::path bag = dir_ / "loop.bag", on = dir_ / "on", off = dir_ / "off";
+  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --every 5"), 0);
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + on.string()), 0);
+  const std::string with = readFile(on / "summary.json");
+  EXPECT_NE(with.find("\"loop_closure\": true"), std::string::npos) << with;
+  EXPECT_GE(jsonNumber(with, "loops_closed"), 1) << with;
+  EXPECT_GE(jsonNumber(with, "loop_checks"), jsonNumber(with, "loops_closed"));
+  EXPECT_GT(jsonNumber(with, "loop_check_ms_mean"), 0.0);
+  EXPECT_GE(jsonNumber(with, "map_rebuilds"), 1);
+  // The ground truth comes from the bag's /tf.
+  const double ate = jsonNumber(with, "ate_rmse"), odometry_ate = jsonNumber(with, "ate_odometry_rmse");
+  ASSERT_FALSE(std::isnan(ate)) << with;
+  ASSERT_FALSE(std::isnan(odometry_ate)) << with;
+  EXPECT_EQ(jsonNumber(with, "ate_matches"), 180);
+  std::printf("ATE with loop closure %.4f m, odometry alone %.4f m\n", ate, odometry_ate);
+  EXPECT_LT(ate, 0.8 * odometry_ate);
+  // The trajectory written is the corrected one.
+  const Trajectory written = readTumTrajectory((on / "trajectory.txt").string());
+  const Trajectory truth = [&] {
+    Trajectory poses;
+    rosbag::Bag input(bag.string());
+    for (const rosbag::MessageInstance& message : rosbag::View(input, rosbag::TopicQuery("/tf")))
+    {
+      const tf2_msgs::TFMessageConstPtr tf = message.instantiate<tf2_msgs::TFMessage>();
+      for (const geometry_msgs::TransformStamped& transform : tf->transforms)
+        poses.push_back({transform.header.stamp.toSec(), tf2::transformToEigen(transform)});
+    }
+    return poses;
+  }();
+  EXPECT_NEAR(computeAte(truth, written).rmse, ate, 1e-5);
+
+  // Off: a short stretch is enough to see the flag taken.
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + off.string() + " --duration 2 --no-loop-closure"),
+            0);
+  const std::string without = readFile(off / "summary.json");
+  EXPECT_NE(without.find("\"loop_closure\": false"), std::string::npos) << without;
+  EXPECT_EQ(jsonNumber(without, "loops_closed"), 0);
+  EXPECT_EQ(jsonNumber(without, "loop_checks"), 0);
+  // Without corrections the two ATEs are of the same trajectory.
+  EXPECT_DOUBLE_EQ(jsonNumber(without, "ate_rmse"), jsonNumber(without, "ate_odometry_rmse"));
 }
 
 TEST_F(MapBagTest, ReadsMetresDepthWithConfigAndTimeRange)

@@ -1,0 +1,138 @@
+#pragma once
+/// Loop closure over keyframes: candidates close in space and far apart in the sequence, verified
+/// by FBR then ICP, added to a pose graph of the odometry, which is optimized on every closure.
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <kinect_mapping/fbr.h>
+#include <kinect_mapping/features.h>
+#include <kinect_mapping/icp.h>
+#include <kinect_mapping/pose_graph.h>
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+struct LoopClosureSettings
+{
+  bool enabled = true;
+  /// A keyframe is a candidate when its camera is at most this far from the new one's (m, in the
+  /// corrected map frame): it must cover the drift accumulated around the loop.
+  double candidate_radius = 1.0;
+  /// ... and their optical axes differ by at most this (deg): cameras facing apart see different things.
+  double candidate_max_angle_deg = 45.0;
+  /// ... and at least this many keyframes lie between them: neighbours in the sequence are the
+  /// odometry's business, and their match says nothing about the drift.
+  int min_keyframe_separation = 10;
+  /// The nearest this many candidates of each new keyframe are verified (each costs FBR + ICP).
+  int max_candidates = 2;
+  /// Verification. FBR must keep at least this many RANSAC inliers (a loop's views overlap less
+  /// than consecutive frames, and a wrong match of a repeated structure keeps few).
+  int min_fbr_inliers = 20;
+  /// ICP from the FBR result: at least this fitness (fraction of the candidate's points with a
+  /// correspondence), this many inliers, at most this RMS (m), and not degenerate.
+  double min_fitness = 0.4;
+  int min_inliers = 1000;
+  double max_rms = 0.015;
+  /// The loop's relative pose may differ from the current estimate by at most this (m, deg): the
+  /// drift a loop can plausibly correct; more means a match of the wrong place.
+  double max_correction = 0.5;
+  double max_correction_deg = 20.0;
+  /// Standard deviations of a keyframe-to-keyframe odometry edge and of a loop edge (m, deg):
+  /// their ratio decides how the loop's error is spread along the chain.
+  double odometry_translation_sigma = 0.01;
+  double odometry_rotation_sigma_deg = 0.5;
+  double loop_translation_sigma = 0.01;
+  double loop_rotation_sigma_deg = 0.5;
+  /// Levenberg-Marquardt iterations per optimization.
+  int max_iterations = 30;
+
+  /// Registration used for verification (by default the odometry's, see readPipelineSettings).
+  FeatureSettings features;
+  FbrSettings fbr;
+  IcpSettings icp;
+};
+
+/// The verification of one candidate.
+struct LoopCheck
+{
+  size_t query = 0;      ///< the new keyframe
+  size_t candidate = 0;  ///< the older keyframe
+  bool accepted = false;
+  /// Why it was rejected (empty when accepted).
+  std::string reason;
+  RegistrationResult fbr;  ///< T_target_source = T_query_candidate
+  RegistrationResult icp;
+  /// The verified relative pose, valid when accepted.
+  Isometry T_candidate_query = Isometry::Identity();
+  /// How far the verified pose is from the current estimate (m, deg).
+  double correction = 0.0;
+  double correction_deg = 0.0;
+  double time_ms = 0.0;
+};
+
+/// What adding one keyframe did.
+struct LoopClosureUpdate
+{
+  /// The keyframe was added (a non-finite pose or an empty cloud is not).
+  bool added = false;
+  std::string reason;
+  std::vector<LoopCheck> checks;
+  /// Loop edges added by this keyframe; when > 0 the graph was optimized.
+  size_t loops_closed = 0;
+  PoseGraphResult optimization;
+  /// Features, FBR and ICP of all candidates; and the optimization (ms).
+  double check_ms = 0.0;
+  double optimize_ms = 0.0;
+};
+
+class LoopClosure
+{
+public:
+  explicit LoopClosure(const LoopClosureSettings& settings);
+  ~LoopClosure();
+  LoopClosure(const LoopClosure&) = delete;
+  LoopClosure& operator=(const LoopClosure&) = delete;
+
+  /// Adds a keyframe (its cloud in the camera frame and its odometry pose), linked to the previous
+  /// one by the odometry; verifies its candidates and optimizes when a loop is closed. `features`
+  /// may be passed when already computed; otherwise they are computed when first needed.
+  LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
+                                std::shared_ptr<const FeatureSet> features = nullptr);
+
+  /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
+  /// max_candidates.
+  std::vector<size_t> candidates(size_t query) const;
+  /// Registers keyframe `candidate` to keyframe `query` and applies the verification bounds;
+  /// adds nothing to the graph.
+  LoopCheck verify(size_t query, size_t candidate);
+
+  size_t size() const;
+  /// Corrected camera pose of keyframe `i` in the map frame.
+  const Isometry& T_map_camera(size_t i) const { return graph_.pose(i); }
+  const std::vector<Isometry>& poses() const { return graph_.poses(); }
+  const Isometry& T_odom_camera(size_t i) const;
+  double stamp(size_t i) const;
+  /// The correction of the newest keyframe: map -> odom; the identity before any closure.
+  Isometry T_map_odom() const;
+  /// The accepted loops, (candidate, query) pairs.
+  const std::vector<std::pair<size_t, size_t>>& loops() const { return loops_; }
+  const LoopClosureSettings& settings() const { return settings_; }
+  /// Forgets every keyframe and loop.
+  void clear();
+
+private:
+  struct Keyframe;
+  const FeatureSet& features(size_t i);
+
+  LoopClosureSettings settings_;
+  std::vector<Keyframe> keyframes_;
+  PoseGraph graph_;
+  std::vector<std::pair<size_t, size_t>> loops_;
+  // The newest query's ICP target, built once for all its candidates.
+  std::unique_ptr<IcpTarget> query_target_;
+  size_t query_target_index_ = 0;
+};
+}  // namespace kinect_mapping

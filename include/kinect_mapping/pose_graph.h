@@ -1,0 +1,83 @@
+#pragma once
+/// A pose graph over SE(3) and its Levenberg-Marquardt solver: the keyframe poses of loop closure.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+/// A measured relative pose between two nodes. Residual order: translation (m), then rotation
+/// vector (rad), both of T_from_to^-1 * T_world_from^-1 * T_world_to.
+struct PoseGraphEdge
+{
+  size_t from = 0;
+  size_t to = 0;
+  Isometry T_from_to = Isometry::Identity();
+  Matrix6d information = Matrix6d::Identity();
+};
+
+/// Information matrix of independent errors of the given standard deviations (m, rad).
+Matrix6d informationFromSigmas(double translation_sigma, double rotation_sigma);
+
+struct PoseGraphSettings
+{
+  int max_iterations = 30;
+  /// Converged once an accepted step lowers the cost by less than this fraction.
+  double relative_tolerance = 1e-8;
+  /// Levenberg-Marquardt damping of the first step, relative to the normal matrix's diagonal.
+  double initial_lambda = 1e-4;
+};
+
+struct PoseGraphResult
+{
+  bool converged = false;
+  /// Why nothing was optimized or the solver stopped early (empty when it converged).
+  std::string reason;
+  int iterations = 0;
+  /// Sum of squared, information-weighted residuals before and after.
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  double time_ms = 0.0;
+};
+
+class PoseGraph
+{
+public:
+  /// Adds a node at `T_world_node` and returns its index; the first node is fixed. A non-finite
+  /// pose adds nothing, returns -1 and says why in `error`.
+  long addNode(const Isometry& T_world_node, std::string* error = nullptr);
+  /// Adds a measurement between two existing, distinct nodes. An unknown node, a non-finite
+  /// transform or an information matrix that is not finite, symmetric and positive definite adds
+  /// nothing and returns false with the reason in `error`.
+  bool addEdge(size_t from, size_t to, const Isometry& T_from_to, const Matrix6d& information,
+               std::string* error = nullptr);
+  /// Fixed nodes keep their pose (the first node is fixed from the start: the gauge).
+  bool setFixed(size_t node, bool fixed);
+
+  /// Minimizes the weighted residuals of all edges over the free nodes' poses, in place.
+  PoseGraphResult optimize(const PoseGraphSettings& settings = PoseGraphSettings());
+
+  size_t size() const { return poses_.size(); }
+  const Isometry& pose(size_t node) const { return poses_[node]; }
+  const std::vector<Isometry>& poses() const { return poses_; }
+  const std::vector<PoseGraphEdge>& edges() const { return edges_; }
+  bool fixed(size_t node) const { return fixed_[node]; }
+  /// The residual of `edge` at the current poses.
+  Vector6d residual(const PoseGraphEdge& edge) const;
+  /// Sum of squared, information-weighted residuals at the current poses.
+  double cost() const;
+  void clear();
+
+private:
+  std::vector<Isometry> poses_;
+  std::vector<bool> fixed_;
+  std::vector<PoseGraphEdge> edges_;
+};
+}  // namespace kinect_mapping

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# `make tidy`: clang-tidy with the checked-in .clang-tidy on every .cpp under src/ (the local
+# src/tools/scratch_*.cpp debugging programs aside), through the compile_commands.json of the
+# build (scripts/build.sh; CMakeLists.txt exports it). Exits 1 when there is any finding.
+#
+#   scripts/tidy.sh [FILE...]       only these files (paths under src/)
+#
+# KM_BUILD_DIR overrides the folder holding compile_commands.json; JOBS the parallelism (default 2).
+set -euo pipefail
+source "$(dirname "$0")/ros_env.sh"
+build_dir="${KM_BUILD_DIR:-$KM_WS/build}"
+database="$build_dir/compile_commands.json"
+if [ ! -f "$database" ]; then
+  echo "tidy: no $database; run make build first (or set KM_BUILD_DIR)" >&2
+  exit 2
+fi
+# The database names the files as the build saw them (through build/ws's links): match them by
+# their path inside the package.
+if [ $# -gt 0 ]; then
+  pattern="$(printf '%s|' "$@" | sed 's/|$//; s/\./\\./g')"
+  pattern="/($pattern)\$"
+else
+  pattern='/src/(core|nodelets|tools|capture)/(?!scratch_)[^/]*\.cpp$'
+fi
+log="$build_dir/tidy.log"
+# -Wno-unknown-warning-option: the database holds GCC's flags. Headers of ROS, PCL, Eigen are
+# outside HeaderFilterRegex and never reported. The configuration is passed in: build/ws's
+# package folder links the checkout's entries but not its dot files.
+run-clang-tidy -p "$build_dir" -j "${JOBS:-2}" -quiet -extra-arg=-Wno-unknown-warning-option \
+  "-config=$(cat "$KM_ROOT/.clang-tidy")" "$pattern" >"$log" 2>&1 || true
+# One line per finding, each once (a header's finding repeats for every file including it).
+findings="$(sed 's/\x1b\[[0-9;]*m//g' "$log" | grep -E '^/.*:[0-9]+:[0-9]+: (warning|error):' |
+  sed -E 's#^.*/kinect_mapping/((include|src)/)#\1#' | sort -u || true)"
+count="$(printf '%s' "$findings" | grep -c . || true)"
+if [ "$count" -gt 0 ]; then
+  printf '%s\n' "$findings"
+  echo "tidy: $count finding(s); the full output with the code is $log"
+  exit 1
+fi
+echo "tidy: clean ($log)"
