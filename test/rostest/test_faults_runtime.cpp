@@ -54,6 +54,7 @@ protected:
                                                               [this](const sensor_msgs::PointCloud2ConstPtr& cloud) {
                                                                 std::lock_guard<std::mutex> lock(mutex_);
                                                                 downsampled_[cloud->header.stamp] = cloud->width;
+                                                                changed_.notify_all();
                                                               });
   }
 
@@ -76,7 +77,7 @@ protected:
   size_t downsampledSize(const ros::Time& stamp)
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait_for(lock, std::chrono::seconds(2), [&] { return downsampled_.count(stamp) > 0; });
+    changed_.wait_for(lock, std::chrono::seconds(10), [&] { return downsampled_.count(stamp) > 0; });
     return downsampled_.count(stamp) ? downsampled_[stamp] : 0;
   }
 
