@@ -176,6 +176,12 @@ if(CATKIN_ENABLE_TESTING)
   if(NOT KINECT_MAPPING_SOAK_TEST)
     list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_soak\\.cpp$")
   endif()
+  # test_faults_runtime's frame timing is not robust yet: on a fresh clone it failed 2 runs of 3,
+  # each time at another check. Out of `make test` until its waits are fixed.
+  option(KINECT_MAPPING_RUNTIME_FAULT_TEST "Add the test_faults_runtime rostest to run_tests" OFF)
+  if(NOT KINECT_MAPPING_RUNTIME_FAULT_TEST)
+    list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_faults_runtime\\.cpp$")
+  endif()
   foreach(test_source ${ROSTEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_rostest_gtest(${test_name} test/rostest/${test_name}.test ${test_source})
