@@ -1,6 +1,6 @@
 // replay.launch with use_sim_time, looping a simulated 30 Hz bag: at the stamp of every tracked
 // frame, tf answers map -> camera_depth_optical_frame (map -> odom -> base_link -> camera_link ->
-// optical frame), in agreement with the odometry; each loop (time jumping back) restarts the
+// optical frame), in agreement with the odometry and map -> odom; each loop (time jumping back) restarts the
 // odometry and the map with a warning or two instead of a flood, and nothing in the log speaks of
 // extrapolation.
 #include <atomic>
@@ -8,8 +8,9 @@
 #include <deque>
 #include <filesystem>
 #include <mutex>
-#include <set>
+#include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -60,6 +61,11 @@ bool hasSubscriber(const std::string& topic)
   return false;
 }
 
+bool near(const Isometry& a, const Isometry& b)
+{
+  return (a.translation() - b.translation()).norm() < 1e-4 && (a.linear() - b.linear()).norm() < 1e-4;
+}
+
 template <typename Condition>
 bool waitFor(Condition condition, double seconds)
 {
@@ -90,7 +96,8 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   ASSERT_TRUE(nh.getParam("/use_sim_time", sim_time) && sim_time) << "replay.launch sets use_sim_time";
 
   std::mutex mutex;
-  std::deque<nav_msgs::OdometryConstPtr> odoms;
+  // Each tracked odometry with the number of loops seen when it arrived.
+  std::deque<std::pair<nav_msgs::OdometryConstPtr, int>> odoms;
   int loops = 0, tracked_after_last_loop = 0;
   ros::Time last_stamp;
   ros::Subscriber odom_sub = nh.subscribe<nav_msgs::Odometry>("/mapping/odom", 300, [&](const nav_msgs::OdometryConstPtr& odom) {
@@ -103,7 +110,7 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     last_stamp = odom->header.stamp;
     if (odom->pose.covariance[0] >= 1.0) return;
     ++tracked_after_last_loop;
-    odoms.push_back(odom);
+    odoms.emplace_back(odom, loops);
   });
   std::vector<std::string> extrapolation, chain_warnings;
   ros::Subscriber log_sub = nh.subscribe<rosgraph_msgs::Log>("/rosout", 1000, [&](const rosgraph_msgs::LogConstPtr& log) {
@@ -112,12 +119,14 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     if (log->level >= rosgraph_msgs::Log::WARN && log->name.find("mapping_manager") != std::string::npos)
       chain_warnings.push_back(log->msg);
   });
-  // The stamps of the chain's transforms as they arrive, beside the listener.
-  std::set<std::pair<std::string, ros::Time>> published;
+  // The chain's transforms odom -> base_link and map -> odom as they arrive, by stamp: a later pass
+  // of the loop overwrites an earlier one's at the same stamp.
+  std::map<std::pair<std::string, ros::Time>, Isometry> published;
   ros::Subscriber tf_sub = nh.subscribe<tf2_msgs::TFMessage>("/tf", 1000, [&](const tf2_msgs::TFMessageConstPtr& message) {
     std::lock_guard<std::mutex> lock(mutex);
     for (const geometry_msgs::TransformStamped& t : message->transforms)
-      if (t.child_frame_id == "base_link" || t.child_frame_id == "odom") published.emplace(t.child_frame_id, t.header.stamp);
+      if (t.child_frame_id == "base_link" || t.child_frame_id == "odom")
+        published[{t.child_frame_id, t.header.stamp}] = tf2::transformToEigen(t);
   });
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);
@@ -135,17 +144,18 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   // Look up every tracked frame's camera pose at its stamp until two loops are done and the third
   // pass has tracked frames too.
   int looked_up = 0, agreed = 0, repeated_stamps = 0;
-  std::vector<std::string> failures;
+  std::vector<std::string> unavailable, disagreements;
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(45);
   while (ros::WallTime::now() < deadline)
   {
     nav_msgs::OdometryConstPtr odom;
+    int pass_loops = 0;
     {
       std::lock_guard<std::mutex> lock(mutex);
       if (loops >= 2 && tracked_after_last_loop >= 10 && odoms.empty()) break;
       if (!odoms.empty())
       {
-        odom = odoms.front();
+        std::tie(odom, pass_loops) = odoms.front();
         odoms.pop_front();
       }
     }
@@ -156,63 +166,82 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     }
     const ros::Time stamp = odom->header.stamp;
     ++looked_up;
-    // Waits on the wall clock (a timeout on the simulated one stops with the bag) for the frame's
-    // own transforms, odom -> base_link and map -> odom: after a jump back, transforms at later
-    // stamps that were still on their way let canTransform() answer by interpolating before these
-    // arrive.
-    const bool arrived = waitFor(
-        [&] {
-          std::lock_guard<std::mutex> lock(mutex);
-          return published.count({"base_link", stamp}) && published.count({"odom", stamp});
-        },
-        3.0);
-    ros::WallDuration(0.02).sleep();  // the listener's queue is served by another thread
-    if (!arrived || !buffer.canTransform("map", kCamera, stamp, &error))
-    {
-      failures.push_back("at " + std::to_string(stamp.toSec()) + ": " + (arrived ? error : "not published"));
-      continue;
-    }
-    Isometry T_map_camera, T_odom_base;
-    try
-    {
-      T_map_camera = tf2::transformToEigen(buffer.lookupTransform("map", kCamera, stamp));
-    }
-    catch (const tf2::TransformException& exception)
-    {
-      // A loop's jump back may clear the buffer between the check and the lookup.
-      failures.push_back("at " + std::to_string(stamp.toSec()) + ": " + exception.what());
-      continue;
-    }
+    Isometry T_odom_base;
     tf2::fromMsg(odom->pose.pose, T_odom_base);
-    // map -> odom is the identity (no loop closure yet).
-    const Isometry expected = T_odom_base * T_base_camera;
-    const bool agrees = (expected.translation() - T_map_camera.translation()).norm() < 1e-4 &&
-                        (expected.linear() - T_map_camera.linear()).norm() < 1e-4;
     // A looping bag's stamps repeat: the last frames of one pass, which the chain finishes after
     // the jump back, put transforms at stamps that the next pass reaches again, and a listener
     // keeps the first it got. Only there may tf disagree with this pass's odometry.
-    const bool repeated = loops > 0 && stamp.toSec() > kBagEnd - kLag;
-    if (repeated)
+    if (pass_loops > 0 && stamp.toSec() > kBagEnd - kLag)
+    {
       ++repeated_stamps;
+      continue;
+    }
+    // Waits on the wall clock (a timeout on the simulated one stops with the bag) until this pass's
+    // odom -> base_link at the frame's stamp has arrived (the one equal to the odometry: an earlier
+    // pass's is still there until then) with map -> odom, and then until the listener, served by
+    // another thread and cleared by each jump back, answers with it.
+    Isometry T_map_odom;
+    const bool arrived = waitFor(
+        [&] {
+          std::lock_guard<std::mutex> lock(mutex);
+          const auto base = published.find({"base_link", stamp});
+          const auto odom_frame = published.find({"odom", stamp});
+          if (base == published.end() || odom_frame == published.end() || !near(base->second, T_odom_base)) return false;
+          T_map_odom = odom_frame->second;
+          return true;
+        },
+        5.0);
+    if (!arrived)
+    {
+      unavailable.push_back("at " + std::to_string(stamp.toSec()) + ": not published");
+      continue;
+    }
+    const Isometry expected = T_map_odom * T_odom_base * T_base_camera;
+    Isometry T_map_camera = Isometry::Identity();
+    std::string reason;
+    const bool agrees = waitFor(
+        [&] {
+          if (!buffer.canTransform("map", kCamera, stamp, &error))
+          {
+            reason = error;
+            return false;
+          }
+          try
+          {
+            T_map_camera = tf2::transformToEigen(buffer.lookupTransform("map", kCamera, stamp));
+          }
+          catch (const tf2::TransformException& exception)
+          {
+            // A jump back may clear the buffer between the check and the lookup.
+            reason = exception.what();
+            return false;
+          }
+          reason.clear();
+          return near(T_map_camera, expected);
+        },
+        2.0);
+    if (agrees)
+      ++agreed;
+    else if (!reason.empty())
+      unavailable.push_back("at " + std::to_string(stamp.toSec()) + ": " + reason);
     else
-      agreed += agrees;
-    if (!agrees)
-      std::printf("  tf disagrees with the odometry at %.3f s (pass %d) by %.3f m\n", stamp.toSec(), loops + 1,
-                  (expected.translation() - T_map_camera.translation()).norm());
+      disagreements.push_back("at " + std::to_string(stamp.toSec()) + " (pass " + std::to_string(pass_loops + 1) + ") by " +
+                              std::to_string((expected.translation() - T_map_camera.translation()).norm()) + " m");
   }
 
   std::lock_guard<std::mutex> lock(mutex);
   std::printf("tf_replay: %d loops, %d tracked frames looked up, %d agreed with the odometry (%d at repeated "
-              "stamps not compared), %zu failed, %zu warnings from the chain\n",
-              loops, looked_up, agreed, repeated_stamps, failures.size(), chain_warnings.size());
-  for (const std::string& failure : failures) std::printf("  lookup failed %s\n", failure.c_str());
+              "stamps not compared), %zu unavailable, %zu disagreed, %zu warnings from the chain\n",
+              loops, looked_up, agreed, repeated_stamps, unavailable.size(), disagreements.size(), chain_warnings.size());
+  for (const std::string& failure : unavailable) std::printf("  lookup failed %s\n", failure.c_str());
+  for (const std::string& failure : disagreements) std::printf("  tf disagrees with the odometry %s\n", failure.c_str());
   for (const std::string& warning : chain_warnings) std::printf("  chain: %s\n", warning.c_str());
   EXPECT_GE(loops, 2) << "the bag should have looped twice";
   EXPECT_GE(tracked_after_last_loop, 10) << "the odometry should track again after a loop";
   EXPECT_GT(agreed, 30);
   // The frames around a jump back may miss their transform while listeners clear their buffers.
-  EXPECT_LE(failures.size(), static_cast<size_t>(2 * loops + 2));
-  EXPECT_EQ(agreed, looked_up - repeated_stamps - static_cast<int>(failures.size()));
+  EXPECT_LE(unavailable.size(), static_cast<size_t>(2 * loops + 2));
+  EXPECT_TRUE(disagreements.empty()) << disagreements.front();
   EXPECT_TRUE(extrapolation.empty()) << extrapolation.front();
   // Each loop: the registration and the map accumulator say once that time went backwards, the
   // registration perhaps that it dropped the frames from before the jump.
