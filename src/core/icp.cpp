@@ -397,6 +397,9 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   const double shrink = 0.7;
   bool converged = false;
   Accumulator last;
+  // The last linearization's correspondences: the result is reported from them instead of
+  // searching them once more after the final (below tolerance) update.
+  std::vector<PlaneMatch> matches;
   const auto& levels = target.levels();
   for (size_t level_index = 0; level_index < levels.size(); ++level_index)
   {
@@ -419,7 +422,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     for (int iteration = 0; iteration < settings.max_iterations; ++iteration)
     {
       const Vec3 pivot = centroid(src->points, T);
-      last = linearize(level, *src, T, pivot, distance, settings);
+      last = linearize(level, *src, T, pivot, distance, settings, finest ? &matches : nullptr);
       ++result.iterations;
       if (last.inliers < 6) break;
       // Levenberg-style damping keeps a nearly singular system (a wall) from exploding.
@@ -445,9 +448,6 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     if (finest) break;
   }
 
-  const IcpTarget::Level& finest_level = *levels.back();
-  std::vector<PlaneMatch> matches;
-  last = linearize(finest_level, full_source, T, centroid(full_source.points, T), distance, settings, &matches);
   T = orthonormalized(T);
   result.T_target_source = T;
   result.inliers = last.inliers;

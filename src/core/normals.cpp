@@ -83,8 +83,13 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
     if (cloud.points[i].getVector3fMap().allFinite()) valid.push_back(i);
   std::unordered_map<CellKey, std::pair<uint32_t, uint32_t>, CellHash> cells;
   cells.reserve(valid.size() / 4 + 16);
-  std::vector<uint32_t> count_per_point(valid.size());
-  for (size_t k = 0; k < valid.size(); ++k) ++cells[cellOf(cloud.points[valid[k]].getVector3fMap())].second;
+  // Each point's cell entry (a map's elements stay where they are when it rehashes).
+  std::vector<std::pair<uint32_t, uint32_t>*> cell_of_point(valid.size());
+  for (size_t k = 0; k < valid.size(); ++k)
+  {
+    cell_of_point[k] = &cells[cellOf(cloud.points[valid[k]].getVector3fMap())];
+    ++cell_of_point[k]->second;
+  }
   uint32_t offset = 0;
   for (auto& cell : cells)
   {
@@ -93,54 +98,67 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
     cell.second.second = cell.second.first;  // becomes the fill cursor
   }
   std::vector<Eigen::Vector3f> sorted(valid.size());
+  std::vector<uint32_t> sorted_index(valid.size());  // the k of each sorted point
   for (size_t k = 0; k < valid.size(); ++k)
   {
-    const Eigen::Vector3f p = cloud.points[valid[k]].getVector3fMap();
-    sorted[cells[cellOf(p)].second++] = p;
+    const uint32_t slot = cell_of_point[k]->second++;
+    sorted[slot] = cloud.points[valid[k]].getVector3fMap();
+    sorted_index[slot] = static_cast<uint32_t>(k);
   }
+  // After filling, .second is the end of a cell's range and .first its start.
+  std::vector<std::pair<CellKey, std::pair<uint32_t, uint32_t>>> cell_list(cells.begin(), cells.end());
 
   const int n = static_cast<int>(valid.size());
   std::vector<Eigen::Vector4f> normals(n);  // xyz + curvature; NaN when there is no plane
   std::vector<Eigen::Vector3f> means(settings.smooth_positions ? n : 0);
-#pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(dynamic, 512)
-  for (int k = 0; k < n; ++k)
+  // Cell by cell: the points of a cell share their 27 neighbour cells, which are looked up once
+  // for all of them (the lookups, not the distance tests, were most of the time).
+#pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(dynamic, 64)
+  for (int cell_index = 0; cell_index < static_cast<int>(cell_list.size()); ++cell_index)
   {
-    const Eigen::Vector3f p = cloud.points[valid[k]].getVector3fMap();
-    const CellKey c = cellOf(p);
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
-    int neighbours = 0;
+    const CellKey c = cell_list[cell_index].first;
+    std::pair<uint32_t, uint32_t> neighbour_ranges[27];
+    int neighbour_cells = 0;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz)
         {
           const auto it = cells.find(CellKey{c.x + dx, c.y + dy, c.z + dz});
-          if (it == cells.end()) continue;
-          // After filling, .second is the end of the cell's range and .first its start.
-          for (uint32_t j = it->second.first; j < it->second.second; ++j)
-          {
-            const Eigen::Vector3f d = sorted[j] - p;
-            if (d.squaredNorm() > radius_sq) continue;
-            const Eigen::Vector3d q = d.cast<double>();
-            sum += q;
-            sum_sq.noalias() += q * q.transpose();
-            ++neighbours;
-          }
+          if (it != cells.end()) neighbour_ranges[neighbour_cells++] = it->second;
         }
-    normals[k].setConstant(std::numeric_limits<float>::quiet_NaN());
-    if (neighbours < settings.min_neighbours) continue;
-    const Eigen::Vector3d mean = sum / neighbours;
-    const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-    solver.computeDirect(covariance);
-    const Eigen::Vector3d eigenvalues = solver.eigenvalues();
-    const double total = eigenvalues.sum();
-    if (!(total > 0.0)) continue;
-    Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
-    if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
-    normals[k].head<3>() = normal;
-    normals[k][3] = static_cast<float>(eigenvalues[0] / total);
-    if (settings.smooth_positions) means[k] = p + mean.cast<float>();
+    const auto [begin, end] = cell_list[cell_index].second;
+    for (uint32_t slot = begin; slot < end; ++slot)
+    {
+      const Eigen::Vector3f p = sorted[slot];
+      const uint32_t k = sorted_index[slot];
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+      int neighbours = 0;
+      for (int r = 0; r < neighbour_cells; ++r)
+        for (uint32_t j = neighbour_ranges[r].first; j < neighbour_ranges[r].second; ++j)
+        {
+          const Eigen::Vector3f d = sorted[j] - p;
+          if (d.squaredNorm() > radius_sq) continue;
+          const Eigen::Vector3d q = d.cast<double>();
+          sum += q;
+          sum_sq.noalias() += q * q.transpose();
+          ++neighbours;
+        }
+      normals[k].setConstant(std::numeric_limits<float>::quiet_NaN());
+      if (neighbours < settings.min_neighbours) continue;
+      const Eigen::Vector3d mean = sum / neighbours;
+      const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+      solver.computeDirect(covariance);
+      const Eigen::Vector3d eigenvalues = solver.eigenvalues();
+      const double total = eigenvalues.sum();
+      if (!(total > 0.0)) continue;
+      Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
+      if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
+      normals[k].head<3>() = normal;
+      normals[k][3] = static_cast<float>(eigenvalues[0] / total);
+      if (settings.smooth_positions) means[k] = p + mean.cast<float>();
+    }
   }
 
   out->reserve(n);

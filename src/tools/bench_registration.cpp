@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -64,7 +65,9 @@ const char* const kUsage =
     "  --quick        fewer simulated pairs and frames (a smoke run)\n"
     "  --voxel M      voxel edge of the Kinect and simulated pairs (default 0.01, the chain's; milk: 0.005)\n"
     "  --iterations N iteration cap of every method (default 20)\n"
-    "  --only LIST    comma-separated pair sets: grabber,pairwise,milk,sim1,sim5,sim15 (default all)\n"
+    "  --only LIST    comma-separated parts: grabber,pairwise,milk,sim1,sim5,sim15 (pair sets) and odometry\n"
+    "                 (the per-frame path; default all)\n"
+    "  --frames N     frames of the simulated loop for the odometry path (default 900, the whole loop; --quick 30)\n"
     "  -h, --help     this help\n";
 
 // One iteration cap and one pair of update tolerances for every method (PCL and Open3D express
@@ -571,33 +574,48 @@ void tableForSet(std::ostringstream& md, const PairSet* set, const std::string& 
 
 struct OdometryStageTimes
 {
-  std::vector<double> depth_to_cloud, downsample, registration, total, keyframe_registration;
+  std::vector<double> depth_to_cloud, downsample, registration, odometry_path, total, keyframe_registration;
+  // CPU time of the whole process per frame (both threads): unlike the wall clock, barely
+  // inflated when other processes share the cores.
+  std::vector<double> cpu;
   std::vector<double> error_m, error_deg;
+  double path_length_m = 0.0;
+  size_t map_points = 0;
   int frames = 0;
   int keyframes = 0;
   int lost = 0;
 };
 
-// The per-frame path exactly as the nodelets and map_bag run it: the mapping pipeline with its
-// default settings (depth image to cloud, normals and voxel grid in one pass, odometry against
-// the keyframe with a constant-velocity guess, map insertion on keyframes). Frames that became
-// keyframes also prepared the next target and are shown apart as well as in the totals.
-OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames)
+double processCpuMs()
+{
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+// The per-frame path exactly as the nodelets and map_bag run it: the mapping pipeline (depth
+// image to cloud, normals and voxel grid in one pass, odometry against the keyframe with a
+// constant-velocity guess, map insertion on keyframes). Frames that became keyframes also
+// prepared the next target and are shown apart as well as in the totals.
+OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames, const PipelineSettings& settings)
 {
   OdometryStageTimes t;
-  MappingPipeline pipeline{PipelineSettings()};
+  MappingPipeline pipeline{settings};
   const Isometry first = SimulatedFrames::pose(0);
   for (int i = 0; i < frames; ++i)
   {
     renderFrame(sim.scene, SimulatedFrames::pose(i), sim.camera, static_cast<unsigned>(i), &sim.frame);
     const DepthImageView view{reinterpret_cast<const uint8_t*>(sim.frame.depth_mm.data()), sim.frame.width,
                               sim.frame.height, 2 * sim.frame.width, DepthEncoding::Millimetres16};
+    const double cpu_start = processCpuMs();
     const PipelineFrameResult result = pipeline.process(view, sim.camera.intrinsics, nullptr, i / 30.0);
+    t.cpu.push_back(processCpuMs() - cpu_start);
     if (result.skipped) throw std::runtime_error("simulated frame " + std::to_string(i) + ": " + result.reason);
     ++t.frames;
     t.depth_to_cloud.push_back(result.times.depth_to_cloud);
     t.downsample.push_back(result.times.downsample);
     t.registration.push_back(result.times.registration);
+    t.odometry_path.push_back(result.times.depth_to_cloud + result.times.downsample + result.times.registration);
     t.total.push_back(result.times.total);
     if (result.odometry.keyframe)
     {
@@ -606,31 +624,83 @@ OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames)
     }
     if (!result.odometry.tracked) ++t.lost;
     const Isometry truth = first.inverse() * SimulatedFrames::pose(i);
+    if (i > 0)
+      t.path_length_m += (SimulatedFrames::pose(i).translation() - SimulatedFrames::pose(i - 1).translation()).norm();
     t.error_m.push_back(translationError(result.odometry.T_odom_camera, truth));
     t.error_deg.push_back(rotationErrorDeg(result.odometry.T_odom_camera, truth));
   }
+  t.map_points = pipeline.map().size();
   return t;
 }
 
-void stageTable(std::ostringstream& md, const OdometryStageTimes& t, int frames)
+struct OdometryConfiguration
+{
+  std::string name;
+  PipelineSettings settings;
+};
+
+// The defaults, and the faster sparser voxel pass, side by side on the same frames.
+std::vector<OdometryConfiguration> odometryConfigurations()
+{
+  OdometryConfiguration defaults{"defaults (pixel_stride 1)", PipelineSettings()};
+  OdometryConfiguration strided{"downsample/pixel_stride 2", PipelineSettings()};
+  strided.settings.downsample.pixel_stride = 2;
+  return {defaults, strided};
+}
+
+void stageTable(std::ostringstream& md, const std::vector<OdometryConfiguration>& configurations,
+                const std::vector<OdometryStageTimes>& times, int frames)
 {
   md << "\n## Per-frame odometry path (640x480 simulated frames)\n\n"
-     << frames << " frames of the scripted loop (noise on), the first " << frames / 30.0
-     << " s, through the mapping pipeline with its default settings, as map_bag and the nodelets run it. "
-     << t.keyframes << " keyframes, " << t.lost << " frames lost. Rendering is not timed.\n\n";
-  md << "| stage | median ms | p90 ms |\n|---|---:|---:|\n";
-  const auto row = [&](const char* name, const std::vector<double>& v) {
-    md << "| " << name << " | " << format("%.2f", median(v)) << " | " << format("%.2f", percentile(v, 0.9)) << " |\n";
+     << frames << " frames of the scripted loop (noise on), the first " << format("%.0f", frames / 30.0)
+     << " s, through the mapping pipeline, as map_bag and the nodelets run it (2 threads). Rendering is not "
+        "timed. Each cell: median / p90 ms per frame, wall clock; the CPU row is the process's CPU time per frame "
+        "over both threads, which other processes on the machine inflate much less than the wall clock. Drift: "
+        "the odometry's position error against ground truth (no alignment, no loop closure) over the distance "
+        "travelled.\n\n";
+  md << "| stage |";
+  for (const OdometryConfiguration& c : configurations) md << " " << c.name << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < configurations.size(); ++i) md << "---:|";
+  md << "\n";
+  const auto row = [&](const char* name, std::vector<double> OdometryStageTimes::*field) {
+    md << "| " << name << " |";
+    for (const OdometryStageTimes& t : times)
+    {
+      const std::vector<double>& v = t.*field;
+      md << " " << (v.empty() ? std::string("–") : format("%.2f", median(v)) + " / " + format("%.2f", percentile(v, 0.9)))
+         << " |";
+    }
+    md << "\n";
   };
-  row("depth_to_cloud", t.depth_to_cloud);
-  row("downsample (image-grid normals + voxel grid 1 cm, one pass)", t.downsample);
-  row("registration (ICP against the keyframe)", t.registration);
-  row("**total per frame**", t.total);
-  row("of which frames that became keyframes: registration + target preparation", t.keyframe_registration);
-  md << "\nPose error against ground truth (no alignment): median " << format("%.2f", median(t.error_m) * 1000.0)
-     << " mm, " << format("%.3f", median(t.error_deg)) << "°; max "
-     << format("%.2f", *std::max_element(t.error_m.begin(), t.error_m.end()) * 1000.0) << " mm, "
-     << format("%.3f", *std::max_element(t.error_deg.begin(), t.error_deg.end())) << "°.\n";
+  row("depth_to_cloud", &OdometryStageTimes::depth_to_cloud);
+  row("downsample (image-grid normals + voxel grid 1 cm, one pass)", &OdometryStageTimes::downsample);
+  row("registration (ICP against the keyframe)", &OdometryStageTimes::registration);
+  row("**odometry path** (the three above)", &OdometryStageTimes::odometry_path);
+  row("pipeline total (with map insertion on keyframes)", &OdometryStageTimes::total);
+  row("CPU time per frame, both threads", &OdometryStageTimes::cpu);
+  row("frames that became keyframes: registration + target preparation", &OdometryStageTimes::keyframe_registration);
+  const auto line = [&](const char* name, const std::function<std::string(const OdometryStageTimes&)>& cell) {
+    md << "| " << name << " |";
+    for (const OdometryStageTimes& t : times) md << " " << cell(t) << " |";
+    md << "\n";
+  };
+  line("keyframes / frames lost", [](const OdometryStageTimes& t) {
+    return std::to_string(t.keyframes) + " / " + std::to_string(t.lost);
+  });
+  line("pose error median / max (mm, deg)", [](const OdometryStageTimes& t) {
+    return format("%.1f", median(t.error_m) * 1e3) + " / " +
+           format("%.1f", *std::max_element(t.error_m.begin(), t.error_m.end()) * 1e3) + " mm, " +
+           format("%.2f", median(t.error_deg)) + " / " +
+           format("%.2f", *std::max_element(t.error_deg.begin(), t.error_deg.end())) + "°";
+  });
+  line("drift: final / max error over the path", [](const OdometryStageTimes& t) {
+    const double path = std::max(1e-9, t.path_length_m);
+    return format("%.2f", 100.0 * t.error_m.back() / path) + " % / " +
+           format("%.2f", 100.0 * *std::max_element(t.error_m.begin(), t.error_m.end()) / path) + " % of " +
+           format("%.2f", path) + " m";
+  });
+  line("map points at the end", [](const OdometryStageTimes& t) { return std::to_string(t.map_points); });
 }
 
 struct Options
@@ -640,6 +710,7 @@ struct Options
   bool quick = false;
   double room_voxel = 0.01;
   std::string only;  // comma-separated set names; empty = all
+  int frames = 0;    // of the odometry path; 0 = the default for the run
 };
 
 Options parseOptions(int argc, char** argv)
@@ -665,6 +736,8 @@ Options parseOptions(int argc, char** argv)
       g_max_iterations = static_cast<int>(integerFlag(arg, flagValue(argc, argv, &i, arg), 1));
     else if (arg == "--only")
       options.only = flagValue(argc, argv, &i, arg);
+    else if (arg == "--frames")
+      options.frames = static_cast<int>(integerFlag(arg, flagValue(argc, argv, &i, arg), 2));
     else
       throw UsageError("unknown argument " + arg);
   }
@@ -760,10 +833,10 @@ int main(int argc, char** argv)
           "fixed. Without ground truth the rotation / translation columns give the deviation from the consensus: per "
           "pair, the method's result closest to all the others (a medoid), so they measure agreement, not "
           "accuracy.\n";
-    md << "\n## Results per pair set\n";
+    if (!sets.empty()) md << "\n## Results per pair set\n";
     for (const PairSet& set : sets)
       tableForSet(md, &set, set.name, results[set.name], all, set.pairs.front().has_truth);
-    md << "\n## All pairs\n";
+    if (!sets.empty()) md << "\n## All pairs\n";
     // With --only, one of the two kinds may have no pair at all.
     if (results.count("all with ground truth"))
       tableForSet(md, nullptr, "all with ground truth (milk, sim)", results["all with ground truth"], all, true);
@@ -771,9 +844,18 @@ int main(int argc, char** argv)
       tableForSet(md, nullptr, "all without ground truth (grabber, pairwise)", results["all without ground truth"],
                   all, false);
 
-    const int frames = options.quick ? 20 : 90;
-    std::fprintf(stderr, "bench_registration: odometry path over %d frames\n", frames);
-    stageTable(md, odometryPath(sim, frames), frames);
+    if (wanted("odometry"))
+    {
+      const int frames = options.frames > 0 ? options.frames : (options.quick ? 30 : 900);
+      const std::vector<OdometryConfiguration> configurations = odometryConfigurations();
+      std::vector<OdometryStageTimes> times;
+      for (const OdometryConfiguration& c : configurations)
+      {
+        std::fprintf(stderr, "bench_registration: odometry path over %d frames, %s\n", frames, c.name.c_str());
+        times.push_back(odometryPath(sim, frames, c.settings));
+      }
+      stageTable(md, configurations, times, frames);
+    }
     md << "\nTotal benchmark run time: " << format("%.0f", millisecondsSince(run_start) / 1000.0) << " s.\n";
 
     const std::string text = md.str();
