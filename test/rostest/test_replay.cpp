@@ -18,8 +18,8 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
-#include <xmlrpcpp/XmlRpcValue.h>
 
+#include "replay_test_support.h"
 #include "tum_datasets.h"
 
 namespace fs = std::filesystem;
@@ -59,35 +59,6 @@ int prepareBag(const std::string& bag)
   return status;
 }
 
-// Whether anyone subscribes to `topic`, from the master's system state.
-bool hasSubscriber(const std::string& topic)
-{
-  XmlRpc::XmlRpcValue request, response, payload;
-  request[0] = ros::this_node::getName();
-  if (!ros::master::execute("getSystemState", request, response, payload, false)) return false;
-  XmlRpc::XmlRpcValue& subscribers = payload[1];
-  for (int i = 0; i < subscribers.size(); ++i)
-    if (static_cast<std::string>(subscribers[i][0]) == topic) return subscribers[i][1].size() > 0;
-  return false;
-}
-
-struct RemoveOnExit
-{
-  std::string path;
-  ~RemoveOnExit() { fs::remove(path); }
-};
-
-template <typename Condition>
-bool waitFor(Condition condition, double seconds)
-{
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline) return false;
-    ros::WallDuration(0.05).sleep();
-  }
-  return true;
-}
 
 TEST(Replay, Ch5OdometryFollowsGroundTruthAndTheMapFills)
 {
