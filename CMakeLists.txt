@@ -37,7 +37,7 @@ add_message_files(FILES Features.msg RegistrationStatus.msg)
 add_service_files(FILES SaveMap.srv SaveTrajectory.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 # Run-time parameters of the nodelets (dynamic_reconfigure); before catkin_package, as it requires.
-generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg/Registration.cfg)
+generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg/Registration.cfg cfg/Features.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -175,13 +175,6 @@ if(CATKIN_ENABLE_TESTING)
   option(KINECT_MAPPING_SOAK_TEST "Add the 2-minute soak rostest (test_soak) to run_tests" OFF)
   if(NOT KINECT_MAPPING_SOAK_TEST)
     list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_soak\\.cpp$")
-  endif()
-  # The fault-injection rostests' frame timing is not robust yet: on a fresh clone
-  # test_faults_runtime failed 2 runs of 3 and test_faults 1 of 3, each time at another check.
-  # Out of `make test` until their waits are fixed.
-  option(KINECT_MAPPING_FAULT_TESTS "Add the test_faults and test_faults_runtime rostests to run_tests" OFF)
-  if(NOT KINECT_MAPPING_FAULT_TESTS)
-    list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_faults(_runtime)?\\.cpp$")
   endif()
   foreach(test_source ${ROSTEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)

@@ -32,23 +32,41 @@ void readEnum(const ParameterSource& source, const std::string& name, Enum* valu
     problems->push_back("parameter " + name + " = '" + text + "' is not one of " + choices);
 }
 
+// The two ends of a range, read already: a minimum not below the maximum would turn every reading
+// away (an empty cloud, and nothing to say why), so both are reported and set back to what they
+// were before the read.
+void checkRange(const std::string& min_name, double* min, double min_before, const std::string& max_name,
+                double* max, double max_before, std::vector<std::string>* problems)
+{
+  if (*min < *max) return;
+  problems->push_back("parameters " + min_name + " = " + std::to_string(*min) + " and " + max_name + " = " +
+                      std::to_string(*max) + " are not a range (" + min_name + " must be below " + max_name +
+                      "): using " + std::to_string(min_before) + " and " + std::to_string(max_before));
+  *min = min_before;
+  *max = max_before;
+}
+
 constexpr double kHuge = 1e9;
 }  // namespace
 
 std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source, DepthToCloudSettings* s)
 {
   std::vector<std::string> problems;
+  const DepthToCloudSettings before = *s;
   read(source, "min_depth", &s->min_depth, 0.0, kHuge, &problems);
   read(source, "max_depth", &s->max_depth, 0.0, kHuge, &problems);
+  checkRange("min_depth", &s->min_depth, before.min_depth, "max_depth", &s->max_depth, before.max_depth, &problems);
   return problems;
 }
 
 std::vector<std::string> readDownsampleSettings(const ParameterSource& source, DownsampleSettings* s)
 {
   std::vector<std::string> problems;
+  const DownsampleSettings before = *s;
   read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
   read(source, "min_range", &s->min_range, 0.0, kHuge, &problems);
   read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
+  checkRange("min_range", &s->min_range, before.min_range, "max_range", &s->max_range, before.max_range, &problems);
   read(source, "min_points_per_voxel", &s->min_points_per_voxel, 1, 1000000, &problems);
   read(source, "num_threads", &s->num_threads, 1, 256, &problems);
   read(source, "pixel_stride", &s->pixel_stride, 1, 16, &problems);

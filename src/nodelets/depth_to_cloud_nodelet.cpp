@@ -1,8 +1,12 @@
 // Depth image + camera_info (+ registered color) -> organized cloud, subscribing only while the
-// cloud has subscribers (depth_image_proc's pattern). The depth range can change at run time
-// (cfg/DepthToCloud.cfg).
+// cloud has subscribers (depth_image_proc's pattern). Each image is paired with the camera_info of
+// its own stamp, as image_transport's CameraSubscriber does: the two topics come on connections of
+// their own in no set order, so the latest camera_info may be another frame's (of another size, or
+// other intrinsics). The depth range can change at run time (cfg/DepthToCloud.cfg).
+#include <algorithm>
 #include <deque>
 #include <mutex>
+#include <vector>
 
 #include <dynamic_reconfigure/server.h>
 #include <nodelet/nodelet.h>
@@ -37,10 +41,18 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     reconfigure_ = std::make_unique<dynamic_reconfigure::Server<DepthToCloudConfig>>(pnh);
     reconfigure_->setCallback([this](DepthToCloudConfig& config, uint32_t) {
       std::lock_guard<std::mutex> lock(data_mutex_);
-      for (const std::string& problem : applyReconfigure(&config, applied_, &settings_, readDepthToCloudSettings))
-        if (!first_reconfigure_) NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+      // The server's first call brings the parameters the start read (and reported) already; every
+      // call answers with the values in use, which the server writes to the parameter server.
+      if (!first_reconfigure_)
+      {
+        DepthToCloudSettings candidate = settings_;
+        for (const std::string& problem : readDepthToCloudSettings(requestParameters(config), &candidate))
+          NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+        settings_ = candidate;
+      }
       first_reconfigure_ = false;
-      applied_ = config;
+      config.min_depth = settings_.min_depth;
+      config.max_depth = settings_.max_depth;
     });
 
     std::lock_guard<std::mutex> lock(connect_mutex_);
@@ -57,10 +69,14 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       depth_sub_.shutdown();
       info_sub_.shutdown();
       color_sub_.shutdown();
+      std::lock_guard<std::mutex> data_lock(data_mutex_);
+      waiting_.clear();
     }
     else if (!depth_sub_)
     {
-      info_sub_ = nh.subscribe("depth/camera_info", 2, &DepthToCloudNodelet::infoCallback, this);
+      // camera_info is small: a queue as long as the kept ones, so that a burst of frames loses
+      // images (the depth queue) rather than the camera_info of the images that get through.
+      info_sub_ = nh.subscribe("depth/camera_info", kKeptInfos, &DepthToCloudNodelet::infoCallback, this);
       depth_sub_ = nh.subscribe("depth/image", queue_size_, &DepthToCloudNodelet::depthCallback, this);
       if (use_color_) color_sub_ = nh.subscribe("rgb/image", queue_size_, &DepthToCloudNodelet::colorCallback, this);
     }
@@ -68,8 +84,54 @@ class DepthToCloudNodelet : public nodelet::Nodelet
 
   void infoCallback(const sensor_msgs::CameraInfoConstPtr& info)
   {
-    std::lock_guard<std::mutex> lock(data_mutex_);
-    info_ = info;
+    std::vector<sensor_msgs::ImageConstPtr> ready, expired;
+    {
+      std::lock_guard<std::mutex> lock(data_mutex_);
+      infos_.push_back(info);
+      while (infos_.size() > kKeptInfos) infos_.pop_front();
+      // camera_info comes in the order of its stamps: once a later one is here, an image's own
+      // is lost. Earlier ones come while the camera_info stream lags behind the images (a burst).
+      for (auto it = waiting_.begin(); it != waiting_.end();)
+      {
+        if ((*it)->header.stamp == info->header.stamp)
+          ready.push_back(*it);
+        else if ((*it)->header.stamp < info->header.stamp)
+          expired.push_back(*it);
+        else
+        {
+          ++it;
+          continue;
+        }
+        it = waiting_.erase(it);
+      }
+    }
+    for (const auto& image : expired) warnUnpaired(image);
+    for (const auto& image : ready) convert(image, info);
+  }
+
+  // The camera_info of the image's stamp (the latest of them), or null; under data_mutex_.
+  sensor_msgs::CameraInfoConstPtr infoAt(const ros::Time& stamp) const
+  {
+    for (auto it = infos_.rbegin(); it != infos_.rend(); ++it)
+      if ((*it)->header.stamp == stamp) return *it;
+    return nullptr;
+  }
+
+  void warnUnpaired(const sensor_msgs::ImageConstPtr& depth)
+  {
+    sensor_msgs::CameraInfoConstPtr latest;
+    {
+      std::lock_guard<std::mutex> lock(data_mutex_);
+      if (!infos_.empty()) latest = infos_.back();
+    }
+    const std::string topic = getNodeHandle().resolveName("depth/camera_info");
+    if (!latest)
+      KM_WARN_THROTTLED(warnings_, "no camera_info", "No camera_info received yet on " + topic + ": skipping depth images");
+    else
+      KM_WARN_THROTTLED(warnings_, "unpaired",
+                        "No camera_info on " + topic + " with the depth image's stamp " +
+                            std::to_string(depth->header.stamp.toSec()) + " s (the latest is stamped " +
+                            std::to_string(latest->header.stamp.toSec()) + " s): skipping the image");
   }
 
   void colorCallback(const sensor_msgs::ImageConstPtr& color)
@@ -92,24 +154,38 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     return best;
   }
 
+  // An image waits for its camera_info until a later one has come, or until queue_size images
+  // wait (the oldest goes).
   void depthCallback(const sensor_msgs::ImageConstPtr& depth)
   {
-    namespace enc = sensor_msgs::image_encodings;
     sensor_msgs::CameraInfoConstPtr info;
+    sensor_msgs::ImageConstPtr expired;
+    {
+      std::lock_guard<std::mutex> lock(data_mutex_);
+      info = infoAt(depth->header.stamp);
+      if (!info)
+      {
+        waiting_.push_back(depth);
+        if (waiting_.size() > static_cast<size_t>(std::max(queue_size_, 1)))
+        {
+          expired = waiting_.front();
+          waiting_.pop_front();
+        }
+      }
+    }
+    if (expired) warnUnpaired(expired);
+    if (info) convert(depth, info);
+  }
+
+  void convert(const sensor_msgs::ImageConstPtr& depth, const sensor_msgs::CameraInfoConstPtr& info)
+  {
+    namespace enc = sensor_msgs::image_encodings;
     sensor_msgs::ImageConstPtr color;
     DepthToCloudSettings settings;
     {
       std::lock_guard<std::mutex> lock(data_mutex_);
-      info = info_;
       settings = settings_;
       if (use_color_) color = colorNear(depth->header.stamp);
-    }
-    if (!info)
-    {
-      KM_WARN_THROTTLED(warnings_, "no camera_info",
-                        "No camera_info received yet on " + getNodeHandle().resolveName("depth/camera_info") +
-                            ": skipping depth images");
-      return;
     }
     DepthImageView view{depth->data.data(), static_cast<int>(depth->width), static_cast<int>(depth->height),
                         static_cast<int>(depth->step)};
@@ -180,9 +256,11 @@ class DepthToCloudNodelet : public nodelet::Nodelet
 
   std::mutex data_mutex_;  // also orders settings_ changes (reconfigure) between messages
   DepthToCloudSettings settings_;
-  DepthToCloudConfig applied_ = DepthToCloudConfig::__getDefault__();
   bool first_reconfigure_ = true;
-  sensor_msgs::CameraInfoConstPtr info_;
+  // Enough camera_info for the images still in the depth queue (a burst) to find theirs.
+  static constexpr size_t kKeptInfos = 30;
+  std::deque<sensor_msgs::CameraInfoConstPtr> infos_;
+  std::deque<sensor_msgs::ImageConstPtr> waiting_;  // images whose camera_info has not come yet
   std::deque<sensor_msgs::ImageConstPtr> colors_;
 };
 }  // namespace kinect_mapping

@@ -39,15 +39,25 @@ class DownsampleNodelet : public nodelet::Nodelet
   {
     for (const std::string& problem : read(RosParameters(getPrivateNodeHandle()), &settings_))
       NODELET_ERROR("%s", problem.c_str());
-    // The start's problems are reported above; the server's first call puts the values used back
-    // on the parameter server.
+    // The start's problems are reported above; the server's first call (which brings the same
+    // parameters) puts the values used back on the parameter server.
     reconfigure_ = std::make_unique<dynamic_reconfigure::Server<DownsampleConfig>>(getPrivateNodeHandle());
     reconfigure_->setCallback([this](DownsampleConfig& config, uint32_t) {
       std::lock_guard<std::mutex> lock(settings_mutex_);
-      for (const std::string& problem : applyReconfigure(&config, applied_, &settings_, read))
-        if (!first_reconfigure_) NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+      if (!first_reconfigure_)
+      {
+        Settings candidate = settings_;
+        for (const std::string& problem : read(requestParameters(config), &candidate))
+          NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+        settings_ = candidate;
+      }
       first_reconfigure_ = false;
-      applied_ = config;
+      config.leaf_size = settings_.downsample.leaf_size;
+      config.min_range = settings_.downsample.min_range;
+      config.max_range = settings_.downsample.max_range;
+      config.min_points_per_voxel = settings_.downsample.min_points_per_voxel;
+      config.normal_pixel_step = settings_.normals.pixel_step;
+      config.normal_max_depth_change = settings_.normals.max_depth_change;
     });
 
     std::lock_guard<std::mutex> lock(connect_mutex_);
@@ -92,7 +102,6 @@ class DownsampleNodelet : public nodelet::Nodelet
 
   std::mutex settings_mutex_;  // settings_ change between messages, in the reconfigure callback
   Settings settings_;
-  DownsampleConfig applied_ = DownsampleConfig::__getDefault__();
   bool first_reconfigure_ = true;
   std::unique_ptr<dynamic_reconfigure::Server<DownsampleConfig>> reconfigure_;
   ThrottledWarnings warnings_;

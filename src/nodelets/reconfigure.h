@@ -1,13 +1,10 @@
 #pragma once
-// dynamic_reconfigure requests through the parameter readers the nodelets start with: a value the
-// reader rejects is reported and the previous one kept, in the settings and in the config handed
-// back to the client (and written to the parameter server).
+// dynamic_reconfigure requests through the parameter readers the nodelets start with.
 #include <map>
 #include <string>
 #include <vector>
 
 #include <boost/any.hpp>
-#include <dynamic_reconfigure/Config.h>
 
 #include <kinect_mapping/parameters.h>
 
@@ -42,34 +39,22 @@ private:
   std::map<std::string, std::string> strings_;
 };
 
-/// Reads each parameter of `*config` into `*settings` with `read(source, settings)` (returning
-/// the problems, as the readers of parameters.h do), one at a time, so that a rejected value
-/// leaves the others applied; a rejected one is set back to its value in `previous`.
-template <class Config, class Settings, class Read>
-std::vector<std::string> applyReconfigure(Config* config, const Config& previous, Settings* settings, const Read& read)
+/// Every value of `config` by its name, as a ParameterSource: a request is read as a whole by the
+/// parameter reader the nodelet starts with, so that values checked together (a range's two ends)
+/// are checked against each other's new value, not one at a time against the old one.
+template <class Config>
+ValueParameters requestParameters(const Config& config)
 {
-  dynamic_reconfigure::Config previous_message;
-  previous.__toMessage__(previous_message);
-  std::vector<std::string> problems;
+  ValueParameters values;
   for (const auto& description : Config::__getParamDescriptions__())
   {
     boost::any value;
-    description->getValue(*config, value);
-    ValueParameters one;
-    if (const double* d = boost::any_cast<double>(&value)) one.set(description->name, *d);
-    else if (const int* i = boost::any_cast<int>(&value)) one.set(description->name, *i);
-    else if (const bool* b = boost::any_cast<bool>(&value)) one.set(description->name, *b);
-    else if (const std::string* s = boost::any_cast<std::string>(&value)) one.set(description->name, *s);
-    Settings candidate = *settings;
-    const std::vector<std::string> rejected = read(one, &candidate);
-    if (rejected.empty())
-    {
-      *settings = candidate;
-      continue;
-    }
-    problems.insert(problems.end(), rejected.begin(), rejected.end());
-    description->fromMessage(previous_message, *config);
+    description->getValue(config, value);
+    if (const double* d = boost::any_cast<double>(&value)) values.set(description->name, *d);
+    else if (const int* i = boost::any_cast<int>(&value)) values.set(description->name, *i);
+    else if (const bool* b = boost::any_cast<bool>(&value)) values.set(description->name, *b);
+    else if (const std::string* s = boost::any_cast<std::string>(&value)) values.set(description->name, *s);
   }
-  return problems;
+  return values;
 }
 }  // namespace kinect_mapping

@@ -52,11 +52,26 @@ class RegistrationNodelet : public nodelet::Nodelet
     reconfigure_ = std::make_unique<dynamic_reconfigure::Server<RegistrationConfig>>(pnh);
     reconfigure_->setCallback([this](RegistrationConfig& config, uint32_t) {
       std::lock_guard<std::mutex> lock(mutex_);
-      for (const std::string& problem : applyReconfigure(&config, applied_, &settings_, readOdometrySettings))
-        if (!first_reconfigure_) NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+      // The server's first call brings the parameters the start read (and reported) already; every
+      // call answers with the values in use, which the server writes to the parameter server.
+      if (!first_reconfigure_)
+      {
+        OdometrySettings candidate = settings_;
+        for (const std::string& problem : readOdometrySettings(requestParameters(config), &candidate))
+          NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
+        settings_ = candidate;
+        odometry_->setThresholds(settings_);
+      }
       first_reconfigure_ = false;
-      applied_ = config;
-      odometry_->setThresholds(settings_);
+      config.keyframe_translation = settings_.keyframe_translation;
+      config.keyframe_rotation_deg = settings_.keyframe_rotation_deg;
+      config.keyframe_min_fitness = settings_.keyframe_min_fitness;
+      config.max_translation = settings_.max_translation;
+      config.max_rotation_deg = settings_.max_rotation_deg;
+      config.min_fitness = settings_.min_fitness;
+      config.constant_velocity = settings_.constant_velocity;
+      config.max_lost_frames = settings_.max_lost_frames;
+      config.recover_with_fbr = settings_.recover_with_fbr;
     });
 
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
@@ -194,7 +209,6 @@ class RegistrationNodelet : public nodelet::Nodelet
   std::unique_ptr<Odometry> odometry_;
   FrameStampMonitor stamps_;
   TwistEstimator twist_;
-  RegistrationConfig applied_ = RegistrationConfig::__getDefault__();
   bool first_reconfigure_ = true;
   std::unique_ptr<dynamic_reconfigure::Server<RegistrationConfig>> reconfigure_;
   ThrottledWarnings warnings_;

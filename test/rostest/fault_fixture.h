@@ -2,6 +2,8 @@
 // What the fault-injection rostests share: the chain of pipeline.launch.xml fed with rendered
 // frames, and what comes out of it: odometry by stamp, registration status, the map's size from
 // /diagnostics, map_cloud messages, warnings on /rosout, and the manager's list of nodelets.
+// Every wait is on a condition with a generous wall-clock bound (kWait): `make test` runs two
+// rostests at once on a machine others load too, so nothing may depend on how fast the chain is.
 #include <algorithm>
 #include <condition_variable>
 #include <map>
@@ -31,6 +33,8 @@ namespace kinect_mapping
 namespace test
 {
 const std::string kCameraFrame = "camera_depth_optical_frame";
+/// Seconds any one wait may take before the test gives up: far more than a loaded machine needs.
+constexpr double kWait = 30.0;
 
 inline double angleDeg(const Isometry& T) { return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI; }
 
@@ -54,19 +58,75 @@ protected:
     map_sub_ = nh_.subscribe("map_cloud", 2, &FaultTest::mapCallback, this);
     diagnostics_sub_ = nh_.subscribe("/diagnostics", 10, &FaultTest::diagnosticsCallback, this);
     rosout_sub_ = nh_.subscribe("/rosout", 1000, &FaultTest::rosoutCallback, this);
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
-    while (depth_pub_.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
-    ASSERT_GT(depth_pub_.getNumSubscribers(), 0u) << "depth_to_cloud never subscribed";
+    // Every connection up before the first frame: a message sent before its subscriber is
+    // connected is lost (the first camera_info, the first odometry).
+    ASSERT_TRUE(waitUntil([&] {
+      return depth_pub_.getNumSubscribers() > 0 && info_pub_.getNumSubscribers() > 0 &&
+             odom_sub_.getNumPublishers() > 0 && status_sub_.getNumPublishers() > 0 &&
+             diagnostics_sub_.getNumPublishers() > 0;
+    }, 2 * kWait)) << "the chain is not connected: depth " << depth_pub_.getNumSubscribers() << ", camera_info "
+                   << info_pub_.getNumSubscribers() << ", odom " << odom_sub_.getNumPublishers() << ", status "
+                   << status_sub_.getNumPublishers() << ", diagnostics " << diagnostics_sub_.getNumPublishers();
     std::string error;
-    ASSERT_TRUE(tf_buffer_.canTransform("base_link", kCameraFrame, ros::Time(0), ros::Duration(10.0), &error)) << error;
+    ASSERT_TRUE(tf_buffer_.canTransform("base_link", kCameraFrame, ros::Time(0), ros::Duration(kWait), &error)) << error;
     T_base_camera_ = tf2::transformToEigen(tf_buffer_.lookupTransform("base_link", kCameraFrame, ros::Time(0)));
+    // The manager's warnings reach this test's /rosout subscription.
+    ASSERT_TRUE(flushWarnings()) << "no warning of depth_to_cloud reached /rosout";
     // Each test starts with an empty map and the odometry at the identity.
     ros::ServiceClient reset = nh_.serviceClient<std_srvs::Trigger>("map_accumulator/reset");
-    ASSERT_TRUE(reset.waitForExistence(ros::Duration(10.0)));
+    ASSERT_TRUE(reset.waitForExistence(ros::Duration(kWait)));
     std_srvs::Trigger trigger;
     ASSERT_TRUE(reset.call(trigger) && trigger.response.success) << trigger.response.message;
     std::lock_guard<std::mutex> lock(mutex_);
     keyframes_since_reset_ = 0;
+  }
+
+  /// Polls `condition` until it holds or `seconds` have passed (for what no callback reports:
+  /// connections).
+  template <class Condition>
+  static bool waitUntil(const Condition& condition, double seconds = kWait)
+  {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (!condition())
+    {
+      if (ros::WallTime::now() > deadline) return false;
+      ros::WallDuration(0.02).sleep();
+    }
+    return true;
+  }
+
+  /// Sends depth_to_cloud an image of an encoding of its own (a warning never throttled) and
+  /// waits for that warning: the images before it have been through depth_to_cloud (its queue is
+  /// first in, first out) and their warnings, logged before it by the same process, are here.
+  /// Sent again every 2 s while none has come: this test's /rosout subscription is new in each
+  /// test, and what goes out before it is connected is lost.
+  bool flushWarnings(double seconds = 2 * kWait)
+  {
+    // Numbered for the process, not the test: each encoding is warned about once.
+    static uint32_t flushes = 0;
+    const size_t mark = warningMark();
+    std::vector<std::string> sent;
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::WallTime::now() < deadline)
+    {
+      const uint32_t flush = ++flushes;
+      sent.push_back("Unsupported depth encoding 'flush_" + std::to_string(flush) + "'");
+      auto info = cameraInfo(camera_.intrinsics, ros::Time(1, flush), kCameraFrame);
+      auto image = boost::make_shared<sensor_msgs::Image>();
+      image->header = info->header;
+      image->width = info->width;
+      image->height = info->height;
+      image->encoding = "flush_" + std::to_string(flush);
+      image->step = 2 * image->width;
+      image->data.resize(static_cast<size_t>(image->step) * image->height);
+      publish(image, info);
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (changed_.wait_for(lock, std::chrono::seconds(2), [&] {
+            return std::any_of(sent.begin(), sent.end(), [&](const std::string& w) { return countWarnings(w, mark) > 0; });
+          }))
+        return true;
+    }
+    return false;
   }
 
   // The subscriptions end before the members their callbacks fill do (the spinner's threads run on).
@@ -118,11 +178,10 @@ protected:
     changed_.notify_all();
   }
 
-  /// Publishes camera_info, then the image (depth_to_cloud pairs an image with the last camera_info).
+  /// Publishes camera_info, then the image (depth_to_cloud pairs them by stamp, whichever comes first).
   void publish(const sensor_msgs::ImageConstPtr& depth, const sensor_msgs::CameraInfoConstPtr& info)
   {
     info_pub_.publish(info);
-    ros::WallDuration(0.005).sleep();
     depth_pub_.publish(depth);
   }
 
@@ -152,7 +211,7 @@ protected:
   }
 
   /// The `n`-th odometry message at `stamp`, waiting up to `seconds` for it.
-  nav_msgs::OdometryConstPtr waitForOdometry(const ros::Time& stamp, double seconds = 10.0, size_t n = 1)
+  nav_msgs::OdometryConstPtr waitForOdometry(const ros::Time& stamp, double seconds = kWait, size_t n = 1)
   {
     std::unique_lock<std::mutex> lock(mutex_);
     changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return odomsAt(stamp).size() >= n; });
@@ -163,6 +222,21 @@ protected:
   kinect_mapping::RegistrationStatusConstPtr statusAt(const ros::Time& stamp)
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    return statusAtLocked(stamp);
+  }
+
+  /// The registration status at `stamp`, waiting up to `seconds` for it (it comes on a connection
+  /// of its own: after the odometry of its frame, at times).
+  kinect_mapping::RegistrationStatusConstPtr waitForStatus(const ros::Time& stamp, double seconds = kWait)
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return statusAtLocked(stamp) != nullptr; });
+    return statusAtLocked(stamp);
+  }
+
+  // Under mutex_.
+  kinect_mapping::RegistrationStatusConstPtr statusAtLocked(const ros::Time& stamp) const
+  {
     auto it = statuses_.lower_bound(stamp.toNSec() > 1000 ? stamp - ros::Duration(1e-6) : ros::Time());
     return it != statuses_.end() && it->first <= stamp + ros::Duration(1e-6) ? it->second : nullptr;
   }
@@ -185,7 +259,7 @@ protected:
   }
 
   /// A warning after `mark` containing `text`, waiting up to `seconds` (rosout is asynchronous).
-  bool waitForWarning(const std::string& text, size_t mark, double seconds = 3.0)
+  bool waitForWarning(const std::string& text, size_t mark, double seconds = kWait)
   {
     std::unique_lock<std::mutex> lock(mutex_);
     return changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return countWarnings(text, mark) > 0; });
@@ -207,13 +281,18 @@ protected:
   }
 
   /// The map once it holds every keyframe the registration announced since the reset, as the
-  /// next /diagnostics message (1 Hz) reports it.
-  MapSize settledMap()
+  /// next /diagnostics message (1 Hz) after that reports it (points and keyframes are counted
+  /// apart: one message may have caught the one before the other). `settled` says whether it did
+  /// within the bound.
+  MapSize settledMap(bool* settled = nullptr)
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait_for(lock, std::chrono::seconds(5), [&] { return map_.keyframes >= keyframes_since_reset_; });
+    bool ok = changed_.wait_for(lock, std::chrono::duration<double>(kWait),
+                                [&] { return map_.keyframes >= keyframes_since_reset_; });
     const int received = diagnostics_received_;
-    changed_.wait_for(lock, std::chrono::seconds(3), [&] { return diagnostics_received_ > received; });
+    ok = changed_.wait_for(lock, std::chrono::duration<double>(kWait),
+                           [&] { return diagnostics_received_ > received; }) && ok;
+    if (settled) *settled = ok;
     return map_;
   }
 

@@ -10,6 +10,8 @@
 #include <pcl_ros/point_cloud.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <nodelet/NodeletLoad.h>
+#include <nodelet/NodeletUnload.h>
 #include <std_msgs/String.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -25,6 +27,9 @@ namespace fs = std::filesystem;
 
 namespace
 {
+// Seconds a frame waits for its odometry before the chain counts as stopped.
+constexpr double kOdometryWait = 2 * kWait;
+
 // One frame of the fault bag, as its /fault message announced it.
 struct BagFrame
 {
@@ -97,7 +102,9 @@ TEST_F(FaultTest, FaultBagFramesAreRejectedOrSurvivedAsAnnounced)
     const bool rejected = frame.expect == "dropped" || frame.expect == "untracked";
     if (rejected && !rejecting)
     {
-      map_before = settledMap();
+      bool settled = false;
+      map_before = settledMap(&settled);
+      EXPECT_TRUE(settled) << "the map did not report every keyframe";
       rejecting = true;
     }
     if (frame.expect == "restart")
@@ -119,7 +126,7 @@ TEST_F(FaultTest, FaultBagFramesAreRejectedOrSurvivedAsAnnounced)
       continue;
     }
 
-    const nav_msgs::OdometryConstPtr odom = waitForOdometry(stamp, 15.0, before + 1);
+    const nav_msgs::OdometryConstPtr odom = waitForOdometry(stamp, kOdometryWait, before + 1);
     ASSERT_TRUE(odom) << "no odometry: the chain stopped";
     // The frames rejected before this one have had their turn in the chain.
     for (const auto& d : dropped)
@@ -127,7 +134,9 @@ TEST_F(FaultTest, FaultBagFramesAreRejectedOrSurvivedAsAnnounced)
     dropped.clear();
     if (rejecting && !rejected)
     {
-      const MapSize map_after = settledMap();
+      bool settled = false;
+      const MapSize map_after = settledMap(&settled);
+      EXPECT_TRUE(settled) << "the map did not report every keyframe";
       EXPECT_EQ(map_after.points, map_before.points) << "rejected frames changed the map before " << frame.name;
       EXPECT_EQ(map_after.keyframes, map_before.keyframes);
       rejecting = false;
@@ -237,10 +246,8 @@ TEST_F(FaultTest, BadCloudsAreRejectedAndTheMapIsUnchanged)
 
   ros::Publisher cloud_pub = nh_.advertise<Cloud>("cloud", 5);
   ros::Publisher downsampled_pub = nh_.advertise<CloudNormal>("cloud_downsampled", 5);
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(5);
-  while ((cloud_pub.getNumSubscribers() == 0 || downsampled_pub.getNumSubscribers() == 0) &&
-         ros::WallTime::now() < deadline)
-    ros::WallDuration(0.01).sleep();
+  ASSERT_TRUE(waitUntil([&] { return cloud_pub.getNumSubscribers() > 0 && downsampled_pub.getNumSubscribers() > 0; }))
+      << "downsample or registration did not subscribe to this test's clouds";
   double t = 5000.0 + (k - 1) / 15.0;
   const auto send = [&](auto cloud, ros::Publisher& pub, const std::string& warning, bool expect_odometry) {
     SCOPED_TRACE(warning);
@@ -251,7 +258,7 @@ TEST_F(FaultTest, BadCloudsAreRejectedAndTheMapIsUnchanged)
     EXPECT_TRUE(waitForWarning(warning, mark)) << "got:" << warningsSince(mark);
     if (expect_odometry)
     {
-      const auto odom = waitForOdometry(stamp, 5.0);
+      const auto odom = waitForOdometry(stamp);
       ASSERT_TRUE(odom);
       EXPECT_FALSE(tracked(*odom));
     }
@@ -280,8 +287,9 @@ TEST_F(FaultTest, BadCloudsAreRejectedAndTheMapIsUnchanged)
     for (size_t i = 0; i < huge->size(); i += 7) huge->points[i].x = 1e7f;
     send(huge, downsampled_pub, "farther than 1000 m", true);
   }
-  ros::WallDuration(0.3).sleep();
-  const MapSize map_after = settledMap();
+  bool settled = false;
+  const MapSize map_after = settledMap(&settled);
+  EXPECT_TRUE(settled);
   EXPECT_EQ(map_after.points, map_before.points);
   EXPECT_EQ(map_after.keyframes, map_before.keyframes);
 
@@ -314,26 +322,133 @@ TEST_F(FaultTest, AFaultRepeatingAtTheCameraRateIsWarnedAboutOnce)
 {
   const RenderedFrame frame = renderFrame(scene_, scriptedCameraPose(25.0), camera_, 0);
   const size_t mark = warningMark();
+  const ros::WallTime start = ros::WallTime::now();
   for (int i = 0; i < 10; ++i)
   {
-    const ros::Time stamp = microsecondStamp(6000.0 + i / 30.0);
+    // Each image with a camera_info of its own stamp: a mono8 image, then a good one whose
+    // camera_info says 160x120.
+    const ros::Time stamp = microsecondStamp(6000.0 + i / 15.0);
     auto image = depthMessage(frame, stamp, kCameraFrame);
     image->encoding = "mono8";
-    auto info = cameraInfo(camera_.intrinsics, stamp, kCameraFrame);
+    publish(image, cameraInfo(camera_.intrinsics, stamp, kCameraFrame));
+    const ros::Time small_stamp = microsecondStamp(6000.0 + i / 15.0 + 1.0 / 30.0);
+    auto info = cameraInfo(camera_.intrinsics, small_stamp, kCameraFrame);
     info->width = 160;
     info->height = 120;
-    publish(image, cameraInfo(camera_.intrinsics, stamp, kCameraFrame));
-    publish(depthMessage(frame, stamp, kCameraFrame), info);
-    ros::WallDuration(0.03).sleep();
+    publish(depthMessage(frame, small_stamp, kCameraFrame), info);
+    // At the camera's rate, slower than depth_to_cloud: none is lost in its queue.
+    ros::WallDuration(1.0 / 30.0).sleep();
   }
-  // The last ones have arrived once a good frame after them has been tracked.
+  // Every image has been through depth_to_cloud, and its warnings are here.
+  ASSERT_TRUE(flushWarnings());
+  const double seconds = (ros::WallTime::now() - start).toSec();
+  // A good frame after them is tracked: nothing of the faults stayed behind.
   const ros::Time stamp = microsecondStamp(6001.0);
   publishFrame(scriptedCameraPose(25.0), stamp);
-  ASSERT_TRUE(waitForOdometry(stamp));
-  ros::WallDuration(0.5).sleep();
+  const auto odom = waitForOdometry(stamp);
+  ASSERT_TRUE(odom);
+  EXPECT_TRUE(tracked(*odom));
+  for (int i = 0; i < 10; ++i)
+    EXPECT_EQ(odomCount(microsecondStamp(6000.0 + i / 15.0 + 1.0 / 30.0)), 0u) << "a 160x120 frame was not dropped";
   std::lock_guard<std::mutex> lock(mutex_);
-  EXPECT_EQ(countWarnings("Unsupported depth encoding 'mono8'", mark), 1u);
-  EXPECT_EQ(countWarnings("but camera_info says 160x120", mark), 1u);
+  // One report per problem per 5 s: twice only if the ten faults took longer than that to go through.
+  const size_t most = seconds < 5.0 ? 1 : 2;
+  for (const std::string problem : {"Unsupported depth encoding 'mono8'", "but camera_info says 160x120"})
+  {
+    EXPECT_GE(countWarnings(problem, mark), 1u) << problem;
+    EXPECT_LE(countWarnings(problem, mark), most) << problem << " in " << seconds << " s";
+  }
+}
+
+TEST_F(FaultTest, ADepthImageIsPairedWithTheCameraInfoOfItsStamp)
+{
+  const auto truthAt = [](int k) { return scriptedCameraPose(22.0 + k / 15.0); };
+  // After the stamps of the tests before (time going back would restart the map).
+  const auto stampAt = [](int k) { return microsecondStamp(6100.0 + k / 15.0); };
+  int k = 0;
+  for (; k < 2; ++k)
+  {
+    publishFrame(truthAt(k), stampAt(k));
+    const auto odom = waitForOdometry(stampAt(k));
+    ASSERT_TRUE(odom && tracked(*odom)) << "frame " << k;
+  }
+
+  // A camera_info of another size at the image's stamp, and a good one of the next frame before
+  // the image comes: the image goes with its own (and is dropped), never with the latest.
+  {
+    const RenderedFrame rendered = renderFrame(scene_, truthAt(k), camera_, frame_index_++);
+    auto small = cameraInfo(camera_.intrinsics, stampAt(k), kCameraFrame);
+    small->width = 400;
+    small->height = 300;
+    const size_t mark = warningMark();
+    info_pub_.publish(small);
+    info_pub_.publish(cameraInfo(camera_.intrinsics, stampAt(k + 1), kCameraFrame));
+    depth_pub_.publish(depthMessage(rendered, stampAt(k), kCameraFrame));
+    EXPECT_TRUE(waitForWarning("depth image is 640x480 but camera_info says 400x300", mark)) << warningsSince(mark);
+    const int dropped = k++;
+    // The next image finds its camera_info, which came before it.
+    depth_pub_.publish(depthMessage(renderFrame(scene_, truthAt(k), camera_, frame_index_++), stampAt(k), kCameraFrame));
+    const auto odom = waitForOdometry(stampAt(k));
+    ASSERT_TRUE(odom);
+    EXPECT_TRUE(tracked(*odom));
+    EXPECT_EQ(odomCount(stampAt(dropped)), 0u) << "the image went with the latest camera_info, not with its own";
+    ++k;
+  }
+
+  // An image whose camera_info never comes: dropped with a warning once the camera_info of a
+  // frame after it has come (it is never paired with one of theirs); those frames are tracked.
+  {
+    const int orphan = k++;
+    const size_t mark = warningMark();
+    depth_pub_.publish(depthMessage(renderFrame(scene_, truthAt(orphan), camera_, frame_index_++), stampAt(orphan),
+                                    kCameraFrame));
+    for (int end = k + 3; k < end; ++k)
+    {
+      publishFrame(truthAt(k), stampAt(k));
+      const auto odom = waitForOdometry(stampAt(k));
+      ASSERT_TRUE(odom) << "frame " << k;
+      EXPECT_TRUE(tracked(*odom)) << "frame " << k;
+    }
+    EXPECT_TRUE(waitForWarning("with the depth image's stamp " + std::to_string(stampAt(orphan).toSec()), mark))
+        << warningsSince(mark);
+    EXPECT_EQ(odomCount(stampAt(orphan)), 0u);
+  }
+}
+
+TEST_F(FaultTest, DepthImagesWithoutAnyCameraInfoAreDroppedWithAWarning)
+{
+  // A DepthToCloud of its own, on topics nothing else publishes camera_info on.
+  nodelet::NodeletLoad load;
+  load.request.name = "/lonely_depth_to_cloud";
+  load.request.type = "kinect_mapping/DepthToCloud";
+  load.request.remap_source_args = {"/cloud", "/depth/image", "/depth/camera_info"};
+  load.request.remap_target_args = {"/lonely/cloud", "/lonely/depth/image", "/lonely/depth/camera_info"};
+  ASSERT_TRUE(ros::service::call("manager/load_nodelet", load) && load.response.success);
+  int clouds = 0;
+  ros::Subscriber cloud_sub = nh_.subscribe<sensor_msgs::PointCloud2>("/lonely/cloud", 5, [&](const sensor_msgs::PointCloud2ConstPtr&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++clouds;
+  });
+  ros::Publisher depth_pub = nh_.advertise<sensor_msgs::Image>("/lonely/depth/image", 10);
+  ASSERT_TRUE(waitUntil([&] { return depth_pub.getNumSubscribers() > 0; })) << "it never subscribed";
+  const RenderedFrame frame = renderFrame(scene_, scriptedCameraPose(5.0), camera_, 0);
+  const size_t mark = warningMark();
+  // Images wait for their camera_info up to the depth queue's length (5), then go; at the
+  // camera's rate, none is lost in the queue before that.
+  for (int i = 0; i < 20; ++i)
+  {
+    depth_pub.publish(depthMessage(frame, microsecondStamp(6500.0 + i / 30.0), kCameraFrame));
+    ros::WallDuration(1.0 / 30.0).sleep();
+  }
+  EXPECT_TRUE(waitForWarning("No camera_info received yet on /lonely/depth/camera_info", mark)) << warningsSince(mark);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    EXPECT_EQ(clouds, 0);
+  }
+  cloud_sub.shutdown();
+  nodelet::NodeletUnload unload;
+  unload.request.name = load.request.name;
+  EXPECT_TRUE(ros::service::call("manager/unload_nodelet", unload) && unload.response.success);
 }
 
 int main(int argc, char** argv)

@@ -56,10 +56,17 @@ protected:
                                                                 downsampled_[cloud->header.stamp] = cloud->width;
                                                                 changed_.notify_all();
                                                               });
+    ASSERT_TRUE(waitUntil([&] { return downsampled_sub_.getNumPublishers() > 0; })) << "no cloud_downsampled";
   }
 
+  // The values the tests change go back to the defaults, even after a failed test: the next test
+  // runs on the same chain.
   void TearDown() override
   {
+    reconfigure("downsample", {{"leaf_size", 0.01}, {"min_range", 0.3}, {"max_range", 4.5}});
+    reconfigure("registration", {{"max_translation", 0.3}, {"min_fitness", 0.3}}, {{"max_lost_frames", 3}});
+    reconfigure("depth_to_cloud", {{"min_depth", 0.3}, {"max_depth", 8.0}});
+    reconfigure("features", {{"descriptor_radius", 0.0}}, {{"max_keypoints", 0}});
     downsampled_sub_.shutdown();
     FaultTest::TearDown();
   }
@@ -77,8 +84,26 @@ protected:
   size_t downsampledSize(const ros::Time& stamp)
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait_for(lock, std::chrono::seconds(10), [&] { return downsampled_.count(stamp) > 0; });
+    changed_.wait_for(lock, std::chrono::duration<double>(kWait), [&] { return downsampled_.count(stamp) > 0; });
     return downsampled_.count(stamp) ? downsampled_[stamp] : 0;
+  }
+
+  // The stamps of the last odometry and downsampled clouds received, for a failure's message.
+  std::string lastStamps()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::string text = "last odometry at";
+    int n = 0;
+    for (auto it = odoms_.rbegin(); it != odoms_.rend() && n < 5; ++it, ++n) text += " " + std::to_string(it->first.toSec());
+    text += "; last cloud_downsampled at";
+    n = 0;
+    for (auto it = downsampled_.rbegin(); it != downsampled_.rend() && n < 5; ++it, ++n)
+      text += " " + std::to_string(it->first.toSec());
+    return text + "; warnings:" + [&] {
+      std::string all;
+      for (size_t i = warnings_.size() > 5 ? warnings_.size() - 5 : 0; i < warnings_.size(); ++i) all += "\n  " + warnings_[i];
+      return all;
+    }();
   }
 
   double start_ = 0.0, base_ = 0.0;
@@ -110,12 +135,35 @@ TEST_F(RuntimeFaultTest, InvalidParametersAtStartAreReplacedByTheDefaults)
   ASSERT_TRUE(ros::service::call("manager/load_nodelet", load) && load.response.success);
   EXPECT_TRUE(waitForWarning("parameter leaf_size = -1.000000 is outside", mark)) << warningsSince(mark);
   EXPECT_TRUE(waitForWarning("parameter normal_pixel_step = 0 is outside", mark)) << warningsSince(mark);
-  ros::WallDuration(0.5).sleep();
+  // The nodelet's onInit (and so its dynamic_reconfigure server's first call) is over when load_nodelet answers.
   EXPECT_TRUE(nh_.getParam("/bad_downsample/leaf_size", leaf_size));
   EXPECT_DOUBLE_EQ(leaf_size, 0.01);
   nodelet::NodeletUnload unload;
   unload.request.name = "/bad_downsample";
   EXPECT_TRUE(ros::service::call("manager/unload_nodelet", unload) && unload.response.success);
+
+  // Each end of the depth range valid, the range not: both named, both defaults used (an empty
+  // cloud for every frame otherwise). The same for Features' radius.
+  nh_.setParam("/bad_depth_to_cloud/min_depth", 5.0);
+  nh_.setParam("/bad_depth_to_cloud/max_depth", 3.0);
+  load.request.name = "/bad_depth_to_cloud";
+  load.request.type = "kinect_mapping/DepthToCloud";
+  load.request.remap_source_args = {"/cloud", "/depth/image", "/depth/camera_info"};
+  load.request.remap_target_args = {"/bad_depth_to_cloud/cloud", "/bad_depth_to_cloud/depth/image",
+                                    "/bad_depth_to_cloud/depth/camera_info"};
+  ASSERT_TRUE(ros::service::call("manager/load_nodelet", load) && load.response.success);
+  EXPECT_TRUE(waitForWarning("parameters min_depth = 5.000000 and max_depth = 3.000000 are not a range", mark))
+      << warningsSince(mark);
+  double min_depth = 0.0, max_depth = 0.0;
+  EXPECT_TRUE(nh_.getParam("/bad_depth_to_cloud/min_depth", min_depth));
+  EXPECT_TRUE(nh_.getParam("/bad_depth_to_cloud/max_depth", max_depth));
+  EXPECT_DOUBLE_EQ(min_depth, 0.3);
+  EXPECT_DOUBLE_EQ(max_depth, 8.0);
+  unload.request.name = "/bad_depth_to_cloud";
+  EXPECT_TRUE(ros::service::call("manager/unload_nodelet", unload) && unload.response.success);
+  double descriptor_radius = 1.0;
+  EXPECT_TRUE(nh_.getParam("features/descriptor_radius", descriptor_radius));
+  EXPECT_DOUBLE_EQ(descriptor_radius, 0.0) << "test_faults_runtime.test starts features with descriptor_radius -1";
 
   // The chain works with the defaults.
   start_ = 5.0;
@@ -160,6 +208,40 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
   config = reconfigure("depth_to_cloud", {{"max_depth", std::nan("")}});
   EXPECT_DOUBLE_EQ(valueOf(config, "max_depth"), 8.0);
   EXPECT_TRUE(waitForWarning("rejected: parameter max_depth = ", mark)) << warningsSince(mark);
+  // Ranges: each end valid, the two together not; rejected whole, both named.
+  mark = warningMark();
+  config = reconfigure("depth_to_cloud", {{"min_depth", 5.0}, {"max_depth", 3.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "min_depth"), 0.3);
+  EXPECT_DOUBLE_EQ(valueOf(config, "max_depth"), 8.0);
+  EXPECT_TRUE(waitForWarning("rejected: parameters min_depth = 5.000000 and max_depth = 3.000000 are not a range", mark))
+      << warningsSince(mark);
+  mark = warningMark();
+  config = reconfigure("depth_to_cloud", {{"min_depth", 9.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "min_depth"), 0.3);
+  EXPECT_TRUE(waitForWarning("rejected: parameters min_depth = 9.000000 and max_depth = 8.000000", mark))
+      << warningsSince(mark);
+  mark = warningMark();
+  config = reconfigure("downsample", {{"min_range", 3.0}, {"max_range", 1.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "min_range"), 0.3);
+  EXPECT_DOUBLE_EQ(valueOf(config, "max_range"), 4.5);
+  EXPECT_TRUE(waitForWarning("rejected: parameters min_range = 3.000000 and max_range = 1.000000 are not a range", mark))
+      << warningsSince(mark);
+  // Both ends moved together are checked against each other, not against the old values.
+  config = reconfigure("depth_to_cloud", {{"min_depth", 9.0}, {"max_depth", 10.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "min_depth"), 9.0);
+  EXPECT_DOUBLE_EQ(valueOf(config, "max_depth"), 10.0);
+  config = reconfigure("depth_to_cloud", {{"min_depth", 0.3}, {"max_depth", 8.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "min_depth"), 0.3);
+  EXPECT_DOUBLE_EQ(valueOf(config, "max_depth"), 8.0);
+  mark = warningMark();
+  config = reconfigure("features", {{"descriptor_radius", -1.0}}, {{"max_keypoints", -5}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "descriptor_radius"), 0.0);
+  EXPECT_EQ(valueOf(config, "max_keypoints"), 0);
+  EXPECT_TRUE(waitForWarning("rejected: parameter descriptor_radius = -1.000000 is outside", mark)) << warningsSince(mark);
+  EXPECT_TRUE(waitForWarning("rejected: parameter max_keypoints = -5 is outside", mark)) << warningsSince(mark);
+  config = reconfigure("features", {{"descriptor_radius", 0.2}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "descriptor_radius"), 0.2);
+  reconfigure("features", {{"descriptor_radius", 0.0}});
   {  // the rejected values changed nothing
     const auto odom = track(k);
     ASSERT_TRUE(odom);
@@ -187,7 +269,7 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
     const auto odom = track(k++);
     ASSERT_TRUE(odom);
     EXPECT_FALSE(tracked(*odom)) << "max_translation 0.001 m did not take effect";
-    const auto status = statusAt(stampAt(k - 1));
+    const auto status = waitForStatus(stampAt(k - 1));
     ASSERT_TRUE(status);
     EXPECT_NE(status->reason.find("jump of"), std::string::npos) << status->reason;
   }
@@ -206,12 +288,22 @@ TEST_F(RuntimeFaultTest, BurstsFasterThanProcessingDropFramesAndTrackingGoesOn)
 {
   start_ = 15.0;
   base_ = 9000.0;
-  const auto first = track(0);
-  ASSERT_TRUE(first && tracked(*first));
-  // 45 frames of the 30 Hz camera, rendered beforehand and published as fast as possible.
+  // Frames at the camera's pace first: the registration learns the period (1/15 s) the gaps of
+  // the burst are measured against.
+  const int paced = 4;
+  nav_msgs::OdometryConstPtr first;
+  for (int k = 0; k < paced; ++k)
+  {
+    const auto odom = track(k);
+    ASSERT_TRUE(odom && tracked(*odom)) << "frame " << k;
+    if (k == 0) first = odom;
+  }
+  // 45 frames of the 30 Hz camera, rendered beforehand and published as fast as possible. The
+  // camera moves at a quarter of the path's pace: whichever frames the chain gets to (fewer on a
+  // busier machine), each is within ICP's reach of the one before.
   const int burst = 45;
-  const auto burstTruth = [this](int i) { return scriptedCameraPose(start_ + i / 30.0); };
-  const auto burstStamp = [this](int i) { return microsecondStamp(base_ + i / 30.0); };
+  const auto burstTruth = [&](int i) { return scriptedCameraPose(start_ + (paced - 1) / 15.0 + i / 120.0); };
+  const auto burstStamp = [&](int i) { return microsecondStamp(base_ + (paced - 1) / 15.0 + i / 30.0); };
   std::vector<std::pair<sensor_msgs::ImagePtr, sensor_msgs::CameraInfoPtr>> frames;
   for (int i = 1; i <= burst; ++i)
   {
@@ -223,40 +315,42 @@ TEST_F(RuntimeFaultTest, BurstsFasterThanProcessingDropFramesAndTrackingGoesOn)
   const ros::WallTime start = ros::WallTime::now();
   for (const auto& f : frames) publish(f.first, f.second);
   const double publish_seconds = (ros::WallTime::now() - start).toSec();
-  ros::WallDuration(2.0).sleep();
-
-  size_t received = 0, tracked_frames = 0;
-  nav_msgs::OdometryConstPtr last;
-  int last_index = 0;
-  for (int i = 1; i <= burst; ++i)
-  {
-    const auto odom = waitForOdometry(burstStamp(i), 0.0);
-    if (!odom) continue;
-    ++received;
-    if (tracked(*odom)) ++tracked_frames, last = odom, last_index = i;
-  }
-  std::printf("burst of %d frames in %.2f s: %zu processed, %zu tracked\n", burst, publish_seconds, received,
-              tracked_frames);
-  EXPECT_LT(received, static_cast<size_t>(burst)) << "no frame was dropped: the burst was not faster than the chain";
-  EXPECT_GT(tracked_frames, 0u);
-  EXPECT_TRUE(waitForWarning("frames dropped", mark)) << warningsSince(mark);
-  ASSERT_TRUE(last);
-  const Isometry burst_error =
-      (burstTruth(0).inverse() * burstTruth(last_index)).inverse() * (cameraPose(*first).inverse() * cameraPose(*last));
-  EXPECT_LT(burst_error.translation().norm(), 0.05) << "tracking through the burst went astray";
 
   // At the camera's pace again: every frame is processed and tracked where the ground truth says.
+  // The first one's odometry also means that the burst's frames have been processed or dropped
+  // (every queue on the way is first in, first out, and drops its oldest).
   for (int i = burst + 2; i <= burst + 8; i += 2)
   {
     publish(depthMessage(renderFrame(scene_, burstTruth(i), camera_, frame_index_++), burstStamp(i), kCameraFrame),
             cameraInfo(camera_.intrinsics, burstStamp(i), kCameraFrame));
-    const auto odom = waitForOdometry(burstStamp(i));
-    ASSERT_TRUE(odom) << "frame " << i << " after the burst";
+    const auto odom = waitForOdometry(burstStamp(i), 2 * kWait);
+    ASSERT_TRUE(odom) << "frame " << i << " after the burst: " << lastStamps();
     EXPECT_TRUE(tracked(*odom)) << "frame " << i << " after the burst";
     const Isometry error =
-        (burstTruth(0).inverse() * burstTruth(i)).inverse() * (cameraPose(*first).inverse() * cameraPose(*odom));
+        (truthAt(0).inverse() * burstTruth(i)).inverse() * (cameraPose(*first).inverse() * cameraPose(*odom));
     EXPECT_LT(error.translation().norm(), 0.05) << "frame " << i;
     EXPECT_LT(angleDeg(error), 2.0) << "frame " << i;
+    if (i > burst + 2) continue;
+
+    size_t received = 0, tracked_frames = 0;
+    nav_msgs::OdometryConstPtr last;
+    int last_index = 0;
+    for (int j = 1; j <= burst; ++j)
+    {
+      const auto burst_odom = waitForOdometry(burstStamp(j), 0.0);
+      if (!burst_odom) continue;
+      ++received;
+      if (tracked(*burst_odom)) ++tracked_frames, last = burst_odom, last_index = j;
+    }
+    std::printf("burst of %d frames in %.2f s: %zu processed, %zu tracked\n", burst, publish_seconds, received,
+                tracked_frames);
+    EXPECT_LT(received, static_cast<size_t>(burst)) << "no frame was dropped: the burst was not faster than the chain";
+    EXPECT_GT(tracked_frames, 0u);
+    EXPECT_TRUE(waitForWarning("frames dropped", mark)) << warningsSince(mark);
+    ASSERT_TRUE(last);
+    const Isometry burst_error = (truthAt(0).inverse() * burstTruth(last_index)).inverse() *
+                                 (cameraPose(*first).inverse() * cameraPose(*last));
+    EXPECT_LT(burst_error.translation().norm(), 0.05) << "tracking through the burst went astray";
   }
 }
 

@@ -1,0 +1,89 @@
+// The parameter readers' checks of values that are only invalid together (parameters.h): a range
+// whose minimum is not below its maximum, read at start or as one dynamic_reconfigure request.
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include <kinect_mapping/parameters.h>
+
+using namespace kinect_mapping;
+
+namespace
+{
+// Doubles by name; nothing else.
+class Doubles : public ParameterSource
+{
+public:
+  explicit Doubles(std::map<std::string, double> values) : values_(std::move(values)) {}
+  bool get(const std::string& name, double* value) const override
+  {
+    const auto it = values_.find(name);
+    if (it == values_.end()) return false;
+    *value = it->second;
+    return true;
+  }
+  bool get(const std::string&, int*) const override { return false; }
+  bool get(const std::string&, bool*) const override { return false; }
+  bool get(const std::string&, std::string*) const override { return false; }
+  bool get(const std::string&, std::vector<double>*) const override { return false; }
+
+private:
+  std::map<std::string, double> values_;
+};
+}  // namespace
+
+TEST(Parameters, DepthRangeWithMinimumAboveMaximumIsRejectedNamingBoth)
+{
+  DepthToCloudSettings settings;
+  const auto problems = readDepthToCloudSettings(Doubles({{"min_depth", 5.0}, {"max_depth", 3.0}}), &settings);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("min_depth = 5.000000 and max_depth = 3.000000"), std::string::npos) << problems[0];
+  EXPECT_NE(problems[0].find("using 0.300000 and 8.000000"), std::string::npos) << problems[0];
+  EXPECT_DOUBLE_EQ(settings.min_depth, 0.3);
+  EXPECT_DOUBLE_EQ(settings.max_depth, 8.0);
+}
+
+TEST(Parameters, RangeEndsAreCheckedAgainstTheOtherEndsNewValue)
+{
+  DepthToCloudSettings settings;
+  // Both ends moved past the old maximum together: valid.
+  EXPECT_TRUE(readDepthToCloudSettings(Doubles({{"min_depth", 9.0}, {"max_depth", 10.0}}), &settings).empty());
+  EXPECT_DOUBLE_EQ(settings.min_depth, 9.0);
+  EXPECT_DOUBLE_EQ(settings.max_depth, 10.0);
+  // One end alone against the other's current value; the settings stay as they were.
+  const auto problems = readDepthToCloudSettings(Doubles({{"max_depth", 9.0}}), &settings);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("min_depth = 9.000000 and max_depth = 9.000000"), std::string::npos) << problems[0];
+  EXPECT_DOUBLE_EQ(settings.min_depth, 9.0);
+  EXPECT_DOUBLE_EQ(settings.max_depth, 10.0);
+}
+
+TEST(Parameters, DownsampleRangeWithMinimumAboveMaximumIsRejected)
+{
+  DownsampleSettings settings;
+  settings.leaf_size = 0.02;
+  const auto problems =
+      readDownsampleSettings(Doubles({{"min_range", 3.0}, {"max_range", 1.0}, {"leaf_size", 0.05}}), &settings);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("min_range = 3.000000 and max_range = 1.000000"), std::string::npos) << problems[0];
+  EXPECT_DOUBLE_EQ(settings.min_range, 0.3);
+  EXPECT_DOUBLE_EQ(settings.max_range, 4.5);
+  // The valid value of the same read is kept.
+  EXPECT_DOUBLE_EQ(settings.leaf_size, 0.05);
+}
+
+TEST(Parameters, AnInvalidEndIsReportedOnItsOwn)
+{
+  DepthToCloudSettings settings;
+  const auto problems = readDepthToCloudSettings(Doubles({{"max_depth", -1.0}}), &settings);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("parameter max_depth = -1.000000 is outside"), std::string::npos) << problems[0];
+  EXPECT_DOUBLE_EQ(settings.max_depth, 8.0);
+}
+
+int main(int argc, char** argv)
+{
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
