@@ -170,8 +170,10 @@ if(CATKIN_ENABLE_TESTING)
 
   find_package(rostest REQUIRED)
   file(GLOB ROSTEST_SOURCES CONFIGURE_DEPENDS test/rostest/*.cpp)
-  # The 2-minute soak asserts a memory slope that the chain does not meet yet (keyframe clouds are
-  # kept without a cap, see README "Known limitations"): out of `make test` until it does.
+  # The 2-minute soak: memory flat for a minute once the room is mapped (the first revisit). The map
+  # no longer takes the revisits' keyframes (docs/benchmarks/memory.md), but on the shared 2-core
+  # machine (load 9 to 15) the live chain made no revisit within 90 s in 3 runs of 3, so it stays
+  # out of `make test` until it passes there.
   option(KINECT_MAPPING_SOAK_TEST "Add the 2-minute soak rostest (test_soak) to run_tests" OFF)
   if(NOT KINECT_MAPPING_SOAK_TEST)
     list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_soak\\.cpp$")

@@ -75,6 +75,10 @@ map_accumulator:
   publish_rate: 1.0         # Hz; the map is published only while subscribed and changed
   min_hits: 2               # keyframes that must see a voxel before the map shows it (1 = all)
   prune_after_keyframes: 5  # an unconfirmed voxel goes once this many newer keyframes missed it; 0 = never
+  revisit_radius: 0.3       # m; a keyframe this close to an older map keyframe's camera ...
+  revisit_max_angle_deg: 20.0  # ... and within this angle of its optical axis ...
+  revisit_min_overlap: 0.9  # ... with this share of its points near the map is a revisit: pose graph only (> 1 = off)
+  revisit_cell: 0.03        # m; "near the map": a confirmed voxel in this cell or the 26 around it
   loop_closure:             # keyframe pose graph: loops verified by FBR + ICP, then optimized
     enabled: true
     leaf_size: 0.01         # m; the chain's downsampling resolution (registration/leaf_size)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Evidence for the bounded map: its memory grows with the explored volume, not with time.
-# Renders two simulated bags into build/memory/ (deleted at the end unless KEEP_BAGS=1):
+# Renders two simulated bags into build/memory/ (MEMORY_WORK=DIR: there instead; the bags are
+# deleted at the end unless KEEP_BAGS=1):
 #   still  the camera standing still for STILL_FRAMES frames (default 1800, a minute at 30 Hz):
 #          the scripted path sampled once per 30 s period, so every frame has the same pose and
 #          fresh sensor noise (simulate_bag --rate 1 --every 30)
@@ -8,8 +9,9 @@
 #          mapped twice: with loop closure (map_bag's default) and with --no-loop-closure
 # maps each with map_bag while sampling its resident memory (VmRSS) twice a second, and writes
 # docs/benchmarks/memory.md: map points over the run (stats.csv), resident memory over the run,
-# and the map's points and bytes (summary.json) after the first tenth / the first loop (a second
-# map_bag run cut there with --duration) and at the end.
+# the map's and loop closure's memory every 15 s of the bag (summary.json "memory", map_bag's
+# "memory at" lines), and the map's points and bytes after the first tenth / the first loop (a
+# second map_bag run cut there with --duration) and at the end.
 # Usage: scripts/memory_evidence.sh
 #   KM_WORKSPACE=DIR  use the build in DIR (with DIR/devel) instead of build/ws
 #   STILL_FRAMES=N, LOOPS=N, LOOP_RATE=HZ, KEEP_BAGS=1, OUTPUT=FILE.md (default docs/benchmarks/memory.md)
@@ -23,9 +25,9 @@ still_frames="${STILL_FRAMES:-1800}"
 loops="${LOOPS:-4}"
 loop_rate="${LOOP_RATE:-10}"
 output="${OUTPUT:-$KM_ROOT/docs/benchmarks/memory.md}"
-work="$KM_ROOT/build/memory"
+work="${MEMORY_WORK:-$KM_ROOT/build/memory}"
 mkdir -p "$work"
-touch "$KM_ROOT/build/CATKIN_IGNORE"
+if [ -z "${MEMORY_WORK:-}" ]; then touch "$KM_ROOT/build/CATKIN_IGNORE"; fi
 simulate_bag="$(catkin_find --first-only --libexec kinect_mapping simulate_bag)"
 map_bag="$(catkin_find --first-only --libexec kinect_mapping map_bag)"
 export OMP_WAIT_POLICY=passive
@@ -132,6 +134,49 @@ def table(name, rows_at, label):
 def mb(b):
     return f"{b / 1e6:.1f}"
 
+# The same script's run before the map stopped taking the revisits' keyframes (2026-12-15, commit 8afce2a).
+BEFORE = [
+    "",
+    "## Before: every keyframe into the map",
+    "",
+    "This script's run at commit 8afce2a, before revisits were kept out of the map and before loop closure kept "
+    "features and an ICP subsample instead of each keyframe's cloud (the same bags and settings):",
+    "",
+    "| | after loop 1 | after loop 4 | after loop 4, odometry only |",
+    "|---|---:|---:|---:|",
+    "| map points | 515977 | 802093 | 1189520 |",
+    "| map bytes (MB) | 77.2 | 195.9 | 216.7 |",
+    "| map keyframes | 25 | 97 | 97 |",
+    "| ATE RMSE (mm) | 2.2 | 1.8 | 9.5 |",
+    "| peak resident memory (MB) | – | 768 | 368 |",
+    "",
+    "From loop 1 to loop 4 the map's points went +55 % with loop closure and +128 % without, and resident "
+    "memory grew by about 156 MB per loop with loop closure (8 MB per keyframe: loop closure held each "
+    "keyframe's whole cloud with normals, 3.5 MB, its features, and the map its own 16 bytes per point) and "
+    "51 MB per loop without.",
+    "",
+    "The same comparison on one day, one machine: map_bag built at 8afce2a and with this change, on one bag "
+    "each (`simulate_bag --output loops4.bag --rate 10 --duration 120`, and the demo's `simulate_bag --output "
+    "demo.bag`: one loop at 30 Hz), `map_bag --bag BAG --output DIR --method icp [--no-loop-closure]`, peak "
+    "VmRSS sampled twice a second. The ATE is map_bag's, against the bag's ground truth; the runs with the "
+    "change shared the machine with compiles (load 7 to 11), so their fps is not comparable.",
+    "",
+    "| run | map points | map MB | map keyframes (pose graph) | loops closed | ATE RMSE / max (mm) | peak resident MB |",
+    "|---|---:|---:|---:|---:|---:|---:|",
+    "| demo, before | 532773 | 77.7 | 25 (25) | 1 | 2.9 / 7.2 | 295 |",
+    "| demo, after | 532773 | 80.0 | 25 (25) | 1 | 2.9 / 7.2 | 243 |",
+    "| demo, odometry only, before | 538725 | 78.0 | 25 (25) | 0 | 7.7 / 15.9 | 204 |",
+    "| demo, odometry only, after | 538725 | 80.3 | 25 (25) | 0 | 7.7 / 15.9 | 223 |",
+    "| 4 loops, before | 792417 | 195.5 | 97 (97) | 142 | 1.5 / 4.7 | 769 |",
+    "| 4 loops, after | 516853 | 79.7 | 25 (97) | 129 | 1.5 / 5.4 | 261 |",
+    "| 4 loops, odometry only, after | 520776 | 79.9 | 25 (97) | 0 | 12.6 / 22.8 | 217 |",
+    "",
+    "The demo's map and ATE are unchanged (one loop: no revisits); its map bytes grew by 2.3 MB, the revisit "
+    "check's coverage cells. The odometry alone drifts more today than in the run at the top of this section "
+    "(12.6 against 9.5 mm after 4 loops, the per-frame path changed meanwhile; the same with and without this "
+    "change).",
+]
+
 still_rows, still_summary, still_peak = table(
     "still", lambda n: [(f"{p} %", n * p // 100) for p in (5, 10, 20, 40, 60, 80, 100)], "run")
 still_first = json.load(open(os.path.join(work, "still_first", "summary.json")))
@@ -178,12 +223,22 @@ lines = [
     f"## The scripted loop driven {loops} times around, {loop_rate:g} Hz",
     "",
     "After the first loop the room is covered; the later loops see it again. Mapped with loop closure "
-    "(map_bag's default) and with `--no-loop-closure` (odometry alone). New keyframes still come on "
-    "every loop (every 0.3 m or 20°) and each is kept, with its downsampled points, for a rebuild after "
-    "loop closure; the voxels they add are the surfaces seen again a little off (sensor noise, 1 cm voxels) "
-    "that two keyframes confirm.",
+    "(map_bag's default) and with `--no-loop-closure` (odometry alone). The odometry still makes a keyframe "
+    "every 0.3 m or 20°, but one that revisits what the map covers (an older map keyframe within "
+    "`revisit_radius` 0.3 m and `revisit_max_angle_deg` 20°, and at least `revisit_min_overlap` 90 % of its "
+    "points near confirmed voxels) joins only the pose graph: it closes loops, and its features and points "
+    "are dropped.",
     "",
 ] + loop_rows + [
+    "",
+    "Every 15 s of the bag (map_bag's `memory at` lines, summary.json `memory`), with loop closure:",
+    "",
+    "| bag time (s) | frames | map points | map MB | map keyframes | pose graph keyframes | loop closure MB | "
+    "resident MB |",
+    "|---:|---:|---:|---:|---:|---:|---:|---:|",
+] + [f"| {m['seconds']:.0f} | {m['frames']} | {m['map_points']} | {mb(m['map_bytes'])} | {m['map_keyframes']} | "
+     f"{m['graph_keyframes']} | {mb(m['loop_closure_bytes'])} | {m['resident_bytes'] / 1048576:.0f} |"
+     for m in loop_summary.get("memory", [])] + [
     "",
     "| | after loop 1 | after loop " + str(loops) + " | after loop " + str(loops) + ", odometry only |",
     "|---|---:|---:|---:|",
@@ -192,6 +247,12 @@ lines = [
     f"| map points | {loops_first['map_points']} | {loop_summary['map_points']} | {odometry_summary['map_points']} |",
     f"| map bytes (MB) | {mb(loops_first['map_bytes'])} | {mb(loop_summary['map_bytes'])} | "
     f"{mb(odometry_summary['map_bytes'])} |",
+    f"| map keyframes | {loops_first['keyframes']} | {loop_summary['keyframes']} | {odometry_summary['keyframes']} |",
+    f"| pose graph keyframes (revisits) | {loops_first.get('graph_keyframes', '–')} ({loops_first.get('revisits', '–')}) | "
+    f"{loop_summary.get('graph_keyframes', '–')} ({loop_summary.get('revisits', '–')}) | "
+    f"{odometry_summary.get('graph_keyframes', '–')} ({odometry_summary.get('revisits', '–')}) |",
+    f"| loop closure MB | {mb(loops_first.get('loop_closure_bytes', 0))} | {mb(loop_summary.get('loop_closure_bytes', 0))} | "
+    f"{mb(odometry_summary.get('loop_closure_bytes', 0))} |",
     f"| loops closed | {loops_first.get('loops_closed', '–')} | {loop_summary.get('loops_closed', '–')} | "
     f"{odometry_summary.get('loops_closed', '–')} |",
     f"| ATE RMSE (mm) | {ate(loops_first)} | {ate(loop_summary)} | {ate(odometry_summary)} |",
@@ -212,15 +273,16 @@ lines += [
     f"{growth(still_first['map_bytes'], still_summary['map_bytes'])}, and resident memory stayed between "
     f"{min(still_rss):.1f} and {max(still_rss):.1f} MB: a camera that does not move makes no keyframe after "
     "the first (the keyframe thresholds are the odometry's), and only keyframes reach the map.",
-    f"- Moving over a covered scene, the map still grows, by the drift and the noise: from loop 1 to loop {loops} "
+    f"- Moving over a covered scene, the map stays as the first loop left it: from loop 1 to loop {loops} "
     f"its points went {growth(closed_rows[1][2], closed_rows[-1][2])} with loop closure and "
-    f"{growth(odometry_rows[1][2], odometry_rows[-1][2])} with the odometry alone: surfaces seen again a little "
-    "off land in new 1 cm voxels, and two keyframes confirm them.",
-    f"- Every keyframe is kept for rebuilds: the map's bytes grow with the path driven, not with time "
-    f"({mb(loops_first['map_bytes'])} MB after loop 1, {mb(loop_summary['map_bytes'])} MB after loop {loops}). "
-    f"Resident memory grew by about {per_loop_rss(closed_rows):.0f} MB per loop with loop closure and "
-    f"{per_loop_rss(odometry_rows):.0f} MB per loop without: loop closure keeps more per keyframe than the map does.",
-]
+    f"{growth(odometry_rows[1][2], odometry_rows[-1][2])} with the odometry alone, its bytes "
+    f"{growth(loops_first['map_bytes'], loop_summary['map_bytes'])}: the later loops' keyframes were revisits "
+    f"({loop_summary.get('revisits', '–')} of {loop_summary.get('graph_keyframes', '–')}), which add no points, "
+    "so neither the drift between passes nor the noise reaches new voxels.",
+    f"- Resident memory changed by about {per_loop_rss(closed_rows):+.1f} MB per loop with loop closure and "
+    f"{per_loop_rss(odometry_rows):+.1f} MB per loop without, after the first; what still grows with time is a "
+    "pose per keyframe (a revisit's graph node and edges, under a kilobyte) and per frame (the trajectory).",
+] + BEFORE
 lines.append("")
 open(output, "w").write("\n".join(lines))
 print("\n".join(lines))

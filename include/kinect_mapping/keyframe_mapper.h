@@ -1,13 +1,15 @@
 #pragma once
 /// The keyframes' side of mapping, shared by the map accumulator nodelet and the offline pipeline:
-/// where a keyframe goes into the voxel map, loop closure over the keyframes, when the map must be
-/// rebuilt, and the corrected keyframe poses (the path).
+/// whether a keyframe goes into the voxel map (not when it revisits a place the map covers), where
+/// it goes, loop closure over the keyframes, when the map must be rebuilt, and the corrected
+/// keyframe poses (the path).
 ///
 /// The voxel map is the caller's: the nodelet guards it with its own lock and rebuilds a copy
 /// off that lock, the pipeline calls insertKeyframe() with everything in one go.
 #include <cstddef>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <kinect_mapping/loop_closure.h>
 #include <kinect_mapping/trajectory.h>
@@ -15,10 +17,26 @@
 
 namespace kinect_mapping
 {
+/// Whether a new keyframe revisits a place the map covers (see VoxelMapSettings::revisit_*).
+struct RevisitCheck
+{
+  /// Covered: the keyframe joins the pose graph (and closes loops) but not the map.
+  bool revisit = false;
+  /// The nearest older map keyframe within the radius and angle (its index in the map), -1 if none.
+  long nearest = -1;
+  double distance = 0.0;  ///< m, to that keyframe's camera
+  /// Fraction of the keyframe's points near confirmed voxels (computed only when `nearest` >= 0).
+  double overlap = 0.0;
+};
+
 /// What inserting one keyframe did.
 struct KeyframeInsertion
 {
+  /// The keyframe was taken: it is in the pose graph (and in the map unless it is a revisit).
   bool inserted = false;
+  /// It went into the voxel map too (false for a revisit).
+  bool in_map = false;
+  RevisitCheck revisit;
   /// Why the keyframe was not inserted, or why the map could not be rebuilt.
   std::string reason;
   LoopClosureUpdate loop_closure;
@@ -34,24 +52,35 @@ public:
 
   /// Where a keyframe at `T_odom_camera` goes into the map now: moved by the current correction.
   Isometry T_map_camera(const Isometry& T_odom_camera) const { return orthonormalized(T_map_odom() * T_odom_camera); }
-  /// Adds a keyframe to loop closure, after it was inserted into the map at T_map_camera().
+  /// Whether a keyframe at `T_odom_camera` revisits what `map` (holding this mapper's map
+  /// keyframes) covers: an older map keyframe, at least the loop closure's min_keyframe_separation
+  /// keyframes back (the newest ones see what it sees anyway, on a first pass too), is near
+  /// enough, and enough of `cloud` lies near confirmed voxels.
+  RevisitCheck revisit(const VoxelMap& map, const CloudNormal& cloud, const Isometry& T_odom_camera) const;
+  /// Adds a keyframe to loop closure, after it was inserted into the map at T_map_camera()
+  /// (`in_map`) or found a revisit (not `in_map`: its features and points are not kept).
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
-                                std::shared_ptr<const FeatureSet> features = nullptr);
-  /// Whether `map` (holding the same keyframes, in the same order) has a keyframe that the
-  /// corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
+                                std::shared_ptr<const FeatureSet> features = nullptr, bool in_map = true);
+  /// Whether `map` (holding this mapper's map keyframes, in the same order) has a keyframe that
+  /// the corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
   bool rebuildNeeded(const VoxelMap& map) const;
-  /// The corrected pose of every keyframe, for VoxelMap::rebuild().
-  const std::vector<Isometry>& poses() const { return loop_closure_.poses(); }
+  /// The corrected pose of every map keyframe, for VoxelMap::rebuild().
+  std::vector<Isometry> mapPoses() const;
+  /// Keyframes in the map (the others were revisits).
+  size_t mapKeyframes() const { return map_nodes_.size(); }
 
-  /// All of it in one call: inserts into `map`, adds to loop closure and, after a closure, rebuilds
-  /// `map` in place. An empty cloud or a non-finite pose inserts nothing.
+  /// All of it in one call: decides whether the keyframe is a revisit, inserts it into `map` if it
+  /// is not, adds it to loop closure and, after a closure, rebuilds `map` in place. An empty cloud
+  /// or a non-finite pose inserts nothing.
   KeyframeInsertion insertKeyframe(VoxelMap* map, CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera,
                                    double stamp = 0.0, std::shared_ptr<const FeatureSet> features = nullptr);
 
   const LoopClosure& loopClosure() const { return loop_closure_; }
-  /// Keyframes added since the last clear().
+  /// Keyframes added since the last clear(), revisits included (the pose graph's nodes).
   size_t size() const { return loop_closure_.size(); }
   size_t loopsClosed() const { return loop_closure_.loops().size(); }
+  /// Corrected pose of every keyframe, revisits included.
+  const std::vector<Isometry>& poses() const { return loop_closure_.poses(); }
   /// The loop-closure correction: map -> odom, the identity until a loop is closed.
   Isometry T_map_odom() const { return loop_closure_.T_map_odom(); }
   /// map -> odom as keyframe `i` is corrected: T_map_camera(i) * T_odom_camera(i)^-1. Frames
@@ -60,10 +89,13 @@ public:
   /// The keyframes' corrected poses in the map frame, of the camera moved by `T_camera_frame`
   /// (the identity: the camera itself; the inverse of a base -> camera mount: the base).
   Trajectory keyframePoses(const Isometry& T_camera_frame = Isometry::Identity()) const;
+  /// Memory held by loop closure and this mapper (the map's is VoxelMap::bytes()).
+  size_t bytes() const { return loop_closure_.bytes() + map_nodes_.capacity() * sizeof(size_t); }
   /// Forgets the keyframes and the loops.
-  void clear() { loop_closure_.clear(); }
+  void clear();
 
 private:
   LoopClosure loop_closure_;
+  std::vector<size_t> map_nodes_;  // the keyframe (graph node) of each map keyframe
 };
 }  // namespace kinect_mapping

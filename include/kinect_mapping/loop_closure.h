@@ -1,6 +1,9 @@
 #pragma once
 /// Loop closure over keyframes: candidates close in space and far apart in the sequence, verified
 /// by FBR then ICP, added to a pose graph of the odometry, which is optimized on every closure.
+/// A keyframe is kept as its features and a subsample of its points for ICP (max_source_points of
+/// the ICP settings), not as its cloud: only the newest keyframe's whole cloud is held, as the ICP
+/// target of its own checks.
 #include <cstddef>
 #include <memory>
 #include <string>
@@ -98,18 +101,25 @@ public:
 
   /// Adds a keyframe (its cloud in the camera frame and its odometry pose), linked to the previous
   /// one by the odometry; verifies its candidates and optimizes when a loop is closed. `features`
-  /// may be passed when already computed; otherwise they are computed when first needed.
+  /// may be passed when already computed; otherwise they are computed here. A keyframe added with
+  /// `keep` false (a revisit, see KeyframeMapper) closes loops too but keeps only its pose
+  /// afterwards, and is never a candidate.
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
-                                std::shared_ptr<const FeatureSet> features = nullptr);
+                                std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true);
 
   /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
   /// max_candidates.
   std::vector<size_t> candidates(size_t query) const;
   /// Registers keyframe `candidate` to keyframe `query` and applies the verification bounds;
-  /// adds nothing to the graph.
+  /// adds nothing to the graph. The query's ICP target is its whole cloud when it is the newest
+  /// keyframe, its subsample otherwise (fewer correspondences: lower fitness).
   LoopCheck verify(size_t query, size_t candidate);
 
   size_t size() const;
+  /// Keyframes whose features and points are kept (the possible candidates).
+  size_t keptSize() const;
+  /// Memory held by the kept features and points, the newest cloud and the graph (an estimate).
+  size_t bytes() const;
   /// Corrected camera pose of keyframe `i` in the map frame.
   const Isometry& T_map_camera(size_t i) const { return graph_.pose(i); }
   const std::vector<Isometry>& poses() const { return graph_.poses(); }
@@ -126,9 +136,12 @@ public:
 private:
   struct Keyframe;
   const FeatureSet& features(size_t i);
+  // The cloud ICP registers keyframe `i` with: the newest's whole cloud, or the kept subsample.
+  const CloudNormal::ConstPtr& icpCloud(size_t i) const;
 
   LoopClosureSettings settings_;
   std::vector<Keyframe> keyframes_;
+  CloudNormal::ConstPtr newest_cloud_;
   PoseGraph graph_;
   std::vector<std::pair<size_t, size_t>> loops_;
   // The newest query's ICP target, built once for all its candidates.

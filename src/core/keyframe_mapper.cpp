@@ -1,27 +1,76 @@
 #include <kinect_mapping/keyframe_mapper.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace kinect_mapping
 {
 KeyframeMapper::KeyframeMapper(const LoopClosureSettings& settings) : loop_closure_(settings) {}
 
-LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera,
-                                              double stamp, std::shared_ptr<const FeatureSet> features)
+void KeyframeMapper::clear()
 {
-  return loop_closure_.addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features));
+  loop_closure_.clear();
+  std::vector<size_t>().swap(map_nodes_);
+}
+
+RevisitCheck KeyframeMapper::revisit(const VoxelMap& map, const CloudNormal& cloud,
+                                     const Isometry& T_odom_camera) const
+{
+  RevisitCheck check;
+  const VoxelMapSettings& settings = map.settings();
+  if (!(settings.revisit_min_overlap <= 1.0) || map.keyframes().size() != map_nodes_.size()) return check;
+  const Isometry T_map_query = T_map_camera(T_odom_camera);
+  if (!T_map_query.matrix().allFinite()) return check;
+  const double min_cos = std::cos(settings.revisit_max_angle_deg * M_PI / 180.0);
+  const size_t separation =
+      static_cast<size_t>(std::max(loop_closure_.settings().min_keyframe_separation, 1));
+  const size_t query = size();
+  for (size_t i = 0; i < map_nodes_.size() && map_nodes_[i] + separation <= query; ++i)
+  {
+    const Isometry& T_map_i = map.keyframes()[i].T_map_camera;
+    const double distance = (T_map_i.translation() - T_map_query.translation()).norm();
+    if (distance > settings.revisit_radius) continue;
+    if (T_map_i.linear().col(2).dot(T_map_query.linear().col(2)) < min_cos) continue;
+    if (check.nearest < 0 || distance < check.distance)
+    {
+      check.nearest = static_cast<long>(i);
+      check.distance = distance;
+    }
+  }
+  if (check.nearest < 0) return check;
+  check.overlap = map.overlap(cloud, T_map_query);
+  check.revisit = check.overlap >= settings.revisit_min_overlap;
+  return check;
+}
+
+LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera,
+                                              double stamp, std::shared_ptr<const FeatureSet> features, bool in_map)
+{
+  const size_t node = size();
+  LoopClosureUpdate update =
+      loop_closure_.addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features), in_map);
+  if (update.added && in_map) map_nodes_.push_back(node);
+  return update;
+}
+
+std::vector<Isometry> KeyframeMapper::mapPoses() const
+{
+  std::vector<Isometry> result;
+  result.reserve(map_nodes_.size());
+  for (const size_t node : map_nodes_) result.push_back(loop_closure_.T_map_camera(node));
+  return result;
 }
 
 bool KeyframeMapper::rebuildNeeded(const VoxelMap& map) const
 {
   const std::vector<MapKeyframe>& kept = map.keyframes();
-  const std::vector<Isometry>& corrected = poses();
-  if (kept.size() != corrected.size()) return false;
+  if (kept.size() != map_nodes_.size()) return false;
   // Half a map voxel at the keyframe's position or, through its rotation, 3 m in front of it.
   const double bound = 0.5 * map.settings().leaf_size;
   for (size_t i = 0; i < kept.size(); ++i)
   {
-    const Isometry change = kept[i].T_map_camera.inverse() * corrected[i];
+    const Isometry change = kept[i].T_map_camera.inverse() * loop_closure_.T_map_camera(map_nodes_[i]);
     if (change.translation().norm() > bound || Eigen::AngleAxisd(change.linear()).angle() * 3.0 > bound) return true;
   }
   return false;
@@ -37,24 +86,35 @@ KeyframeInsertion KeyframeMapper::insertKeyframe(VoxelMap* map, CloudNormal::Con
     result.reason = "the keyframe's cloud is empty";
     return result;
   }
-  // The map and the graph hold the same keyframes in the same order: rebuild() takes one pose each.
-  if (map->keyframes().size() != size())
+  // The map holds the map keyframes in the graph's order: rebuild() takes one pose each.
+  if (map->keyframes().size() != mapKeyframes())
   {
-    result.reason = "the map holds " + std::to_string(map->keyframes().size()) + " keyframes, loop closure " +
-                    std::to_string(size());
+    result.reason = "the map holds " + std::to_string(map->keyframes().size()) + " keyframes, the mapper " +
+                    std::to_string(mapKeyframes());
     return result;
   }
-  if (!map->insertKeyframe(*cloud, T_map_camera(T_odom_camera), stamp))
+  if (!T_map_camera(T_odom_camera).matrix().allFinite())
   {
     result.reason = "the keyframe's pose is not finite";
     return result;
   }
-  result.loop_closure = addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features));
-  result.inserted = true;
+  result.revisit = revisit(*map, *cloud, T_odom_camera);
+  if (!result.revisit.revisit)
+  {
+    if (!map->insertKeyframe(*cloud, T_map_camera(T_odom_camera), stamp))
+    {
+      result.reason = "the keyframe's pose is not finite";
+      return result;
+    }
+    result.in_map = true;
+  }
+  result.loop_closure = addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features), result.in_map);
+  result.inserted = result.loop_closure.added;
+  if (!result.inserted) result.reason = result.loop_closure.reason;
   if (result.loop_closure.loops_closed == 0 || !rebuildNeeded(*map)) return result;
 
   const auto start = std::chrono::steady_clock::now();
-  result.rebuilt = map->rebuild(poses(), &result.reason);
+  result.rebuilt = map->rebuild(mapPoses(), &result.reason);
   result.rebuild_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

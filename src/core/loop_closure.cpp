@@ -24,11 +24,44 @@ std::string number(double value)
   std::snprintf(text, sizeof(text), "%.3g", value);
   return text;
 }
+
+// The points ICP would use of `cloud` as its source: at most `max_points` of the ones with a finite
+// position and normal, the k-th being the floor(k * count / kept)-th (as alignIcp subsamples), so
+// that a candidate registers as it would from its whole cloud. 0 keeps every valid point.
+CloudNormal::ConstPtr icpSubsample(const CloudNormal& cloud, int max_points)
+{
+  const auto valid = [](const PointNormal& p) {
+    return p.getVector3fMap().allFinite() && p.getNormalVector3fMap().allFinite();
+  };
+  const size_t count = static_cast<size_t>(std::count_if(cloud.points.begin(), cloud.points.end(), valid));
+  const size_t kept = max_points > 0 ? std::min(count, static_cast<size_t>(max_points)) : count;
+  auto result = std::make_shared<CloudNormal>();
+  result->header = cloud.header;
+  result->reserve(kept);
+  const double stride = kept > 0 ? static_cast<double>(count) / static_cast<double>(kept) : 1.0;
+  size_t valid_index = 0;
+  for (const PointNormal& p : cloud.points)
+  {
+    if (result->size() == kept) break;
+    if (!valid(p)) continue;
+    if (valid_index++ != static_cast<size_t>(static_cast<double>(result->size()) * stride)) continue;
+    result->push_back(p);
+  }
+  result->is_dense = true;
+  return result;
+}
+
+size_t featureBytes(const FeatureSet& features)
+{
+  return features.keypoints.capacity() * sizeof(Eigen::Vector3f) +
+         static_cast<size_t>(features.descriptors.size()) * sizeof(float);
+}
 }  // namespace
 
 struct LoopClosure::Keyframe
 {
-  CloudNormal::ConstPtr cloud;
+  // Both null for a keyframe not kept (or with loop closure disabled).
+  CloudNormal::ConstPtr icp_cloud;
   std::shared_ptr<const FeatureSet> features;
   Isometry T_odom_camera = Isometry::Identity();
   double stamp = 0.0;
@@ -39,6 +72,31 @@ LoopClosure::LoopClosure(const LoopClosureSettings& settings) : settings_(settin
 LoopClosure::~LoopClosure() = default;
 
 size_t LoopClosure::size() const { return keyframes_.size(); }
+
+size_t LoopClosure::keptSize() const
+{
+  return static_cast<size_t>(
+      std::count_if(keyframes_.begin(), keyframes_.end(), [](const Keyframe& k) { return k.icp_cloud != nullptr; }));
+}
+
+size_t LoopClosure::bytes() const
+{
+  size_t total = keyframes_.capacity() * sizeof(Keyframe) + loops_.capacity() * sizeof(loops_.front());
+  for (const Keyframe& keyframe : keyframes_)
+  {
+    if (keyframe.icp_cloud) total += keyframe.icp_cloud->points.capacity() * sizeof(PointNormal);
+    if (keyframe.features) total += featureBytes(*keyframe.features);
+  }
+  if (newest_cloud_) total += newest_cloud_->points.capacity() * sizeof(PointNormal);
+  // A node and about two edges (a 6x6 information matrix, a relative pose) per keyframe.
+  total += graph_.size() * (sizeof(Isometry) + 2 * (sizeof(Matrix6d) + sizeof(Isometry) + 2 * sizeof(size_t)));
+  return total;
+}
+
+const CloudNormal::ConstPtr& LoopClosure::icpCloud(size_t i) const
+{
+  return i + 1 == keyframes_.size() && newest_cloud_ ? newest_cloud_ : keyframes_[i].icp_cloud;
+}
 
 const Isometry& LoopClosure::T_odom_camera(size_t i) const { return keyframes_[i].T_odom_camera; }
 
@@ -53,6 +111,7 @@ Isometry LoopClosure::T_map_odom() const
 void LoopClosure::clear()
 {
   keyframes_.clear();
+  newest_cloud_.reset();
   graph_.clear();
   loops_.clear();
   query_target_.reset();
@@ -62,12 +121,12 @@ const FeatureSet& LoopClosure::features(size_t i)
 {
   Keyframe& keyframe = keyframes_[i];
   if (!keyframe.features)
-    keyframe.features = std::make_shared<FeatureSet>(computeFeatures(*keyframe.cloud, settings_.features));
+    keyframe.features = std::make_shared<FeatureSet>(computeFeatures(*icpCloud(i), settings_.features));
   return *keyframe.features;
 }
 
 LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp,
-                                           std::shared_ptr<const FeatureSet> features)
+                                           std::shared_ptr<const FeatureSet> features, bool keep)
 {
   LoopClosureUpdate update;
   if (!cloud || cloud->empty())
@@ -88,6 +147,9 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     graph_.addEdge(query - 1, query, T_previous_query, information);
   }
   update.added = true;
+  // The previous newest keyframe's whole cloud is no longer any check's target.
+  newest_cloud_.reset();
+  query_target_.reset();
   if (!settings_.enabled)
   {
     // The graph is still kept, so that poses and corrections read the same either way; the clouds
@@ -95,9 +157,13 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     keyframes_.push_back({nullptr, nullptr, orthonormalized(T_odom_camera), stamp});
     return update;
   }
-  keyframes_.push_back({std::move(cloud), std::move(features), orthonormalized(T_odom_camera), stamp});
-
   const auto start = std::chrono::steady_clock::now();
+  // The features now, from the whole cloud, which is not kept: a later check may need them.
+  if (!features && keep) features = std::make_shared<FeatureSet>(computeFeatures(*cloud, settings_.features));
+  keyframes_.push_back({icpSubsample(*cloud, settings_.icp.max_source_points), std::move(features),
+                        orthonormalized(T_odom_camera), stamp});
+  newest_cloud_ = std::move(cloud);
+
   const Matrix6d loop_information =
       informationFromSigmas(settings_.loop_translation_sigma, settings_.loop_rotation_sigma_deg * kDegToRad);
   for (size_t candidate : candidates(query))
@@ -114,6 +180,13 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     ++update.loops_closed;
   }
   update.check_ms = milliseconds(start);
+  if (!keep)
+  {
+    // A revisit: its pose stays in the graph, its features and points go (the whole cloud stays
+    // until the next keyframe, as it would for any newest keyframe).
+    keyframes_.back().icp_cloud.reset();
+    keyframes_.back().features.reset();
+  }
   if (update.loops_closed == 0) return update;
 
   PoseGraphSettings optimizer;
@@ -132,6 +205,7 @@ std::vector<size_t> LoopClosure::candidates(size_t query) const
   const size_t separation = static_cast<size_t>(std::max(settings_.min_keyframe_separation, 1));
   for (size_t i = 0; i + separation <= query; ++i)
   {
+    if (!keyframes_[i].icp_cloud) continue;  // not kept: nothing to register with
     const Isometry& T_map_i = graph_.pose(i);
     const double distance = (T_map_i.translation() - T_map_query.translation()).norm();
     if (distance > settings_.candidate_radius) continue;
@@ -160,8 +234,10 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
     return reject("keyframe " + std::to_string(std::max(query, candidate)) + " does not exist (" +
                   std::to_string(keyframes_.size()) + " keyframes)");
   if (query == candidate) return reject("a keyframe is no loop of itself");
-  if (!keyframes_[query].cloud || !keyframes_[candidate].cloud)
-    return reject("loop closure is disabled: the keyframes' clouds are not kept");
+  if (!settings_.enabled) return reject("loop closure is disabled: the keyframes' clouds are not kept");
+  if (!icpCloud(query) || !icpCloud(candidate))
+    return reject("keyframe " + std::to_string(icpCloud(query) ? candidate : query) +
+                  " is a revisit: its points are not kept");
 
   const FeatureSet& query_features = features(query);
   const FeatureSet& candidate_features = features(candidate);
@@ -174,10 +250,10 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
 
   if (!query_target_ || query_target_index_ != query)
   {
-    query_target_ = std::make_unique<IcpTarget>(keyframes_[query].cloud, settings_.icp);
+    query_target_ = std::make_unique<IcpTarget>(icpCloud(query), settings_.icp);
     query_target_index_ = query;
   }
-  check.icp = alignIcp(*query_target_, *keyframes_[candidate].cloud, check.fbr.T_target_source, settings_.icp);
+  check.icp = alignIcp(*query_target_, *icpCloud(candidate), check.fbr.T_target_source, settings_.icp);
   const RegistrationResult& icp = check.icp;
   if (!icp.converged) return reject("ICP: " + icp.reason);
   if (icp.degenerate) return reject("ICP: degenerate");

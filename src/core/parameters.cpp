@@ -166,6 +166,10 @@ std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, Vox
   read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
   read(source, "min_hits", &s->min_hits, 1, 1000000, &problems);
   read(source, "prune_after_keyframes", &s->prune_after_keyframes, 0, 1000000, &problems);
+  read(source, "revisit_radius", &s->revisit_radius, 0.0, kHuge, &problems);
+  read(source, "revisit_max_angle_deg", &s->revisit_max_angle_deg, 0.0, 180.0, &problems);
+  read(source, "revisit_min_overlap", &s->revisit_min_overlap, 0.0, 2.0, &problems);
+  read(source, "revisit_cell", &s->revisit_cell, 1e-4, 10.0, &problems);
   return problems;
 }
 

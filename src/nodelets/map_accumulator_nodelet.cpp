@@ -71,6 +71,11 @@ bool tracked(const nav_msgs::Odometry& odom) { return odom.pose.covariance[0] < 
 // must not grow memory with time. Well below the odometry's jitter on a moving camera.
 constexpr double kTrajectoryMinTranslation = 1e-3;  // m
 constexpr double kTrajectoryMinRotation = 1e-3;     // rad
+
+// Keyframes waiting for the worker at most: each holds its cloud (a few MB). When loop closure or a
+// rebuild falls behind the keyframes, the oldest waiting one is dropped (the odometry still links
+// the ones around it), rather than memory growing with the backlog.
+constexpr size_t kMaxPendingKeyframes = 4;
 }  // namespace
 
 class MapAccumulatorNodelet : public nodelet::Nodelet
@@ -304,11 +309,23 @@ private:
       NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", odom->header.stamp.toSec());
       return;
     }
+    size_t dropped = 0;
+    double dropped_stamp = 0.0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       pending_.push_back({cloud, odom});
+      while (pending_.size() > kMaxPendingKeyframes)
+      {
+        dropped_stamp = pending_.front().odom->header.stamp.toSec();
+        pending_.pop_front();
+        dropped = ++keyframes_dropped_;
+      }
     }
     work_.notify_all();
+    if (dropped > 0)
+      NODELET_WARN_THROTTLE(10, "Map accumulator's pending keyframe queue is full (%zu keyframes wait for loop closure "
+                            "and the map): dropped the oldest, at %.3f s (%zu dropped so far)",
+                            kMaxPendingKeyframes, dropped_stamp, dropped);
   }
 
   // T_odom_camera of a frame, from its odometry (of the base, or of the camera when it has no
@@ -394,16 +411,29 @@ private:
       mapper_->clear();
       mapper_generation_ = generation;
     }
+    bool in_map = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       // A reset while this keyframe waited for its mount: it belongs to the map before.
       if (generation != generation_) return;
-      if (!map_->insertKeyframe(*keyframe.cloud, mapper_->T_map_camera(T_odom_camera), stamp)) return;
-      changed_ = true;
+      // A revisit of a place the map covers joins only the pose graph: memory grows with the
+      // explored volume, not with the time spent in it.
+      const RevisitCheck revisit = mapper_->revisit(*map_, *keyframe.cloud, T_odom_camera);
+      if (!revisit.revisit)
+      {
+        if (!map_->insertKeyframe(*keyframe.cloud, mapper_->T_map_camera(T_odom_camera), stamp)) return;
+        in_map = true;
+        changed_ = true;
+      }
+      else
+        ++revisits_;
       updateStats();
     }
     // Off the map's lock: verifying a loop (FBR and ICP) takes a fraction of a second.
-    const LoopClosureUpdate update = mapper_->addKeyframe(toPcl(keyframe.cloud), T_odom_camera, stamp);
+    const LoopClosureUpdate update =
+        mapper_->addKeyframe(toPcl(keyframe.cloud), T_odom_camera, stamp, nullptr, in_map);
+    mapper_bytes_ = mapper_->bytes();
+    graph_keyframes_ = mapper_->size();
     if (update.loops_closed > 0)
     {
       const Isometry correction = mapper_->T_map_odom();
@@ -429,11 +459,12 @@ private:
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (generation != generation_ || !mapper_->rebuildNeeded(*map_)) return;
-      copy = *map_;
+      // The keyframes' points are shared, not copied; the voxels are made anew.
+      copy = map_->withoutVoxels();
     }
     const ros::WallTime start = ros::WallTime::now();
     std::string error;
-    if (!copy.rebuild(mapper_->poses(), &error))
+    if (!copy.rebuild(mapper_->mapPoses(), &error))
     {
       NODELET_WARN("Map not rebuilt after the loop closure: %s", error.c_str());
       return;
@@ -481,6 +512,7 @@ private:
     changed_ = true;
     updateStats();
     loops_ = 0;
+    revisits_ = 0;
     std::lock_guard<std::mutex> correction_lock(correction_mutex_);
     T_map_odom_ = Isometry::Identity();
   }
@@ -611,6 +643,10 @@ private:
     value("voxels", std::to_string(voxels_.load()));
     value("keyframes", std::to_string(keyframes_.load()));
     value("loops_closed", std::to_string(loops_.load()));
+    value("revisits", std::to_string(revisits_.load()));
+    value("graph_keyframes", std::to_string(graph_keyframes_.load()));
+    value("loop_closure_bytes", std::to_string(mapper_bytes_.load()));
+    value("keyframes_dropped", std::to_string(keyframes_dropped_.load()));
     value("leaf_size", std::to_string(map_->settings().leaf_size));
     value("paused", paused_ ? "true" : "false");
     value("resident_bytes", std::to_string(residentBytes()));
@@ -648,6 +684,9 @@ private:
 
   std::atomic<bool> paused_{false};
   std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0}, loops_{0};
+  // Keyframes that were revisits (not in the map), in the pose graph, and dropped from pending_;
+  // loop closure's memory.
+  std::atomic<size_t> revisits_{0}, graph_keyframes_{0}, keyframes_dropped_{0}, mapper_bytes_{0};
 
   std::thread worker_;
   ros::CallbackQueue service_queue_;

@@ -314,9 +314,31 @@ struct LoopStats
   std::vector<double> rebuild_ms;   // per rebuild of the map
 };
 
+// The memory the map and loop closure hold at one moment of the run (the progress's memory lines).
+struct MemorySample
+{
+  double seconds = 0.0;  // bag time since the first frame
+  size_t frames = 0;
+  size_t map_points = 0, map_bytes = 0, map_keyframes = 0;
+  size_t graph_keyframes = 0, kept_keyframes = 0, loop_closure_bytes = 0;
+  size_t resident_bytes = 0;
+};
+
+// This process's resident memory (bytes) from /proc; 0 where there is none.
+size_t residentBytes()
+{
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
+  return 0;
+}
+
 struct RunResult
 {
   std::string depth_topic;
+  // Every 15 s of bag time and at the end.
+  std::vector<MemorySample> memory;
   size_t total = 0;  // depth images in the selected time range
   std::vector<FrameStats> frames;
   Trajectory trajectory;           // loop-closure corrected
@@ -403,7 +425,7 @@ public:
     std::fprintf(stderr, "map_bag: %s: %zu depth images on %s, method %s%s\n", options_.bag.c_str(), result_.total,
                  result_.depth_topic.c_str(), toString(settings_.pipeline.odometry.method).c_str(),
                  use_color_ ? ", with color" : "");
-    progress_.reset(new Progress(result_.total));
+    progress_ = std::make_unique<Progress>(result_.total);
     const auto start = std::chrono::steady_clock::now();
 
     // A depth image waits for the next one before it is processed: the camera_info and the color
@@ -438,6 +460,7 @@ public:
     result_.odometry_trajectory = pipeline_.odometryTrajectory();
     result_.loops.loops_closed = pipeline_.loopsClosed();
     result_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!result_.frames.empty()) recordMemory(result_.frames.back().stamp);
     progress_->update(result_.frames.size(), lost_, true);
     progress_->finish();
     if (result_.interrupted)
@@ -469,6 +492,34 @@ private:
           result_.groundtruth.push_back({transform.header.stamp.toSec(), tf2::transformToEigen(transform)});
     }
     if (!result_.groundtruth.empty()) result_.groundtruth_source = options_.bag + " /tf camera_groundtruth";
+  }
+
+  static constexpr double kMemoryInterval = 15.0;  // s of bag time between memory lines
+
+  void recordMemory(double stamp)
+  {
+    if (result_.memory.empty()) first_stamp_ = stamp;
+    MemorySample sample;
+    sample.seconds = stamp - first_stamp_;
+    sample.frames = result_.frames.size();
+    const VoxelMap& map = pipeline_.map();
+    const KeyframeMapper& mapper = pipeline_.mapper();
+    sample.map_points = map.size();
+    sample.map_bytes = map.bytes();
+    sample.map_keyframes = map.keyframes().size();
+    sample.graph_keyframes = mapper.size();
+    sample.kept_keyframes = mapper.loopClosure().keptSize();
+    sample.loop_closure_bytes = mapper.bytes();
+    sample.resident_bytes = residentBytes();
+    result_.memory.push_back(sample);
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "map_bag: memory at %.0f s (%zu frames): map %zu points, %.1f MB, %zu keyframes; pose graph %zu "
+                  "keyframes (%zu revisits), loop closure %.1f MB; resident %.0f MB",
+                  sample.seconds, sample.frames, sample.map_points, sample.map_bytes / 1e6, sample.map_keyframes,
+                  sample.graph_keyframes, sample.graph_keyframes - sample.map_keyframes,
+                  sample.loop_closure_bytes / 1e6, sample.resident_bytes / 1e6);
+    progress_->message(text);
   }
 
   void recordLoopClosure(const KeyframeInsertion& keyframe, double stamp)
@@ -600,6 +651,8 @@ private:
     }
     if (!stats.tracked) ++lost_;
     result_.frames.push_back(stats);
+    if (result_.memory.empty() || stats.stamp - first_stamp_ - result_.memory.back().seconds >= kMemoryInterval)
+      recordMemory(stats.stamp);
     progress_->update(result_.frames.size(), lost_);
   }
 
@@ -611,6 +664,7 @@ private:
   std::vector<std::string> topics_;
   bool use_color_ = false;
   RunResult result_;
+  double first_stamp_ = 0.0;  // of the first frame, for the memory lines
   std::unique_ptr<Progress> progress_;
   sensor_msgs::CameraInfoConstPtr info_;
   std::deque<sensor_msgs::ImageConstPtr> colors_;
@@ -826,6 +880,24 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
        << "  \"map_points\": " << map.size() << ",\n"
        << "  \"map_bytes\": " << map.bytes() << ",\n"
        << "  \"keyframes\": " << map.keyframes().size() << ",\n";
+  if (!run.memory.empty())
+  {
+    const MemorySample& last = run.memory.back();
+    json << "  \"graph_keyframes\": " << last.graph_keyframes << ",\n"
+         << "  \"revisits\": " << last.graph_keyframes - last.map_keyframes << ",\n"
+         << "  \"loop_closure_bytes\": " << last.loop_closure_bytes << ",\n"
+         << "  \"memory\": [";
+    for (size_t i = 0; i < run.memory.size(); ++i)
+    {
+      const MemorySample& m = run.memory[i];
+      json << (i ? ",\n    " : "\n    ") << "{\"seconds\": " << m.seconds << ", \"frames\": " << m.frames
+           << ", \"map_points\": " << m.map_points << ", \"map_bytes\": " << m.map_bytes
+           << ", \"map_keyframes\": " << m.map_keyframes << ", \"graph_keyframes\": " << m.graph_keyframes
+           << ", \"loop_closure_bytes\": " << m.loop_closure_bytes << ", \"resident_bytes\": " << m.resident_bytes
+           << "}";
+    }
+    json << "\n  ],\n";
+  }
   const LoopStats& loops = run.loops;
   json << "  \"loop_closure\": " << (settings.pipeline.loop_closure.enabled ? "true" : "false") << ",\n"
        << "  \"loops_closed\": " << loops.loops_closed << ",\n"

@@ -128,7 +128,8 @@ TEST(LoopClosure, RejectsAKeyframeOfAnotherPlace)
   settings.enabled = true;
   settings.max_candidates = 0;  // no automatic checks: only the ones asked for below
   LoopClosure loop_closure(settings);
-  for (int k = 0; k < kKeyframes; ++k)
+  // Up to keyframe 24, the newest: its whole cloud is the ICP target of the checks below.
+  for (int k = 0; k <= 24; ++k)
     ASSERT_TRUE(loop_closure.addKeyframe(input.clouds[k], input.truth[0].pose.inverse() * input.truth[k].pose).added);
 
   // Keyframe 12 is half a loop away, looking across the room the other way.
@@ -176,13 +177,20 @@ TEST(LoopClosure, KeyframeMapperRebuildsTheMap)
     rebuilt = rebuilt || insertion.rebuilt;
   }
   EXPECT_TRUE(rebuilt);
-  ASSERT_EQ(map.keyframes().size(), mapper.size());
+  ASSERT_EQ(map.keyframes().size(), mapper.mapKeyframes());
   EXPECT_FALSE(mapper.rebuildNeeded(map));
+  const std::vector<Isometry> map_poses = mapper.mapPoses();
+  for (size_t i = 0; i < map_poses.size(); ++i)
+    EXPECT_TRUE(map.keyframes()[i].T_map_camera.isApprox(map_poses[i], 1e-3)) << i;
   for (size_t i = 0; i < mapper.size(); ++i)
-  {
-    EXPECT_TRUE(map.keyframes()[i].T_map_camera.isApprox(mapper.poses()[i], 1e-3)) << i;
     EXPECT_TRUE((mapper.correction(i) * odometry[i].pose).isApprox(mapper.poses()[i], 1e-9)) << i;
-  }
+  // Loop closure keeps each map keyframe's features and an ICP subsample, not its cloud (a few MB).
+  const LoopClosure& loops = mapper.loopClosure();
+  EXPECT_EQ(loops.keptSize(), mapper.mapKeyframes());
+  const double kept_mb = loops.bytes() / 1e6, cloud_mb = input.clouds[0]->size() * sizeof(PointNormal) / 1e6;
+  std::printf("loop closure: %.1f MB for %zu kept keyframes (a whole cloud: %.1f MB)\n", kept_mb, loops.keptSize(),
+              cloud_mb);
+  EXPECT_LT(kept_mb, 1.2 * static_cast<double>(loops.keptSize()) + cloud_mb + 1.0);
   const Trajectory path = mapper.keyframePoses();
   ASSERT_EQ(path.size(), mapper.size());
   EXPECT_DOUBLE_EQ(path.back().timestamp, odometry.back().timestamp);

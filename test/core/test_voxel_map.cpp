@@ -86,8 +86,8 @@ std::string readFile(const std::string& path)
 }  // namespace
 
 // The bounded-memory test: the same static frame, inserted again and again, leaves the
-// voxel table as it was after the first insertion; only the copy of its points that each keyframe
-// keeps for rebuild() adds memory.
+// voxel table as it was after the second insertion (which confirms the voxels); only the copy of
+// its points that each keyframe keeps for rebuild() adds memory.
 TEST(VoxelMap, TheSameStaticFrameKeepsTheVoxelCountAndTheTableSize)
 {
   const CloudNormal::Ptr frame = renderedCloud(scriptedCameraPose(0.0), 0);
@@ -95,15 +95,16 @@ TEST(VoxelMap, TheSameStaticFrameKeepsTheVoxelCountAndTheTableSize)
   VoxelMap map{VoxelMapSettings()};
   const auto keyframeBytes = [&map] {
     size_t bytes = map.keyframes().capacity() * sizeof(MapKeyframe);
-    for (const MapKeyframe& keyframe : map.keyframes()) bytes += keyframe.points.capacity() * sizeof(MapKeyframe::Point);
+    for (const MapKeyframe& keyframe : map.keyframes()) bytes += keyframe.points->capacity() * sizeof(MapKeyframe::Point);
     return bytes;
   };
+  map.insertKeyframe(*frame, Isometry::Identity());
   map.insertKeyframe(*frame, Isometry::Identity());
   const size_t voxels = map.voxelCount();
   const size_t table_bytes = map.bytes() - keyframeBytes();
   ASSERT_GT(voxels, 10000u);
   EXPECT_EQ(map.size(), voxels);
-  for (int i = 1; i < 200; ++i)
+  for (int i = 2; i < 200; ++i)
   {
     map.insertKeyframe(*frame, Isometry::Identity());
     ASSERT_EQ(map.voxelCount(), voxels) << "insertion " << i;
@@ -111,7 +112,7 @@ TEST(VoxelMap, TheSameStaticFrameKeepsTheVoxelCountAndTheTableSize)
     ASSERT_EQ(map.bytes() - keyframeBytes(), table_bytes) << "insertion " << i;
   }
   EXPECT_EQ(map.keyframes().size(), 200u);
-  EXPECT_EQ(map.keyframes().back().points.size(), frame->size());
+  EXPECT_EQ(map.keyframes().back().points->size(), frame->size());
 }
 
 // A camera standing still in front of a static scene, through the whole chain: the odometry makes
@@ -206,7 +207,7 @@ TEST(VoxelMap, VoxelsKeepTheMeanPositionAndColor)
   cloud.push_back(nan_point);
   map.insertKeyframe(cloud, Isometry::Identity());
   ASSERT_EQ(map.size(), 1u);
-  ASSERT_EQ(map.keyframes().front().points.size(), 2u) << "NaN points are not kept";
+  ASSERT_EQ(map.keyframes().front().points->size(), 2u) << "NaN points are not kept";
   const Cloud::Ptr out = map.toCloud();
   ASSERT_EQ(out->size(), 1u);
   EXPECT_NEAR(out->points[0].x, 0.005f, 1e-6);
@@ -353,4 +354,90 @@ int main(int argc, char** argv)
 {
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
+}
+
+// Coordinates whose voxel index does not fit (beyond 10 km) are skipped, not turned into undefined
+// float-to-integer conversions; the rest of the keyframe still goes in.
+TEST(VoxelMap, PointsFarBeyondTheRoomAreSkipped)
+{
+  VoxelMapSettings settings;
+  settings.min_hits = 1;
+  VoxelMap map(settings);
+  const CloudNormal cloud =
+      pointsAt({{0.005f, 0.005f, 0.005f}, {1e30f, 0.0f, 0.0f}, {0.0f, -3e9f, 0.0f}, {0.0f, 0.0f, 2e4f}});
+  ASSERT_TRUE(map.insertKeyframe(cloud, Isometry::Identity()));
+  EXPECT_EQ(map.size(), 1u);
+  EXPECT_EQ(map.pointsOutOfRange(), 3u);
+  // In range in the camera frame, out of it in the map's.
+  Isometry far_away = Isometry::Identity();
+  far_away.translation() = Eigen::Vector3d(0.0, 1e12, 0.0);
+  ASSERT_TRUE(map.insertKeyframe(pointsAt({{0.0f, 0.0f, 0.0f}}), far_away));
+  EXPECT_EQ(map.size(), 1u);
+  EXPECT_EQ(map.pointsOutOfRange(), 4u);
+  Cloud prior;
+  prior.push_back(Point());
+  prior.back().x = -5e5f;
+  EXPECT_EQ(map.insertPrior(prior), 0u);
+  EXPECT_EQ(map.priorSize(), 0u);
+  EXPECT_EQ(map.pointsOutOfRange(), 5u);
+  map.clear();
+  EXPECT_EQ(map.pointsOutOfRange(), 0u);
+}
+
+// Colors are means: they round to the nearest value and stay within 0..255.
+TEST(VoxelMap, MeanColorsRoundToTheNearest)
+{
+  VoxelMap map{VoxelMapSettings()};
+  CloudNormal cloud = pointsAt({{0.002f, 0.002f, 0.002f}, {0.004f, 0.004f, 0.004f}}, 255);
+  cloud.points[1].r = 0;     // mean 127.5: 128
+  cloud.points[1].g = 254;   // mean 254.5: 255
+  map.insertKeyframe(cloud, Isometry::Identity());
+  const Cloud::Ptr out = map.toCloud();
+  ASSERT_EQ(out->size(), 1u);
+  EXPECT_EQ(out->points[0].r, 128);
+  EXPECT_EQ(out->points[0].g, 255);
+  EXPECT_EQ(out->points[0].b, 255);
+}
+
+// A copy for a rebuild off the map's lock shares the keyframes' points and rebuilds to the same map.
+TEST(VoxelMap, ACopyWithoutVoxelsSharesThePointsAndRebuildsTheSameMap)
+{
+  const Isometry T0 = scriptedCameraPose(0.0), T1 = scriptedCameraPose(0.5);
+  VoxelMap map{VoxelMapSettings()};
+  map.insertKeyframe(*renderedCloud(T0, 0), T0, 0.0);
+  map.insertKeyframe(*renderedCloud(T1, 1), T1, 0.5);
+  VoxelMap copy = map.withoutVoxels();
+  EXPECT_EQ(copy.voxelCount(), 0u);
+  ASSERT_EQ(copy.keyframes().size(), 2u);
+  EXPECT_EQ(copy.keyframes()[1].points.get(), map.keyframes()[1].points.get()) << "the points are copied";
+  EXPECT_LT(copy.bytes() * 2, map.bytes() * 1) << "the copy holds no voxels";
+  std::string error;
+  ASSERT_TRUE(copy.rebuild({T0, T1}, &error)) << error;
+  EXPECT_EQ(copy.voxelCount(), map.voxelCount());
+  EXPECT_EQ(copy.size(), map.size());
+  EXPECT_EQ(copy.toCloud()->size(), map.toCloud()->size());
+}
+
+// overlap(): the share of a view that confirmed voxels already cover, tolerant of a few centimetres
+// of drift; what the revisit check of KeyframeMapper decides by.
+TEST(VoxelMap, OverlapMeasuresHowMuchOfAViewTheMapCovers)
+{
+  const Isometry T0 = scriptedCameraPose(0.0);
+  const CloudNormal::Ptr view = renderedCloud(T0, 0), again = renderedCloud(T0, 7);
+  VoxelMap map{VoxelMapSettings()};
+  EXPECT_EQ(map.overlap(*view, T0), 0.0) << "an empty map covers nothing";
+  map.insertKeyframe(*view, T0);
+  EXPECT_EQ(map.overlap(*again, T0), 0.0) << "one keyframe confirms nothing";
+  map.insertKeyframe(*renderedCloud(T0, 1), T0);
+  const double same = map.overlap(*again, T0);
+  const double drifted = map.overlap(*again, T0 * test::motion(0.0, 0.0, 0.5, 0.02, 0.0, 0.01));
+  // Half a loop away, looking the other way: another part of the room.
+  const Isometry T_other = scriptedCameraPose(15.0);
+  const double other = map.overlap(*renderedCloud(T_other, 2), T_other);
+  std::printf("overlap: same view %.3f, 2 cm / 0.5 deg off %.3f, another view %.3f\n", same, drifted, other);
+  EXPECT_GT(same, 0.97);
+  EXPECT_GT(drifted, 0.9);
+  EXPECT_LT(other, 0.5);
+  EXPECT_EQ(map.overlap(*again, Isometry(Eigen::Matrix4d::Constant(std::nan("")))), 0.0);
+  EXPECT_EQ(map.overlap(CloudNormal(), T0), 0.0);
 }

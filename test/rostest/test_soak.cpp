@@ -1,9 +1,8 @@
 // The 2-minute soak on simulation.launch: the chain's process memory (the map accumulator's
-// /diagnostics report the manager's resident bytes), the map's size and the odometry's per-frame
-// latency are sampled every 5 s. Once the room is mapped (the simulated path is a 30 s loop) the
-// memory may grow only with the keyframes (the map and loop closure keep every keyframe's points:
-// a known growth, at most kMaxMbPerKeyframe each), nothing else may grow, and the latency must not
-// creep up.
+// /diagnostics report the manager's resident bytes, once a second), the map's size and the
+// odometry's per-frame latency are sampled every 5 s. Once the room is mapped (the simulated path
+// is a 30 s loop) the camera only revisits it: the map adds no keyframes (they join only the pose
+// graph), so the process's memory must stay flat, and the latency must not creep up.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,25 +17,36 @@
 
 namespace
 {
-constexpr double kDuration = 120.0;      // s, from the first odometry
-constexpr double kWarmup = 45.0;         // s: one loop of the path and some
+// The warm-up ends at the first sample after kMinWarmup s (one loop of the path and some) at which
+// the map has seen a revisit (the room is mapped: on a loaded machine the chain takes longer to get
+// round it); memory is then watched for kWindow s. At most kMaxWarmup + kWindow s in all.
+constexpr double kMinWarmup = 45.0;
+constexpr double kMaxWarmup = 90.0;
+constexpr double kWindow = 60.0;
 constexpr double kSampleInterval = 5.0;  // s
-// Bounds (see the README's soak section for the numbers measured).
-constexpr double kMaxMbPerKeyframe = 12.0;   // memory a keyframe may add (measured: 8.5 to 10.5 MB)
-constexpr double kMaxRssSlope = 10.0;        // MB/min after the warm-up, beyond the keyframes' share
+// Bounds (see docs/benchmarks/memory.md for the numbers measured).
+// Resident memory after the warm-up, MB/min (measured: -1 to +3; before the map stopped taking
+// the revisits' keyframes, about 8 MB per keyframe, some 100 MB/min).
+constexpr double kMaxRssSlope = 10.0;
+// Keyframes the map may still add after the warm-up: views the first loop confirmed too little of.
+constexpr double kMaxNewMapKeyframes = 6.0;
 constexpr double kMaxLatencyIncrease = 2.0;  // late latency over the latency just after warm-up
 constexpr double kLatencyAllowance = 250.0;  // ms on top of that, for a loaded machine
 
 struct Sample
 {
   double t = 0;            // s since the first odometry
-  double rss_mb = 0;       // resident memory of the chain's process
+  double rss_mb = 0;       // resident memory of the chain's process: the least of the interval's
+                           // reports, so that a rebuild's short-lived copy of the voxels is not taken
+                           // for growth
   double latency_ms = 0;   // median over the interval
   double map_points = 0;
   double map_mb = 0;       // what the map accounts for: voxels, kept keyframes (VoxelMap::bytes)
-  double other_mb = 0;     // rss_mb - map_mb: everything but the map
-  double unexplained_mb = 0;  // rss_mb - keyframes * kMaxMbPerKeyframe
-  double keyframes = 0;
+  double loop_closure_mb = 0;  // features and ICP points of the map keyframes, the pose graph
+  double other_mb = 0;     // rss_mb - map_mb - loop_closure_mb: everything else
+  double keyframes = 0;    // in the map
+  double graph_keyframes = 0;  // in the pose graph: the map's and the revisits
+  double dropped = 0;      // keyframes the map accumulator's worker could not keep up with
   size_t frames = 0;
 };
 
@@ -47,21 +57,16 @@ double median(std::vector<double> values)
   return values[values.size() / 2];
 }
 
-// Least-squares slope of y(t) per minute over the samples from `from` s.
+// Theil-Sen slope of y(t) per minute over the samples from `from` s: the median of the slopes
+// between every two samples, which one odd sample (a rebuild, a burst of load) does not tilt.
 double slopePerMinute(const std::vector<Sample>& samples, double Sample::*y, double from)
 {
-  double n = 0, st = 0, sy = 0, stt = 0, sty = 0;
-  for (const Sample& s : samples)
-  {
-    if (s.t < from) continue;
-    n += 1;
-    st += s.t;
-    sy += s.*y;
-    stt += s.t * s.t;
-    sty += s.t * (s.*y);
-  }
-  const double denominator = n * stt - st * st;
-  return n >= 3 && denominator > 0 ? 60.0 * (n * sty - st * sy) / denominator : std::nan("");
+  std::vector<double> slopes;
+  for (size_t i = 0; i < samples.size(); ++i)
+    for (size_t j = i + 1; j < samples.size(); ++j)
+      if (samples[i].t >= from && samples[j].t > samples[i].t)
+        slopes.push_back(60.0 * (samples[j].*y - samples[i].*y) / (samples[j].t - samples[i].t));
+  return slopes.size() >= 3 ? median(slopes) : std::nan("");
 }
 
 class SoakTest : public ::testing::Test
@@ -81,10 +86,17 @@ protected:
       std::lock_guard<std::mutex> lock(mutex_);
       for (const diagnostic_msgs::KeyValue& value : status.values)
       {
-        if (value.key == "resident_bytes") rss_bytes_ = std::stod(value.value);
+        if (value.key == "resident_bytes")
+        {
+          const double rss = std::stod(value.value);
+          min_rss_bytes_ = min_rss_bytes_ > 0 ? std::min(min_rss_bytes_, rss) : rss;
+        }
         if (value.key == "points") map_points_ = std::stod(value.value);
         if (value.key == "bytes") map_bytes_ = std::stod(value.value);
+        if (value.key == "loop_closure_bytes") loop_closure_bytes_ = std::stod(value.value);
         if (value.key == "keyframes") keyframes_ = std::stod(value.value);
+        if (value.key == "graph_keyframes") graph_keyframes_ = std::stod(value.value);
+        if (value.key == "keyframes_dropped") dropped_ = std::stod(value.value);
       }
     }
   }
@@ -104,7 +116,8 @@ protected:
   std::mutex mutex_;
   ros::WallTime first_odom_;
   std::vector<double> latencies_;
-  double rss_bytes_ = 0, map_points_ = 0, map_bytes_ = 0, keyframes_ = 0;
+  double min_rss_bytes_ = 0;  // since the last sample; 0: no report yet
+  double map_points_ = 0, map_bytes_ = 0, loop_closure_bytes_ = 0, keyframes_ = 0, graph_keyframes_ = 0, dropped_ = 0;
   size_t frames_ = 0, tracked_ = 0;
 };
 }  // namespace
@@ -129,51 +142,66 @@ TEST_F(SoakTest, MemoryAndLatencyStayFlatOnceTheRoomIsMapped)
   }
 
   std::vector<Sample> samples;
-  std::printf("   t_s  rss_mb  map_mb  other_mb  latency_ms  map_points  keyframes  frames\n");
-  for (double next = kSampleInterval; next <= kDuration + 1e-6; next += kSampleInterval)
+  double warmup = 0.0;  // s: the end of the warm-up, 0 until then
+  std::printf("   t_s  rss_mb  map_mb  loop_mb  other_mb  latency_ms  map_points  keyframes  graph  dropped  frames\n");
+  for (double next = kSampleInterval; warmup == 0.0 ? next <= kMaxWarmup + kWindow : next <= warmup + kWindow + 1e-6;
+       next += kSampleInterval)
   {
     while ((ros::WallTime::now() - start).toSec() < next) ros::WallDuration(0.05).sleep();
     Sample sample;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       sample.t = next;
-      sample.rss_mb = rss_bytes_ / 1048576.0;
+      // No report in the interval (a loaded machine): the last one stands.
+      sample.rss_mb = min_rss_bytes_ > 0 ? min_rss_bytes_ / 1048576.0 : samples.empty() ? 0.0 : samples.back().rss_mb;
+      min_rss_bytes_ = 0;
       sample.latency_ms = median(latencies_);
       sample.map_points = map_points_;
       sample.map_mb = map_bytes_ / 1048576.0;
-      sample.other_mb = sample.rss_mb - sample.map_mb;
+      sample.loop_closure_mb = loop_closure_bytes_ / 1048576.0;
+      sample.other_mb = sample.rss_mb - sample.map_mb - sample.loop_closure_mb;
       sample.keyframes = keyframes_;
-      sample.unexplained_mb = sample.rss_mb - sample.keyframes * kMaxMbPerKeyframe;
+      sample.graph_keyframes = graph_keyframes_;
+      sample.dropped = dropped_;
       sample.frames = latencies_.size();
       latencies_.clear();
     }
-    std::printf("%6.0f %7.1f %7.1f %9.1f %11.1f %11.0f %10.0f %7zu\n", sample.t, sample.rss_mb, sample.map_mb,
-                sample.other_mb, sample.latency_ms, sample.map_points, sample.keyframes, sample.frames);
+    std::printf("%6.0f %7.1f %7.1f %8.1f %9.1f %11.1f %11.0f %10.0f %6.0f %8.0f %7zu\n", sample.t, sample.rss_mb,
+                sample.map_mb, sample.loop_closure_mb, sample.other_mb, sample.latency_ms, sample.map_points,
+                sample.keyframes, sample.graph_keyframes, sample.dropped, sample.frames);
     std::fflush(stdout);
     samples.push_back(sample);
+    if (warmup == 0.0 && sample.t >= kMinWarmup && sample.graph_keyframes > sample.keyframes) warmup = sample.t;
+    if (warmup == 0.0 && sample.t >= kMaxWarmup) break;
   }
 
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    ASSERT_GT(frames_, 200u) << "the chain hardly ran";
+    ASSERT_GT(frames_, 100u) << "the chain hardly ran";
     EXPECT_GT(static_cast<double>(tracked_), 0.8 * static_cast<double>(frames_)) << "the odometry lost track";
   }
   ASSERT_GT(samples.front().rss_mb, 0.0) << "no resident_bytes in the map accumulator's diagnostics";
 
+  ASSERT_GT(warmup, 0.0) << "no revisit in " << kMaxWarmup << " s: the chain did not get round the room ("
+                          << samples.back().graph_keyframes << " keyframes)";
   const auto after_warmup =
-      std::find_if(samples.begin(), samples.end(), [](const Sample& s) { return s.t >= kWarmup; });
+      std::find_if(samples.begin(), samples.end(), [&](const Sample& s) { return s.t >= warmup; });
   ASSERT_TRUE(after_warmup != samples.end() && samples.end() - after_warmup >= 6);
-  const double minutes = (samples.back().t - after_warmup->t) / 60.0;
-  const double keyframes = samples.back().keyframes - after_warmup->keyframes;
-  const double rss_slope = slopePerMinute(samples, &Sample::rss_mb, kWarmup);
-  const double unexplained_slope = slopePerMinute(samples, &Sample::unexplained_mb, kWarmup);
-  std::printf("after %.0f s: resident memory %+.2f MB/min (the map's own %+.2f, the rest %+.2f), %.0f keyframes in "
-              "%.1f min (%.1f MB each); beyond %.0f MB per keyframe: %+.2f MB/min (bound %.1f); map %.0f -> %.0f points\n",
-              kWarmup, rss_slope, slopePerMinute(samples, &Sample::map_mb, kWarmup),
-              slopePerMinute(samples, &Sample::other_mb, kWarmup), keyframes, minutes,
-              keyframes > 0 ? (samples.back().rss_mb - after_warmup->rss_mb) / keyframes : 0.0, kMaxMbPerKeyframe,
-              unexplained_slope, kMaxRssSlope, after_warmup->map_points, samples.back().map_points);
-  EXPECT_LE(unexplained_slope, kMaxRssSlope) << "memory grows beyond what the keyframes explain";
+  ASSERT_GT(samples.back().graph_keyframes, 0.0) << "no graph_keyframes in the map accumulator's diagnostics";
+  const double new_keyframes = samples.back().keyframes - after_warmup->keyframes;
+  const double revisits = (samples.back().graph_keyframes - samples.back().keyframes) -
+                          (after_warmup->graph_keyframes - after_warmup->keyframes);
+  const double rss_slope = slopePerMinute(samples, &Sample::rss_mb, warmup);
+  std::printf("after %.0f s: resident memory %+.2f MB/min (bound %.1f; the map's own %+.2f, loop closure %+.2f, the "
+              "rest %+.2f); map keyframes %.0f -> %.0f (%.0f revisits not kept), map %.0f -> %.0f points; %.0f "
+              "keyframes dropped\n",
+              warmup, rss_slope, kMaxRssSlope, slopePerMinute(samples, &Sample::map_mb, warmup),
+              slopePerMinute(samples, &Sample::loop_closure_mb, warmup),
+              slopePerMinute(samples, &Sample::other_mb, warmup), after_warmup->keyframes, samples.back().keyframes,
+              revisits, after_warmup->map_points, samples.back().map_points, samples.back().dropped);
+  EXPECT_LE(rss_slope, kMaxRssSlope) << "memory grows once the room is mapped";
+  EXPECT_LE(new_keyframes, kMaxNewMapKeyframes) << "the map keeps taking keyframes of a room it has mapped";
+  EXPECT_GT(revisits, 0.0) << "the camera went on, but no keyframe was a revisit";
 
   // Latency: the mean of the interval medians, the first third after the warm-up against the last.
   const auto third = (samples.end() - after_warmup) / 3;

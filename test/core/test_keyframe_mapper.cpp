@@ -1,0 +1,167 @@
+// The map's memory follows the explored volume: driving the simulated loop a second time adds no
+// keyframes to the map (the revisits join only the pose graph), so its voxels, points and bytes
+// stay where the first loop left them; with the revisit check off they keep growing.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/downsample.h>
+#include <kinect_mapping/keyframe_mapper.h>
+#include <kinect_mapping/simulated_scene.h>
+
+#include "test_data.h"
+
+using namespace kinect_mapping;
+
+namespace
+{
+constexpr double kPeriod = 30.0;   // s, one loop of the scripted path
+constexpr double kSpacing = 1.25;  // s between keyframes (about 0.3 m)
+
+struct Keyframe
+{
+  double stamp;
+  Isometry T_world_camera;
+  CloudNormal::ConstPtr cloud;
+};
+
+// Two loops of keyframes; the second loop's are half a spacing later along the path (they do not
+// repeat the first loop's poses) with fresh noise. Rendered once for all tests.
+const std::vector<Keyframe>& twoLoops()
+{
+  static const std::vector<Keyframe> keyframes = [] {
+    std::vector<Keyframe> result;
+    const SimulatedScene scene = makeIndoorRoom(1);
+    const SimulatedCameraSettings camera;
+    const int per_loop = static_cast<int>(kPeriod / kSpacing);
+    for (int k = 0; k < 2 * per_loop; ++k)
+    {
+      const double t = k * kSpacing + (k >= per_loop ? 0.5 * kSpacing : 0.0);
+      const Isometry T_world_camera = scriptedCameraPose(t);
+      const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(100 + k));
+      const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width,
+                                 frame.height, 2 * frame.width};
+      std::string error;
+      const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
+      EXPECT_TRUE(organized) << error;
+      result.push_back({t, T_world_camera, downsampleWithNormals(*organized, OrganizedNormalSettings(),
+                                                                 DownsampleSettings())});
+    }
+    return result;
+  }();
+  return keyframes;
+}
+
+struct Pass
+{
+  size_t map_keyframes = 0, voxels = 0, points = 0, bytes = 0;
+};
+
+// Maps the two loops with odometry that is off by 1 cm and 0.3 deg more on the second loop (the
+// drift between passes); loop closure is off, so that only the revisit check bounds the map.
+std::vector<Pass> mapTwoLoops(KeyframeMapper* mapper, VoxelMap* map)
+{
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  const Isometry drift = test::motion(0.0, 0.3, 0.0, 0.01, 0.0, 0.0);
+  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
+  std::vector<Pass> passes;
+  for (size_t k = 0; k < keyframes.size(); ++k)
+  {
+    const bool second = keyframes[k].stamp >= kPeriod;
+    const Isometry T_odom_camera = (second ? drift : Isometry::Identity()) * T_odom_world * keyframes[k].T_world_camera;
+    const KeyframeInsertion insertion =
+        mapper->insertKeyframe(map, keyframes[k].cloud, T_odom_camera, keyframes[k].stamp);
+    EXPECT_TRUE(insertion.inserted) << insertion.reason;
+    if (k + 1 == keyframes.size() / 2 || k + 1 == keyframes.size())
+      passes.push_back({map->keyframes().size(), map->voxelCount(), map->size(), map->bytes()});
+  }
+  return passes;
+}
+}  // namespace
+
+TEST(KeyframeMapper, ASecondLoopAddsNoKeyframeToTheMap)
+{
+  LoopClosureSettings no_loops;
+  no_loops.enabled = false;
+  const VoxelMapSettings settings;
+  KeyframeMapper mapper(no_loops);
+  VoxelMap map(settings);
+  const std::vector<Pass> bounded = mapTwoLoops(&mapper, &map);
+
+  VoxelMapSettings insert_all = settings;
+  insert_all.revisit_min_overlap = 2.0;  // off
+  KeyframeMapper unbounded_mapper(no_loops);
+  VoxelMap unbounded_map(insert_all);
+  const std::vector<Pass> unbounded = mapTwoLoops(&unbounded_mapper, &unbounded_map);
+
+  ASSERT_EQ(bounded.size(), 2u);
+  ASSERT_EQ(unbounded.size(), 2u);
+  for (const auto& [name, p] : {std::make_pair("revisits skipped", bounded), std::make_pair("all inserted", unbounded)})
+    std::printf("%s: map keyframes %zu -> %zu, voxels %zu -> %zu, points %zu -> %zu, %.1f -> %.1f MB\n", name,
+                p[0].map_keyframes, p[1].map_keyframes, p[0].voxels, p[1].voxels, p[0].points, p[1].points,
+                p[0].bytes / 1e6, p[1].bytes / 1e6);
+
+  // The first loop maps the room: the same either way (a first pass has no revisits).
+  EXPECT_EQ(bounded[0].map_keyframes, unbounded[0].map_keyframes);
+  EXPECT_EQ(bounded[0].voxels, unbounded[0].voxels);
+  // The second loop: at most a few keyframes (views the first loop confirmed too little of: its
+  // start, seen by one keyframe before), and the map's voxels and bytes within 10 % (measured:
+  // 2 keyframes, +6 % voxels, +6 % bytes; all inserted: 24 keyframes, +40 % voxels, +68 % bytes).
+  EXPECT_LE(bounded[1].map_keyframes, bounded[0].map_keyframes + 3);
+  EXPECT_LT(bounded[1].voxels, bounded[0].voxels * 110 / 100);
+  EXPECT_LT(bounded[1].bytes, bounded[0].bytes * 110 / 100);
+  EXPECT_EQ(mapper.size(), twoLoops().size()) << "every keyframe is in the pose graph";
+  EXPECT_EQ(mapper.mapKeyframes(), map.keyframes().size());
+  // Without the revisit check the second loop adds its keyframes and the drift's voxels.
+  EXPECT_EQ(unbounded[1].map_keyframes, 2 * unbounded[0].map_keyframes);
+  EXPECT_GT(unbounded[1].voxels, unbounded[0].voxels * 125 / 100);
+}
+
+// The check itself: near an older map keyframe and covered, near but looking elsewhere, far.
+TEST(KeyframeMapper, ARevisitNeedsAnOlderKeyframeNearbyAndAHighOverlap)
+{
+  LoopClosureSettings no_loops;
+  no_loops.enabled = false;
+  KeyframeMapper mapper(no_loops);
+  VoxelMap map{VoxelMapSettings()};
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
+  const size_t per_loop = keyframes.size() / 2;
+  for (size_t k = 0; k < per_loop; ++k)
+    mapper.insertKeyframe(&map, keyframes[k].cloud, T_odom_world * keyframes[k].T_world_camera, keyframes[k].stamp);
+  ASSERT_EQ(map.keyframes().size(), per_loop);
+
+  // A third of the way along the second loop, between two keyframes of the first.
+  const Keyframe& back_at_start = keyframes[per_loop + 8];
+  const RevisitCheck revisit =
+      mapper.revisit(map, *back_at_start.cloud, T_odom_world * back_at_start.T_world_camera);
+  std::printf("second loop, %.2f s: nearest map keyframe %ld, %.3f m, overlap %.3f\n", back_at_start.stamp,
+              revisit.nearest, revisit.distance, revisit.overlap);
+  EXPECT_TRUE(revisit.revisit);
+  EXPECT_TRUE(revisit.nearest == 8 || revisit.nearest == 9) << revisit.nearest;
+  EXPECT_LE(revisit.distance, VoxelMapSettings().revisit_radius);
+  EXPECT_GT(revisit.overlap, 0.9);
+
+  // The same view placed 2 m away: no keyframe nearby, whatever the overlap.
+  Isometry moved = T_odom_world * back_at_start.T_world_camera;
+  moved.translation() += Eigen::Vector3d(2.0, 0.0, 0.0);
+  EXPECT_FALSE(mapper.revisit(map, *back_at_start.cloud, moved).revisit);
+  // The newest keyframes (within the loop closure's separation) do not count: a first pass.
+  const Keyframe& last = keyframes[per_loop - 1];
+  const RevisitCheck newest = mapper.revisit(map, *last.cloud, T_odom_world * last.T_world_camera);
+  EXPECT_FALSE(newest.revisit);
+  EXPECT_LT(newest.nearest, 0);
+  // Another view from the start's position: turned by 90 deg, it looks at what the map may not have.
+  Isometry turned = T_odom_world * back_at_start.T_world_camera;
+  turned.linear() = turned.linear() * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_FALSE(mapper.revisit(map, *back_at_start.cloud, turned).revisit);
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
