@@ -244,9 +244,11 @@ typename pcl::PointCloud<PointT>::Ptr toCloud(const std::vector<VoxelTable>& tab
       PointT q;
       q.getVector3fMap() = voxel.position / voxel.count;
       const Eigen::Vector3f color = voxel.color / voxel.count;
-      q.r = static_cast<uint8_t>(color.x() + 0.5f);
-      q.g = static_cast<uint8_t>(color.y() + 0.5f);
-      q.b = static_cast<uint8_t>(color.z() + 0.5f);
+      // A mean of channels is in [0, 255], where adding 0.5 and truncating rounds to nearest; lround
+      // would be a library call per channel of ~100k voxels a frame.
+      q.r = static_cast<uint8_t>(color.x() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+      q.g = static_cast<uint8_t>(color.y() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+      q.b = static_cast<uint8_t>(color.z() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
       q.a = 255;
       if constexpr (std::is_same<PointT, PointNormal>::value)
       {

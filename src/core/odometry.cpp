@@ -132,7 +132,7 @@ RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry&
   const std::shared_ptr<const FeatureSet> features =
       frame.features ? frame.features : std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, settings_.features));
   const double features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  const RegistrationResult fbr = alignFeatures(*keyframe_features_, *features, settings_.fbr);
+  RegistrationResult fbr = alignFeatures(*keyframe_features_, *features, settings_.fbr);
   if (!fbr.converged) return fbr;
   RegistrationResult refined = alignIcp(*keyframe_target_, *frame.cloud, fbr.T_target_source, settings_.icp);
   refined.time_ms += fbr.time_ms + features_ms;

@@ -387,8 +387,8 @@ std::shared_ptr<open3d::geometry::PointCloud> toOpen3d(const CloudNormal& cloud)
   out->normals_.reserve(cloud.size());
   for (const auto& p : cloud)
   {
-    out->points_.push_back(p.getVector3fMap().cast<double>());
-    out->normals_.push_back(p.getNormalVector3fMap().cast<double>());
+    out->points_.emplace_back(p.getVector3fMap().cast<double>());
+    out->normals_.emplace_back(p.getNormalVector3fMap().cast<double>());
   }
   return out;
 }
@@ -786,6 +786,7 @@ int main(int argc, char** argv)
                        pair.has_truth ? "truth" : "identity", pair.source->size(), pair.target->size());
         }
         std::vector<Isometry> estimates;
+        estimates.reserve(outcomes.size());
         for (const Outcome& o : outcomes) estimates.push_back(o.T);
         const Isometry reference = pair.has_truth ? pair.truth : medoid(estimates);
         for (size_t m = 0; m < all.size(); ++m)
