@@ -16,6 +16,11 @@ option(KINECT_MAPPING_SANITIZE "Build with AddressSanitizer and UndefinedBehavio
 if(KINECT_MAPPING_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen takes glibc's malloc as 16-byte aligned unless it sees ASan, then aligns by hand (malloc
+  # plus an offset). PCL's prebuilt libraries do not see ASan: a buffer allocated on one side and
+  # freed on the other (a cloud's points) would be freed wrongly. ASan's malloc is 16-byte aligned
+  # too (the libraries' code in the same process relies on it): tell Eigen so here as well.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 # compile_commands.json for clang-tidy (scripts/tidy.sh).
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)

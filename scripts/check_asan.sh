@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # `make check-asan`: builds the package with AddressSanitizer and UndefinedBehaviorSanitizer
-# (-DKINECT_MAPPING_SANITIZE=ON) in build/asan, then runs every core gtest and one nodelet rostest
-# (test_chain: the five nodelets in one manager) under them. Any sanitizer report fails the run;
-# the reports are in build/asan/sanitizer_logs/ and printed at the end.
+# (-DKINECT_MAPPING_SANITIZE=ON, -O1) in build/asan and runs every core gtest under them, then
+# builds the nodelets and runs one nodelet rostest (test_chain: the five nodelets in one manager).
+# Any sanitizer report, failed test or failed build fails the run; the reports are in
+# build/asan/sanitizer_logs/ and printed at the end.
 #
 # The nodelet manager is /usr/lib/nodelet/nodelet, not built with ASan: for it to load the
 # sanitized nodelet library the ASan runtime must be the first library of the process, so the
@@ -11,7 +12,8 @@
 # allocations and leaks, or dies in the runtime's interceptors. Our own executables (gtests, the
 # rostest's test program, camera_frames) are linked with the runtime and need no preload.
 #
-# KM_ASAN_DIR overrides the build folder; JOBS the make parallelism (default 2).
+# KM_ASAN_DIR overrides the build folder; JOBS the make parallelism (default 2). A first build
+# takes long (about an hour with JOBS=1 on a loaded 2-core machine): the instrumented PCL templates.
 set -euo pipefail
 source "$(dirname "$0")/ros_env.sh"
 asan_dir="${KM_ASAN_DIR:-$KM_ROOT/build/asan}"
@@ -31,26 +33,31 @@ ln -sfn /usr/share/catkin/cmake/toplevel.cmake "$asan_dir/ws/src/CMakeLists.txt"
 [ -d "$KM_ROOT/build" ] && touch "$KM_ROOT/build/CATKIN_IGNORE"
 
 cd "$asan_dir/ws/build"
-if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ]; then
+if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ] || [ "$KM_ROOT/scripts/check_asan.sh" -nt Makefile ]; then
   # Open3D (benchmarks only) is left out: it is not built with the sanitizers and not under test.
+  # -O1 -g1 instead of the release -O3 -g: the instrumented PCL templates compile about three
+  # times faster, the tests still run at a usable speed, and line tables are all the reports need.
   cmake "$asan_dir/ws/src" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DKINECT_MAPPING_SANITIZE=ON \
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
     -DKINECT_MAPPING_WITH_OPEN3D=OFF -DCATKIN_DEVEL_PREFIX="$asan_dir/ws/devel" -DCATKIN_ENABLE_TESTING=ON \
     -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 fi
 make cmake_check_build_system >/dev/null
 gtests=()
 for source in "$KM_ROOT"/test/core/test_*.cpp; do gtests+=("$(basename "$source" .cpp)"); done
-# test_chain/fast: the rostest's program without every tool its target depends on; it needs only
-# the nodelets and camera_frames.
-make -j"${JOBS:-2}" kinect_mapping_nodelets camera_frames "${gtests[@]}"
-make -j"${JOBS:-2}" test_chain/fast
+rm -rf "$logs" "$asan_dir/test_results"
+mkdir -p "$logs" "$asan_dir/test_results"
+failed=()
+# The gtests are built and run before the nodelets are built: their results stand even when the
+# longer second half does not build. A failed build is a failure, reported at the end.
+if ! make -k -j"${JOBS:-2}" "${gtests[@]}"; then
+  failed+=(build:gtests)
+fi
 
 set +u
 # shellcheck disable=SC1091
 source "$asan_dir/ws/devel/setup.bash"
 set -u
-rm -rf "$logs" "$asan_dir/test_results"
-mkdir -p "$logs" "$asan_dir/test_results"
 supp="$KM_ROOT/scripts/sanitizers"
 # halt_on_error: the first report ends the process, so a test cannot pass over it.
 export ASAN_OPTIONS="log_path=$logs/asan:halt_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
@@ -58,10 +65,14 @@ export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="log_path=$logs/ubsan:halt_on_error=1:print_stacktrace=1:suppressions=$supp/ubsan.supp"
 export OMP_WAIT_POLICY=passive
 
-failed=()
 for test in "${gtests[@]}"; do
   binary="$asan_dir/ws/devel/lib/kinect_mapping/$test"
   echo "== $test"
+  if [ ! -x "$binary" ]; then
+    failed+=("$test")
+    echo "not built"
+    continue
+  fi
   if ! "$binary" --gtest_output="xml:$asan_dir/test_results/$test.xml" >"$logs/$test.out" 2>&1; then
     failed+=("$test")
     tail -20 "$logs/$test.out"
@@ -87,7 +98,11 @@ cat >"$chain_test" <<XML
 </launch>
 XML
 echo "== test_chain (rostest, nodelets under ASan)"
-if ! rostest --results-base-dir="$asan_dir/test_results" "$chain_test" >"$logs/test_chain.out" 2>&1; then
+# test_chain/fast: the rostest's program without every tool its target depends on; it needs only
+# the nodelets and camera_frames.
+if ! make -j"${JOBS:-2}" kinect_mapping_nodelets camera_frames test_chain/fast; then
+  failed+=(build:test_chain)
+elif ! rostest --results-base-dir="$asan_dir/test_results" "$chain_test" >"$logs/test_chain.out" 2>&1; then
   failed+=(test_chain)
   tail -30 "$logs/test_chain.out"
 fi

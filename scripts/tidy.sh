@@ -23,14 +23,29 @@ else
   pattern='/src/(core|nodelets|tools|capture)/(?!scratch_)[^/]*\.cpp$'
 fi
 log="$build_dir/tidy.log"
-# -Wno-unknown-warning-option: the database holds GCC's flags. Headers of ROS, PCL, Eigen are
-# outside HeaderFilterRegex and never reported. The configuration is passed in: build/ws's
-# package folder links the checkout's entries but not its dot files.
+# The package's folder as the database names it: build/ws/src/kinect_mapping (links to the
+# checkout) for scripts/build.sh, the checkout itself for a build configured on it directly.
+package_dir="$(python3 -c '
+import json, re, sys
+for entry in json.load(open(sys.argv[1])):
+    match = re.match(r"(.*)/src/core/[^/]*\.cpp$", entry["file"])
+    if match: print(match.group(1)); break
+' "$database")"
+if [ -z "$package_dir" ]; then
+  echo "tidy: $database names no src/core/*.cpp" >&2
+  exit 2
+fi
+# Our headers only, those of that folder (include/kinect_mapping and src/*/*.h): never ROS, PCL,
+# Eigen, nor the headers generated into devel/include (messages, dynamic_reconfigure), which
+# HeaderFilterRegex alone cannot tell from ours when the folder is not named kinect_mapping.
+header_filter="^$(printf '%s' "$package_dir" | sed 's/[][\.*^$+?(){}|]/\\&/g')/(include/kinect_mapping|src/(core|nodelets|tools|capture))/[^/]*\.h$"
+# -Wno-unknown-warning-option: the database holds GCC's flags. The configuration is passed in:
+# build/ws's package folder links the checkout's entries but not its dot files.
 run-clang-tidy -p "$build_dir" -j "${JOBS:-2}" -quiet -extra-arg=-Wno-unknown-warning-option \
-  "-config=$(cat "$KM_ROOT/.clang-tidy")" "$pattern" >"$log" 2>&1 || true
+  "-config=$(cat "$KM_ROOT/.clang-tidy")" "-header-filter=$header_filter" "$pattern" >"$log" 2>&1 || true
 # One line per finding, each once (a header's finding repeats for every file including it).
 findings="$(sed 's/\x1b\[[0-9;]*m//g' "$log" | grep -E '^/.*:[0-9]+:[0-9]+: (warning|error):' |
-  sed -E 's#^.*/kinect_mapping/((include|src)/)#\1#' | sort -u || true)"
+  sed "s#^$package_dir/##" | sort -u || true)"
 count="$(printf '%s' "$findings" | grep -c . || true)"
 if [ "$count" -gt 0 ]; then
   printf '%s\n' "$findings"

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <unordered_map>
 #include <utility>
@@ -286,14 +287,15 @@ std::vector<int> issKeypoints(const Vectors& points, const NeighbourGrid& grid, 
 
 /// A range image of the cloud through a pinhole camera at the origin, rescaled so one pixel spans
 /// about one voxel at the near end (10th percentile) of the cloud's depths: finer pixels would leave
-/// holes between downsampled points, and NARF reads every hole as a border.
-std::unique_ptr<pcl::RangeImagePlanar> makeRangeImage(const CloudNormal& cloud, const FeatureSettings& settings)
+/// holes between downsampled points, and NARF reads every hole as a border. False when the cloud
+/// has no point in front of the camera or the intrinsics are unusable.
+bool makeRangeImage(const CloudNormal& cloud, const FeatureSettings& settings, pcl::RangeImagePlanar* image)
 {
   std::vector<float> depths;
   depths.reserve(cloud.size());
   for (const auto& p : cloud)
     if (p.z > 0.0f) depths.push_back(p.z);
-  if (depths.empty() || !settings.intrinsics.valid()) return nullptr;
+  if (depths.empty() || !settings.intrinsics.valid()) return false;
   const std::size_t near = depths.size() / 10;
   std::nth_element(depths.begin(), depths.begin() + near, depths.end());
   const double near_depth = depths[near];
@@ -303,7 +305,6 @@ std::unique_ptr<pcl::RangeImagePlanar> makeRangeImage(const CloudNormal& cloud, 
   const int width = std::max(1, static_cast<int>(std::lround(k.width * scale)));
   const int height = std::max(1, static_cast<int>(std::lround(k.height * scale)));
 
-  auto image = std::make_unique<pcl::RangeImagePlanar>();
   image->createFromPointCloudWithFixedSize(cloud, width, height, static_cast<float>((k.cx + 0.5) * scale - 0.5),
                                            static_cast<float>((k.cy + 0.5) * scale - 0.5),
                                            static_cast<float>(k.fx * scale), static_cast<float>(k.fy * scale),
@@ -311,7 +312,7 @@ std::unique_ptr<pcl::RangeImagePlanar> makeRangeImage(const CloudNormal& cloud, 
   // Unseen pixels are beyond the sensor's range (or cropped away): treating them as far makes the
   // outline of an object a border in a crop and in the full frame alike.
   image->setUnseenToMaxRange();
-  return image;
+  return true;
 }
 
 Vectors narfKeypointPositions(const pcl::RangeImagePlanar& image, const FeatureSettings& settings, double support_size)
@@ -530,7 +531,13 @@ FeatureSet::Descriptors narfDescriptors(const pcl::RangeImagePlanar& image, cons
     for (pcl::Narf* narf : narfs)
     {
       per_keypoint[i].push_back(Eigen::Map<const Eigen::VectorXf>(narf->getDescriptor(), kNarfDescriptorSize));
-      delete narf;
+      // PCL allocated it with pcl::Narf's Eigen operator new, which in libpcl_features (C++14,
+      // glibc, 16-byte alignment) is plain malloc. In this C++17 file Eigen compiles that operator
+      // out, so `delete` would hand malloc'ed memory to the global operator delete (ASan:
+      // alloc-dealloc-mismatch); Eigen's own aligned_free here is no match either (under ASan it
+      // expects its handmade alignment). free() is what PCL's operator delete does.
+      narf->~Narf();
+      std::free(narf);
     }
   }
   std::size_t total = 0;
@@ -675,12 +682,11 @@ FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& sett
   if (points.size() < 3) return features;
   const int threads = threadCount(settings);
 
-  std::unique_ptr<pcl::RangeImagePlanar> image;
-  if (needs_image)
-  {
-    image = makeRangeImage(cloud, settings);
-    if (!image) return features;
-  }
+  // An object of its own, not on the heap: libpcl_common's deleting destructor frees with
+  // pcl::RangeImage's Eigen operator delete (free), which this C++17 file's `new` does not pair
+  // with (ASan: alloc-dealloc-mismatch).
+  pcl::RangeImagePlanar image;
+  if (needs_image && !makeRangeImage(cloud, settings, &image)) return features;
 
   const double keypoint_radius = keypointRadius(settings);
   const double descriptor_radius = descriptorRadius(settings);
@@ -699,7 +705,7 @@ FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& sett
       // Range image points sit on pixel rays, up to half a pixel (about half a voxel) off the cloud.
       const double match_distance = 2.0 * settings.voxel_size;
       const NeighbourGrid grid(points, match_distance);
-      indices = nearestIndices(grid, narfKeypointPositions(*image, settings, keypoint_radius), match_distance,
+      indices = nearestIndices(grid, narfKeypointPositions(image, settings, keypoint_radius), match_distance,
                                static_cast<int>(points.size()));
       break;
     }
@@ -738,7 +744,7 @@ FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& sett
                : pfhDescriptors(surface, keypoints, descriptor_radius, threads);
   }
   else
-    rows = narfDescriptors(*image, keypoints, descriptor_radius, threads, &owner);
+    rows = narfDescriptors(image, keypoints, descriptor_radius, threads, &owner);
   if (owner.empty())
   {
     owner.resize(static_cast<std::size_t>(rows.rows()));

@@ -17,6 +17,8 @@
 
 #include <kinect_mapping/types.h>
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -34,12 +36,7 @@ const char* const kUsage =
 
 int main(int argc, char** argv)
 {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
+  if (printHelpIfAsked(argc, argv, kUsage)) return 0;
   ros::init(argc, argv, "align_groundtruth");
   ros::NodeHandle nh, pnh("~");
   const std::string map_frame = pnh.param<std::string>("map_frame", "map");

@@ -1,10 +1,14 @@
 #pragma once
-// What the benchmark tools share: timing, pose errors, robust statistics, table formatting, and
-// reading a PCD file of any of the PCL point types the data folder holds.
+// What the benchmark tools and register_pair share: timing, pose errors, robust statistics, table
+// formatting, and reading a PCD file of any of the PCL point types the data folder holds.
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -76,11 +80,53 @@ inline bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
   return false;
 }
 
-/// A PCD file with or without color as the chain's point type; throws for an unreadable or empty file.
+// PCL's reader crashes on an empty file or one that is not a PCD at all (PCL 1.13), so the
+// header is checked first: a regular file whose header names its fields and ends in DATA.
+inline void checkPcdHeader(const std::string& path)
+{
+  struct stat info;
+  if (::stat(path.c_str(), &info) != 0) throw std::runtime_error(path + ": cannot open for reading");
+  if (!S_ISREG(info.st_mode)) throw std::runtime_error(path + ": not a regular file");
+  if (info.st_size == 0) throw std::runtime_error(path + ": the file is empty");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading");
+  bool fields = false;
+  std::string line;
+  for (int lines = 0; lines < 100 && std::getline(in, line); ++lines)
+  {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream words(line);
+    std::string key, value;
+    words >> key >> value;
+    if (key == "FIELDS") fields = !value.empty();
+    if (key == "DATA")
+    {
+      if (!fields) break;
+      if (value != "ascii" && value != "binary" && value != "binary_compressed")
+        throw std::runtime_error(path + ": unknown PCD data format '" + value + "'");
+      return;
+    }
+  }
+  throw std::runtime_error(path + ": not a PCD file (no FIELDS ... DATA header)");
+}
+
+/// Any PCD with x, y, z (XYZ, XYZRGB or XYZRGBA, organized or not) as the chain's point type,
+/// gray without color, with the file's VIEWPOINT as sensor origin and orientation. Throws for a
+/// missing, unreadable or empty file and for a cloud without a finite point.
 inline Cloud::Ptr loadPcd(const std::string& path)
 {
   pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPCDFile(path, blob) != 0) throw std::runtime_error(path + ": cannot read");
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  checkPcdHeader(path);
+  pcl::PCDReader reader;
+  int version = 0;
+  if (reader.read(path, blob, origin, orientation, version) != 0)
+    throw std::runtime_error(path + ": not a readable PCD file");
+  if (!hasField(blob, "x") || !hasField(blob, "y") || !hasField(blob, "z"))
+    throw std::runtime_error(path + ": the cloud has no x, y, z fields");
+  if (static_cast<size_t>(blob.width) * blob.height == 0) throw std::runtime_error(path + ": the cloud is empty");
+
   auto cloud = std::make_shared<Cloud>();
   if (hasField(blob, "rgb"))
     pcl::fromPCLPointCloud2(blob, *cloud);
@@ -95,8 +141,13 @@ inline Cloud::Ptr loadPcd(const std::string& path)
     pcl::PointCloud<pcl::PointXYZ> plain;
     pcl::fromPCLPointCloud2(blob, plain);
     pcl::copyPointCloud(plain, *cloud);
+    for (auto& p : cloud->points) p.r = p.g = p.b = 128;
   }
-  if (cloud->empty()) throw std::runtime_error(path + ": empty cloud");
+  cloud->sensor_origin_ = origin;
+  cloud->sensor_orientation_ = orientation;
+  size_t finite = 0;
+  for (const auto& p : cloud->points) finite += p.getVector3fMap().allFinite() ? 1 : 0;
+  if (finite == 0) throw std::runtime_error(path + ": the cloud has no finite point");
   return cloud;
 }
 }  // namespace bench

@@ -81,11 +81,7 @@ const char* const kUsage =
     "per method, also for PCL's SampleConsensusPrerejective and Open3D's FPFH + RANSAC (when built with\n"
     "it); and odometry with icp and fbr_icp on a simulated sequence at a fifth of its frames. Prints\n"
     "markdown.\n"
-    "\n"
-    "  --data DIR     the real captures (default: ../shared/data)\n"
-    "  --out FILE.md  also write the markdown there\n"
-    "  --quick        fewer pairs and frames (a smoke run)\n"
-    "  -h, --help     this help\n";
+    "\n";
 
 constexpr double kSuccessDeg = 2.0;
 constexpr double kSuccessMetres = 0.05;
@@ -519,7 +515,7 @@ typename pcl::PointCloud<Signature>::Ptr pclHistograms(const PclFrame& f, double
   estimator.setInputCloud(f.keypoints);
   estimator.setSearchSurface(f.cloud);
   estimator.setInputNormals(f.normals);
-  estimator.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  estimator.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
   estimator.setRadiusSearch(5.0 * voxel);
   estimator.compute(*out);
   return out;
@@ -718,7 +714,7 @@ Outcome open3dRansac(const Pair& pair, double voxel)
   const double v = kOpen3dVoxelFactor * voxel;
   const auto toOpen3d = [](const CloudNormal& cloud) {
     auto out = std::make_shared<open3d::geometry::PointCloud>();
-    for (const auto& p : cloud) out->points_.push_back(p.getVector3fMap().cast<double>());
+    for (const auto& p : cloud) out->points_.emplace_back(p.getVector3fMap().cast<double>());
     return out;
   };
   const auto target_full = toOpen3d(*pair.target->at(voxel));
@@ -835,23 +831,12 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--data")
-      options.data = flagValue(argc, argv, &i, arg);
-    else if (arg == "--out")
-      options.out = flagValue(argc, argv, &i, arg);
-    else if (arg == "--quick")
-      options.quick = true;
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  CommandLine(kUsage,
+              {Flag::text("--data", "DIR", "the real captures (default: ../shared/data)", &options.data),
+               Flag::text("--out", "FILE.md", "also write the markdown there", &options.out),
+               Flag::toggle("--quick", "fewer pairs and frames (a smoke run)", &options.quick)},
+              "", 17)
+      .parse(argc, argv);
   return options;
 }
 
@@ -869,6 +854,7 @@ void paperTables(std::ostringstream& md, const PairSet& real, const Options& opt
   // Pairs spread over the set's frames: every `stride`-th.
   const auto pick = [&](int count) {
     std::vector<const Pair*> chosen;
+    chosen.reserve(count);
     const double stride = static_cast<double>(real.pairs.size()) / count;
     for (int i = 0; i < count; ++i) chosen.push_back(&real.pairs[static_cast<size_t>(i * stride)]);
     return chosen;
@@ -1072,7 +1058,7 @@ void accuracyTables(std::ostringstream& md, std::vector<PairSet>& sets)
       {
         if (!pair.has_truth && !method.on_consecutive)
         {
-          outcomes.push_back(Outcome());
+          outcomes.emplace_back();
           continue;
         }
         outcomes.push_back(method.run(pair));

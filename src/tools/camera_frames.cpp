@@ -17,6 +17,8 @@
 
 #include <kinect_mapping/types.h>
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -82,12 +84,7 @@ std::vector<double> numbersParam(const ros::NodeHandle& pnh, const std::string& 
 
 int main(int argc, char** argv)
 {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h")
-    {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
+  if (printHelpIfAsked(argc, argv, kUsage)) return 0;
   ros::init(argc, argv, "camera_frames");
   ros::NodeHandle nh, pnh("~");
   std::string base_frame, camera_frame, depth_frame, rgb_frame;

@@ -28,15 +28,8 @@ const char* const kUsage =
     "  RPE  relative pose error over pose pairs DELTA seconds apart: translation (m) and\n"
     "       rotation (deg), rmse and mean (TUM evaluate_rpe.py --fixed_delta)\n"
     "\n"
-    "Options:\n"
-    "  --max-difference S  largest stamp difference of a match (default 0.02 s)\n"
-    "  --offset S          time offset added to the estimate's stamps (default 0)\n"
-    "  --delta S           RPE pair spacing (default 1.0 s)\n"
-    "  --plot OUT.png      top view of ground truth and aligned estimate\n"
-    "  --plot-axes AB      plane of the plot: xy, xz or yz (default: the two axes along which\n"
-    "                      the ground truth spreads most)\n"
-    "  --json              print one JSON line instead of the text report\n"
-    "  -h, --help          this help\n"
+    "Options:\n";
+const char* const kEpilogue =
     "\n"
     "Exit status: 0 success (RPE is reported n/a when the trajectories are shorter than DELTA),\n"
     "1 bad input or too little overlap, 2 bad command line.\n";
@@ -57,33 +50,22 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--plot")
-      options.plot_path = value();
-    else if (arg == "--plot-axes")
-      options.plot_axes = value();
-    else if (arg == "--max-difference")
-      options.max_difference = numberFlag(arg, value());
-    else if (arg == "--offset")
-      options.offset = numberFlag(arg, value());
-    else if (arg == "--delta")
-      options.delta = numberFlag(arg, value());
-    else if (arg == "--json")
-      options.json = true;
-    else if (arg.size() > 1 && arg[0] == '-' && !std::isdigit(static_cast<unsigned char>(arg[1])))
-      throw UsageError("unknown option " + arg);
-    else
-      positional.push_back(arg);
-  }
+  const std::vector<std::string> positional =
+      CommandLine(kUsage,
+                  {Flag::number("--max-difference", "S", "largest stamp difference of a match (default 0.02 s)",
+                                &options.max_difference),
+                   Flag::number("--offset", "S", "time offset added to the estimate's stamps (default 0)",
+                                &options.offset),
+                   Flag::number("--delta", "S", "RPE pair spacing (default 1.0 s)", &options.delta),
+                   Flag::text("--plot", "OUT.png", "top view of ground truth and aligned estimate", &options.plot_path),
+                   Flag::text("--plot-axes", "AB",
+                              "plane of the plot: xy, xz or yz (default: the two axes along which\n"
+                              "the ground truth spreads most)",
+                              &options.plot_axes),
+                   Flag::toggle("--json", "print one JSON line instead of the text report", &options.json)},
+                  kEpilogue, 22)
+          .allowArguments()
+          .parse(argc, argv);
   if (positional.size() != 2)
     throw UsageError("expected GROUNDTRUTH.txt and ESTIMATE.txt, got " + std::to_string(positional.size()) +
                      " file argument(s)");

@@ -26,39 +26,39 @@ struct Options
   double max_latency_slope = -1.0;  // ms/min
 };
 
-void usage()
-{
-  std::printf(
-      "usage: plot_soak INPUT.csv [--output FILE.png] [--warmup S] [--max-rss-slope MB_PER_MIN]\n"
-      "                 [--max-latency-slope MS_PER_MIN]\n"
-      "  Reads soak_monitor's CSV, writes the plot (default: INPUT with .png) and prints the\n"
-      "  slopes of rss_mb and latency_mean_ms over the rows after --warmup s (default 120), the\n"
-      "  time the simulated room takes to be mapped. With a bound given, exits 1 when a slope is\n"
-      "  above it.\n");
-}
+const char* const kUsage =
+    "Usage: plot_soak INPUT.csv [--output FILE.png] [--warmup S] [--max-rss-slope MB_PER_MIN]\n"
+    "                 [--max-latency-slope MS_PER_MIN]\n"
+    "\n"
+    "Reads soak_monitor's CSV, writes the plot and prints the slopes of rss_mb and latency_mean_ms\n"
+    "over the rows after the warm-up, the time the simulated room takes to be mapped.\n"
+    "\n"
+    "Options:\n";
+const char* const kEpilogue =
+    "\n"
+    "Exit status: 0 success, 1 bad input or a slope above its bound, 2 bad command line.\n";
 
 Options parse(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string flag = argv[i];
-    if (flag == "--output")
-      options.output = flagValue(argc, argv, &i, flag);
-    else if (flag == "--warmup")
-      options.warmup = numberFlag(flag, flagValue(argc, argv, &i, flag));
-    else if (flag == "--max-rss-slope")
-      options.max_rss_slope = numberFlag(flag, flagValue(argc, argv, &i, flag));
-    else if (flag == "--max-latency-slope")
-      options.max_latency_slope = numberFlag(flag, flagValue(argc, argv, &i, flag));
-    else if (!flag.empty() && flag[0] == '-')
-      throw UsageError("unknown flag '" + flag + "'");
-    else if (options.input.empty())
-      options.input = flag;
-    else
-      throw UsageError("one input file only");
-  }
-  if (options.input.empty()) throw UsageError("no input CSV");
+  const std::vector<std::string> inputs =
+      CommandLine(kUsage,
+                  {Flag::text("--output", "FILE.png", "the plot (default: INPUT with .png)", &options.output),
+                   Flag::number("--warmup", "S", "seconds left out of the slopes (default 120)", &options.warmup),
+                   Flag::number("--max-rss-slope", "MB_PER_MIN",
+                                "exit 1 when the slope of rss_mb is above it\n"
+                                "(default: not checked)",
+                                &options.max_rss_slope),
+                   Flag::number("--max-latency-slope", "MS_PER_MIN",
+                                "exit 1 when the slope of latency_mean_ms is above\n"
+                                "it (default: not checked)",
+                                &options.max_latency_slope)},
+                  kEpilogue, 34)
+          .allowArguments()
+          .parse(argc, argv);
+  if (inputs.size() > 1) throw UsageError("one input file only");
+  if (inputs.empty()) throw UsageError("no input CSV");
+  options.input = inputs[0];
   if (options.output.empty())
   {
     const size_t dot = options.input.find_last_of('.');
@@ -213,12 +213,6 @@ void drawPanel(Canvas& canvas, int x0, int y0, int x1, int y1, const std::vector
 
 int main(int argc, char** argv)
 {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h")
-    {
-      usage();
-      return 0;
-    }
   Options options;
   if (!parseCommandLine("plot_soak", argc, argv, parse, &options)) return 2;
   Table table;

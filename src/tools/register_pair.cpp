@@ -5,7 +5,6 @@
 // camera's image) gets image-neighbour normals and is then downsampled, as the nodelets do; an
 // unorganized one is downsampled and gets normals from a neighbour search.
 #include <chrono>
-#include <fstream>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -14,16 +13,11 @@
 #include <string>
 #include <vector>
 
-#include <sys/stat.h>
-
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/common/io.h>
 #include <pcl/console/print.h>
-#include <pcl/conversions.h>
-#include <pcl/io/pcd_io.h>
 
 #include <kinect_mapping/pipeline.h>
 
+#include "bench_common.h"
 #include "command_line.h"
 #include "yaml_parameters.h"
 
@@ -42,19 +36,8 @@ const char* const kUsage =
     "normals and features of both clouds. A registration that fails is still a result: converged is false\n"
     "and reason says why.\n"
     "\n"
-    "Options:\n"
-    "  --source S.pcd        cloud to move (XYZ, XYZRGB or XYZRGBA; organized or not; NaNs are skipped)\n"
-    "  --target T.pcd        cloud to align to\n"
-    "  --method M            icp | fbr | fbr_icp (default: registration/method of the config, icp)\n"
-    "  --init \"16 numbers\"   initial T_target_source, row-major (default identity); ICP starts from it,\n"
-    "                        fbr_icp falls back to it when FBR fails\n"
-    "  --voxel M             downsampling voxel edge (m), also the features' and FBR's resolution\n"
-    "                        (default: downsample/leaf_size of the config, 0.01)\n"
-    "  --viewpoint \"X Y Z\"   where normals of unorganized clouds point to (default: the PCD's VIEWPOINT)\n"
-    "  --config FILE.yaml    parameters, the sections of config/mapping.yaml as map_bag reads them;\n"
-    "                        also downsample/normal_radius and downsample/normal_min_neighbours for\n"
-    "                        unorganized clouds (default radius: 2.5 voxels)\n"
-    "  -h, --help            this help\n"
+    "Options:\n";
+const char* const kEpilogue =
     "\n"
     "Unlike map_bag, no range filter applies unless the config sets downsample/min_range or max_range:\n"
     "a PCD is not necessarily a Kinect frame seen from its own origin.\n"
@@ -113,40 +96,40 @@ Isometry parseInit(const std::string& text)
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--source")
-      options.source = value();
-    else if (arg == "--target")
-      options.target = value();
-    else if (arg == "--method")
-      options.method = value();
-    else if (arg == "--config")
-      options.config = value();
-    else if (arg == "--init")
-      options.init = parseInit(value());
-    else if (arg == "--voxel")
-    {
-      options.voxel = numberFlag(arg, value());
-      if (!(options.voxel >= 1e-4 && options.voxel <= 10.0)) throw UsageError("--voxel must be in [0.0001, 10] m");
-    }
-    else if (arg == "--viewpoint")
-    {
-      const std::vector<double> xyz = parseNumbers(arg, value());
-      if (xyz.size() != 3) throw UsageError("--viewpoint expects 3 numbers");
-      options.viewpoint = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]).cast<float>();
-      options.has_viewpoint = true;
-    }
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  const CommandLine command_line(
+      kUsage,
+      {Flag::text("--source", "S.pcd",
+                  "cloud to move (XYZ, XYZRGB or XYZRGBA; organized or not; NaNs are skipped)", &options.source),
+       Flag::text("--target", "T.pcd", "cloud to align to", &options.target),
+       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: registration/method of the config, icp)",
+                  &options.method),
+       Flag::custom("--init", "\"16 numbers\"",
+                    "initial T_target_source, row-major (default identity); ICP starts from it,\n"
+                    "fbr_icp falls back to it when FBR fails",
+                    [&](const char* value) { options.init = parseInit(value); }),
+       Flag::custom("--voxel", "M",
+                    "downsampling voxel edge (m), also the features' and FBR's resolution\n"
+                    "(default: downsample/leaf_size of the config, 0.01)",
+                    [&](const char* value) {
+                      options.voxel = numberFlag("--voxel", value);
+                      if (!(options.voxel >= 1e-4 && options.voxel <= 10.0))
+                        throw UsageError("--voxel must be in [0.0001, 10] m");
+                    }),
+       Flag::custom("--viewpoint", "\"X Y Z\"",
+                    "where normals of unorganized clouds point to (default: the PCD's VIEWPOINT)",
+                    [&](const char* value) {
+                      const std::vector<double> xyz = parseNumbers("--viewpoint", value);
+                      if (xyz.size() != 3) throw UsageError("--viewpoint expects 3 numbers");
+                      options.viewpoint = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]).cast<float>();
+                      options.has_viewpoint = true;
+                    }),
+       Flag::text("--config", "FILE.yaml",
+                  "parameters, the sections of config/mapping.yaml as map_bag reads them;\n"
+                  "also downsample/normal_radius and downsample/normal_min_neighbours for\n"
+                  "unorganized clouds (default radius: 2.5 voxels)",
+                  &options.config)},
+      kEpilogue);
+  command_line.parse(argc, argv);
   if (options.source.empty()) throw UsageError("--source S.pcd is required");
   if (options.target.empty()) throw UsageError("--target T.pcd is required");
   RegistrationMethod method;
@@ -197,82 +180,6 @@ Settings loadSettings(const Options& options)
 }
 
 // ---- Input ----------------------------------------------------------------------------------
-
-bool hasField(const pcl::PCLPointCloud2& blob, const std::string& name)
-{
-  for (const auto& field : blob.fields)
-    if (field.name == name) return true;
-  return false;
-}
-
-// PCL's reader crashes on an empty file or one that is not a PCD at all (PCL 1.13), so the
-// header is checked first: a regular file whose header names its fields and ends in DATA.
-void checkPcdHeader(const std::string& path)
-{
-  struct stat info;
-  if (::stat(path.c_str(), &info) != 0) throw std::runtime_error(path + ": cannot open for reading");
-  if (!S_ISREG(info.st_mode)) throw std::runtime_error(path + ": not a regular file");
-  if (info.st_size == 0) throw std::runtime_error(path + ": the file is empty");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open for reading");
-  bool fields = false;
-  std::string line;
-  for (int lines = 0; lines < 100 && std::getline(in, line); ++lines)
-  {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream words(line);
-    std::string key, value;
-    words >> key >> value;
-    if (key == "FIELDS") fields = !value.empty();
-    if (key == "DATA")
-    {
-      if (!fields) break;
-      if (value != "ascii" && value != "binary" && value != "binary_compressed")
-        throw std::runtime_error(path + ": unknown PCD data format '" + value + "'");
-      return;
-    }
-  }
-  throw std::runtime_error(path + ": not a PCD file (no FIELDS ... DATA header)");
-}
-
-// Any PCD with x, y, z as a cloud of the core's point type; without color the points are gray.
-Cloud::Ptr loadCloud(const std::string& path)
-{
-  pcl::PCLPointCloud2 blob;
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  checkPcdHeader(path);
-  pcl::PCDReader reader;
-  int version = 0;
-  if (reader.read(path, blob, origin, orientation, version) != 0)
-    throw std::runtime_error(path + ": not a readable PCD file");
-  if (!hasField(blob, "x") || !hasField(blob, "y") || !hasField(blob, "z"))
-    throw std::runtime_error(path + ": the cloud has no x, y, z fields");
-  if (static_cast<size_t>(blob.width) * blob.height == 0) throw std::runtime_error(path + ": the cloud is empty");
-
-  auto cloud = std::make_shared<Cloud>();
-  if (hasField(blob, "rgb"))
-    pcl::fromPCLPointCloud2(blob, *cloud);
-  else if (hasField(blob, "rgba"))
-  {
-    pcl::PointCloud<pcl::PointXYZRGBA> colored;
-    pcl::fromPCLPointCloud2(blob, colored);
-    pcl::copyPointCloud(colored, *cloud);
-  }
-  else
-  {
-    pcl::PointCloud<pcl::PointXYZ> plain;
-    pcl::fromPCLPointCloud2(blob, plain);
-    pcl::copyPointCloud(plain, *cloud);
-    for (auto& p : cloud->points) p.r = p.g = p.b = 128;
-  }
-  cloud->sensor_origin_ = origin;
-  cloud->sensor_orientation_ = orientation;
-  size_t finite = 0;
-  for (const auto& p : cloud->points) finite += p.getVector3fMap().allFinite() ? 1 : 0;
-  if (finite == 0) throw std::runtime_error(path + ": the cloud has no finite point");
-  return cloud;
-}
 
 struct Prepared
 {
@@ -332,11 +239,6 @@ std::string jsonNumber(double value, const char* format = "%.10g")
   std::snprintf(text, sizeof(text), format, value);
   return text;
 }
-
-double millisecondsSince(std::chrono::steady_clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 }  // namespace
 
 int main(int argc, char** argv)
@@ -348,14 +250,14 @@ int main(int argc, char** argv)
     // PCL's warnings about optional PCD fields would only clutter stderr.
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
     const Settings settings = loadSettings(options);
-    const Cloud::Ptr source_raw = loadCloud(options.source);
-    const Cloud::Ptr target_raw = loadCloud(options.target);
+    const Cloud::Ptr source_raw = bench::loadPcd(options.source);
+    const Cloud::Ptr target_raw = bench::loadPcd(options.target);
     const OdometrySettings& odometry = settings.pipeline.odometry;
 
     const auto preprocess_start = std::chrono::steady_clock::now();
     const Prepared source = prepare(*source_raw, settings, options, options.source);
     const Prepared target = prepare(*target_raw, settings, options, options.target);
-    const double preprocess_ms = millisecondsSince(preprocess_start);
+    const double preprocess_ms = bench::millisecondsSince(preprocess_start);
 
     const auto start = std::chrono::steady_clock::now();
     RegistrationResult result;
@@ -369,7 +271,7 @@ int main(int argc, char** argv)
       const IcpTarget icp_target(target.cloud, odometry.icp);
       result = alignIcp(icp_target, *source.cloud, init, odometry.icp);
     }
-    const double time_ms = millisecondsSince(start);
+    const double time_ms = bench::millisecondsSince(start);
 
     const Eigen::Matrix4d M = result.T_target_source.matrix();
     std::string json = "{\"T_target_source\": [";

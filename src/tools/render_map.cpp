@@ -11,17 +11,55 @@
 #include <kinect_mapping/image_io.h>
 #include <kinect_mapping/types.h>
 
+#include "command_line.h"
+
 using namespace kinect_mapping;
 
 namespace
 {
-void usage()
+const char* const kUsage =
+    "Usage: render_map --map MAP.pcd --output MAP.png [--up AXIS] [--size PIXELS]\n"
+    "\n"
+    "Draws a top view of a map cloud into a PNG: every point seen from above, colored by height,\n"
+    "the highest drawn last.\n"
+    "\n"
+    "Options:\n";
+const char* const kEpilogue =
+    "\n"
+    "Exit status: 0 success, 1 unreadable or empty map, 2 bad command line.\n";
+
+struct Options
 {
-  std::fprintf(stderr,
-               "usage: render_map --map MAP.pcd --output MAP.png [--up AXIS] [--size PIXELS]\n"
-               "  --up AXIS     the map's up direction: x, y, z, -x, -y or -z (default -y: the\n"
-               "                optical frame of a level camera, as map_bag's maps are)\n"
-               "  --size PIXELS longer side of the image (default 1000)\n");
+  std::string map_path;
+  std::string output_path;
+  std::string up = "-y";
+  int size = 1000;
+  size_t up_axis = 1;  // of "xyz"
+  bool negative = true;
+};
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  CommandLine(kUsage,
+              {Flag::text("--map", "MAP.pcd", "the map cloud (required)", &options.map_path),
+               Flag::text("--output", "MAP.png", "the image to write (required)", &options.output_path),
+               Flag::text("--up", "AXIS",
+                          "the map's up direction: x, y, z, -x, -y or -z (default -y: the\n"
+                          "optical frame of a level camera, as map_bag's maps are)",
+                          &options.up),
+               Flag::integer("--size", "PIXELS", "longer side of the image (default 1000)", &options.size, 16)},
+              kEpilogue, 20)
+      .parse(argc, argv);
+  if (options.map_path.empty()) throw UsageError("--map MAP.pcd is required");
+  if (options.output_path.empty()) throw UsageError("--output MAP.png is required");
+  const std::string axes = "xyz";
+  options.negative = !options.up.empty() && options.up[0] == '-';
+  const std::string axis = options.up.substr(options.negative ? 1 : 0);
+  options.up_axis = axis.size() == 1 ? axes.find(axis) : std::string::npos;
+  if (options.up_axis == std::string::npos)
+    throw UsageError("--up must be x, y, z, -x, -y or -z, got '" + options.up + "'");
+  return options;
 }
 
 // Height ramp from blue (low) through green to red (high).
@@ -35,30 +73,13 @@ Rgb heightColor(float t)
 
 int main(int argc, char** argv)
 {
-  std::string map_path, output_path, up = "-y";
-  int size = 1000;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (arg == "--map" && has_value) map_path = argv[++i];
-    else if (arg == "--output" && has_value) output_path = argv[++i];
-    else if (arg == "--up" && has_value) up = argv[++i];
-    else if (arg == "--size" && has_value) size = std::atoi(argv[++i]);
-    else
-    {
-      usage();
-      return arg == "--help" || arg == "-h" ? 0 : 2;
-    }
-  }
-  const std::string axes = "xyz";
-  const bool negative = !up.empty() && up[0] == '-';
-  const size_t up_axis = axes.find(up.substr(negative ? 1 : 0));
-  if (map_path.empty() || output_path.empty() || up_axis == std::string::npos || up.size() > 2 || size < 16)
-  {
-    usage();
-    return 2;
-  }
+  Options options;
+  if (!parseCommandLine("render_map", argc, argv, parseOptions, &options)) return 2;
+  const std::string& map_path = options.map_path;
+  const std::string& output_path = options.output_path;
+  const size_t up_axis = options.up_axis;
+  const bool negative = options.negative;
+  const int size = options.size;
 
   Cloud map;
   if (pcl::io::loadPCDFile(map_path, map) != 0 || map.empty())

@@ -46,16 +46,8 @@ const char* const kUsage =
     "  /tf: ground truth as world -> camera_groundtruth\n"
     "all images in frame camera_rgb_optical_frame, stamps in whole microseconds from t = 1 s.\n"
     "\n"
-    "Options:\n"
-    "  --output OUT.bag       bag to write (required); written as OUT.bag.tmp, renamed on success\n"
-    "  --duration S           seconds of the path to render (default: one loop, 30 s)\n"
-    "  --rate HZ              frame rate (default 30)\n"
-    "  --seed N               room and noise seed (default 1)\n"
-    "  --no-noise             exact depth and color (no Kinect noise model)\n"
-    "  --every N              keep every Nth frame: larger motion between frames (default 1)\n"
-    "  --depth-encoding E     16UC1 (default) or 32FC1\n"
-    "  --groundtruth FILE     also write the ground truth as a TUM trajectory\n"
-    "  -h, --help             this help\n"
+    "Options:\n";
+const char* const kEpilogue =
     "\n"
     "Exit status: 0 success, 1 failure (cannot write), 2 bad command line.\n";
 
@@ -78,34 +70,21 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--output")
-      options.output = value();
-    else if (arg == "--groundtruth")
-      options.groundtruth = value();
-    else if (arg == "--depth-encoding")
-      options.depth_encoding = value();
-    else if (arg == "--duration")
-      options.duration = numberFlag(arg, value());
-    else if (arg == "--rate")
-      options.rate = numberFlag(arg, value());
-    else if (arg == "--seed")
-      options.seed = integerFlag(arg, value(), 0);
-    else if (arg == "--no-noise")
-      options.noise = false;
-    else if (arg == "--every")
-      options.every = integerFlag(arg, value(), 1);
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  CommandLine(kUsage,
+              {Flag::text("--output", "OUT.bag",
+                          "bag to write (required); written as OUT.bag.tmp, renamed on success", &options.output),
+               Flag::number("--duration", "S", "seconds of the path to render (default: one loop, 30 s)",
+                            &options.duration),
+               Flag::number("--rate", "HZ", "frame rate (default 30)", &options.rate),
+               Flag::integer("--seed", "N", "room and noise seed (default 1)", &options.seed, 0),
+               Flag::toggle("--no-noise", "exact depth and color (no Kinect noise model)", &options.noise, false),
+               Flag::integer("--every", "N", "keep every Nth frame: larger motion between frames (default 1)",
+                             &options.every, 1),
+               Flag::text("--depth-encoding", "E", "16UC1 (default) or 32FC1", &options.depth_encoding),
+               Flag::text("--groundtruth", "FILE", "also write the ground truth as a TUM trajectory",
+                          &options.groundtruth)},
+              kEpilogue, 25)
+      .parse(argc, argv);
   if (options.output.empty()) throw UsageError("--output OUT.bag is required");
   if (options.depth_encoding != "16UC1" && options.depth_encoding != "32FC1")
     throw UsageError("--depth-encoding must be 16UC1 or 32FC1");

@@ -60,24 +60,8 @@ const char* const kUsage =
     "  /tf: ground truth as world -> camera_groundtruth\n"
     "all images in frame camera_rgb_optical_frame (depth registered to color, as in TUM).\n"
     "\n"
-    "Options:\n"
-    "  --dataset DIR          dataset directory (required)\n"
-    "  --output OUT.bag       bag to write (required); written as OUT.bag.tmp, renamed on success\n"
-    "  --depth-scale S        raw depth units per metre (default 5000, TUM; 1000 for millimetres)\n"
-    "  --fx F --fy F --cx C --cy C\n"
-    "                         intrinsics (default TUM freiburg1: 517.3 516.5 318.6 255.3)\n"
-    "  --camera-file FILE     intrinsics as 'key: value' lines (a YAML subset, '#' comments), keys\n"
-    "                         fx, fy, cx, cy, depth_scale, and optionally width, height (checked\n"
-    "                         against the images); flags on the command line override the file\n"
-    "  --depth-encoding E     32FC1 (default) or 16UC1\n"
-    "  --depth-topic T        depth image topic (default /camera/depth/image, or\n"
-    "                         /camera/depth/image_raw for 16UC1)\n"
-    "  --groundtruth FILE     ground truth trajectory (default DIR/groundtruth.txt if it exists)\n"
-    "  --no-groundtruth       do not write /tf\n"
-    "  --max-difference S     largest depth/color stamp difference of a pair (default 0.02 s)\n"
-    "  --max-frames N         stop after N frames (default: all)\n"
-    "  --compression C        none (default), lz4 or bz2\n"
-    "  -h, --help             this help\n"
+    "Options:\n";
+const char* const kEpilogue =
     "\n"
     "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line,\n"
     "130 interrupted. On failure no OUT.bag is written (an existing one is left as it was).\n";
@@ -120,53 +104,42 @@ bool parseDouble(const std::string& text, double* value)
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--dataset")
-      options.dataset = value();
-    else if (arg == "--output")
-      options.output = value();
-    else if (arg == "--camera-file")
-      options.camera_file = value();
-    else if (arg == "--depth-encoding")
-      options.depth_encoding = value();
-    else if (arg == "--depth-topic")
-      options.depth_topic = value();
-    else if (arg == "--groundtruth")
-      options.groundtruth = value();
-    else if (arg == "--no-groundtruth")
-      options.no_groundtruth = true;
-    else if (arg == "--compression")
-      options.compression = value();
-    else if (arg == "--max-difference")
-      options.max_difference = numberFlag(arg, value());
-    else if (arg == "--max-frames")
-    {
-      const double frames = numberFlag(arg, value());
-      if (frames < 1 || frames != std::floor(frames))
-        throw UsageError("--max-frames expects a positive integer");
-      options.max_frames = static_cast<long>(frames);
-    }
-    else if (arg == "--depth-scale")
-      options.depth_scale = numberFlag(arg, value());
-    else if (arg == "--fx")
-      options.fx = numberFlag(arg, value());
-    else if (arg == "--fy")
-      options.fy = numberFlag(arg, value());
-    else if (arg == "--cx")
-      options.cx = numberFlag(arg, value());
-    else if (arg == "--cy")
-      options.cy = numberFlag(arg, value());
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  CommandLine(
+      kUsage,
+      {Flag::text("--dataset", "DIR", "dataset directory (required)", &options.dataset),
+       Flag::text("--output", "OUT.bag", "bag to write (required); written as OUT.bag.tmp, renamed on success",
+                  &options.output),
+       Flag::number("--depth-scale", "S", "raw depth units per metre (default 5000, TUM; 1000 for millimetres)",
+                    &options.depth_scale),
+       Flag::number("--fx", "F", "intrinsics (default TUM freiburg1: 517.3 516.5 318.6 255.3)", &options.fx)
+           .shownAs("--fx F --fy F --cx C --cy C"),
+       Flag::number("--fy", "F", "", &options.fy), Flag::number("--cx", "C", "", &options.cx),
+       Flag::number("--cy", "C", "", &options.cy),
+       Flag::text("--camera-file", "FILE",
+                  "intrinsics as 'key: value' lines (a YAML subset, '#' comments), keys\n"
+                  "fx, fy, cx, cy, depth_scale, and optionally width, height (checked\n"
+                  "against the images); flags on the command line override the file",
+                  &options.camera_file),
+       Flag::text("--depth-encoding", "E", "32FC1 (default) or 16UC1", &options.depth_encoding),
+       Flag::text("--depth-topic", "T",
+                  "depth image topic (default /camera/depth/image, or\n"
+                  "/camera/depth/image_raw for 16UC1)",
+                  &options.depth_topic),
+       Flag::text("--groundtruth", "FILE", "ground truth trajectory (default DIR/groundtruth.txt if it exists)",
+                  &options.groundtruth),
+       Flag::toggle("--no-groundtruth", "do not write /tf", &options.no_groundtruth),
+       Flag::number("--max-difference", "S", "largest depth/color stamp difference of a pair (default 0.02 s)",
+                    &options.max_difference),
+       Flag::custom("--max-frames", "N", "stop after N frames (default: all)",
+                    [&](const char* value) {
+                      const double frames = numberFlag("--max-frames", value);
+                      if (frames < 1 || frames != std::floor(frames))
+                        throw UsageError("--max-frames expects a positive integer");
+                      options.max_frames = static_cast<long>(frames);
+                    }),
+       Flag::text("--compression", "C", "none (default), lz4 or bz2", &options.compression)},
+      kEpilogue, 25)
+      .parse(argc, argv);
   if (options.dataset.empty())
     throw UsageError("--dataset DIR is required");
   if (options.output.empty())

@@ -3,16 +3,12 @@
 // the odometry; ~reset empties the map and restarts the odometry; ~resume grows the map again; a
 // save that cannot be written fails with the reason and leaves the old file. /diagnostics reports
 // the map's points and bytes throughout.
-#include <unistd.h>
-
-#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <sstream>
 #include <string>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <pcl/io/pcd_io.h>
@@ -25,24 +21,16 @@
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/types.h>
 
+#include "map_services_client.h"
+
 namespace fs = std::filesystem;
 using namespace kinect_mapping;
+using test::waitFor;
 
 namespace
 {
-const std::string kServices = "/mapping/map_accumulator/";
-
-template <typename Condition>
-bool waitFor(Condition condition, double seconds)
-{
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline) return false;
-    ros::WallDuration(0.05).sleep();
-  }
-  return true;
-}
+const std::string kNode = "/mapping/map_accumulator";
+const std::string kServices = kNode + "/";
 
 std::string readFile(const fs::path& path)
 {
@@ -57,10 +45,8 @@ class MapServicesTest : public ::testing::Test
 protected:
   void SetUp() override
   {
-    char pattern[] = "/tmp/test_map_services.XXXXXX";
-    ASSERT_TRUE(::mkdtemp(pattern));
-    dir_ = pattern;
-    diagnostics_sub_ = nh_.subscribe("/diagnostics", 10, &MapServicesTest::diagnosticsCallback, this);
+    dir_ = test::makeTempDir("test_map_services");
+    ASSERT_FALSE(dir_.empty());
     odom_sub_ = nh_.subscribe<nav_msgs::Odometry>("/mapping/odom", 100, [this](const nav_msgs::OdometryConstPtr& odom) {
       std::lock_guard<std::mutex> lock(mutex_);
       ++odoms_;
@@ -79,44 +65,11 @@ protected:
     fs::remove_all(dir_, ignored);
   }
 
-  void diagnosticsCallback(const diagnostic_msgs::DiagnosticArrayConstPtr& array)
-  {
-    for (const diagnostic_msgs::DiagnosticStatus& status : array->status)
-    {
-      if (status.name != "/mapping/map_accumulator: map") continue;
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++diagnostics_;
-      for (const diagnostic_msgs::KeyValue& value : status.values)
-      {
-        if (value.key == "points") points_ = std::stoull(value.value);
-        if (value.key == "bytes") bytes_ = std::stoull(value.value);
-        if (value.key == "keyframes") keyframes_ = std::stoull(value.value);
-      }
-    }
-  }
+  // Figures newer than what came before the call.
+  void freshDiagnostics() { EXPECT_TRUE(diagnostics_.waitForFresh(5)) << "no diagnostics"; }
 
-  // Waits for two more diagnostics messages, so that the values are newer than what came before.
-  void freshDiagnostics()
-  {
-    int seen;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      seen = diagnostics_;
-    }
-    EXPECT_TRUE(waitFor([&] { std::lock_guard<std::mutex> lock(mutex_); return diagnostics_ >= seen + 2; }, 5))
-        << "no diagnostics";
-  }
-
-  size_t points()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return points_;
-  }
-  size_t keyframes()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return keyframes_;
-  }
+  size_t points() { return diagnostics_.points(); }
+  size_t keyframes() { return diagnostics_.keyframes(); }
   int trackedOdometry()
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -133,20 +86,15 @@ protected:
 
   static SaveMap::Response saveMap(const std::string& path, const std::string& format = "", double voxel_size = 0.0)
   {
-    SaveMap call;
-    call.request.path = path;
-    call.request.format = format;
-    call.request.voxel_size = voxel_size;
-    EXPECT_TRUE(ros::service::call(kServices + "save_map", call));
-    return call.response;
+    return test::saveMap(kNode, path, format, voxel_size);
   }
 
   ros::NodeHandle nh_;
   fs::path dir_;
-  ros::Subscriber diagnostics_sub_, odom_sub_;
-  std::mutex mutex_;
-  int diagnostics_ = 0, odoms_ = 0, tracked_ = 0;
-  size_t points_ = 0, bytes_ = 0, keyframes_ = 0;
+  test::MapDiagnostics diagnostics_{kNode};
+  ros::Subscriber odom_sub_;
+  std::mutex mutex_;  // the odometry's figures below
+  int odoms_ = 0, tracked_ = 0;
   double min_translation_ = 1e9;
 };
 }  // namespace
@@ -156,10 +104,8 @@ TEST_F(MapServicesTest, SaveMapPauseResetResume)
   ASSERT_TRUE(waitFor([&] { return points() > 10000 && keyframes() >= 2 && trackedOdometry() >= 10; }, 40))
       << "the map did not grow: " << points() << " points, " << keyframes() << " keyframes, " << trackedOdometry()
       << " tracked frames";
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    EXPECT_GT(bytes_, points_ * 16) << "bytes count the voxels and the kept keyframes";
-  }
+  const test::MapFigures figures = diagnostics_.latest();
+  EXPECT_GT(figures.bytes, figures.points * 16) << "bytes count the voxels and the kept keyframes";
 
   // Saving while the map grows: each file holds what the response says.
   const SaveMap::Response pcd = saveMap((dir_ / "map.pcd").string());

@@ -11,13 +11,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <mutex>
 #include <random>
 #include <set>
 #include <string>
 #include <tuple>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -25,31 +23,16 @@
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/types.h>
 
+#include "map_services_client.h"
+
 namespace fs = std::filesystem;
 using namespace kinect_mapping;
+using test::makeTempDir;
+using test::waitFor;
 
 namespace
 {
 const std::string kNode = "/mapping/map_accumulator";
-
-template <typename Condition>
-bool waitFor(Condition condition, double seconds)
-{
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline) return false;
-    ros::WallDuration(0.05).sleep();
-  }
-  return true;
-}
-
-fs::path makeTempDir(const char* name)
-{
-  std::string pattern = std::string("/tmp/") + name + ".XXXXXX";
-  if (!::mkdtemp(pattern.data())) return {};
-  return pattern;
-}
 
 // The voxels (1 cm, the map's leaf) the points of a cloud fall into.
 std::set<std::tuple<int, int, int>> voxelsOf(const Cloud& cloud)
@@ -68,7 +51,6 @@ protected:
   {
     dir_ = makeTempDir("test_restart");
     ASSERT_FALSE(dir_.empty());
-    diagnostics_sub_ = nh_.subscribe("/diagnostics", 10, &RestartTest::diagnosticsCallback, this);
   }
 
   void TearDown() override
@@ -84,11 +66,7 @@ protected:
     ros::param::set(kNode + "/load_map", load_map);
     ros::param::set(kNode + "/autosave_period", autosave_period);
     ros::param::set(kNode + "/autosave_path", autosave_path);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      diagnostics_ = 0;
-      points_ = keyframes_ = 0;
-    }
+    diagnostics_.clear();
     pid_ = ::fork();
     ASSERT_GE(pid_, 0);
     if (pid_ == 0)
@@ -109,53 +87,14 @@ protected:
     pid_ = -1;
   }
 
-  void diagnosticsCallback(const diagnostic_msgs::DiagnosticArrayConstPtr& array)
-  {
-    for (const diagnostic_msgs::DiagnosticStatus& status : array->status)
-    {
-      if (status.name != kNode + ": map") continue;
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++diagnostics_;
-      for (const diagnostic_msgs::KeyValue& value : status.values)
-      {
-        if (value.key == "points") points_ = std::stoull(value.value);
-        if (value.key == "keyframes") keyframes_ = std::stoull(value.value);
-      }
-    }
-  }
+  size_t points() { return diagnostics_.points(); }
+  size_t keyframes() { return diagnostics_.keyframes(); }
 
-  size_t points()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return points_;
-  }
-  size_t keyframes()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return keyframes_;
-  }
-  int diagnostics()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return diagnostics_;
-  }
+  static SaveMap::Response saveMap(const std::string& path) { return test::saveMap(kNode, path, "", 0.0, 10.0); }
 
-  static SaveMap::Response saveMap(const std::string& path)
-  {
-    SaveMap call;
-    call.request.path = path;
-    EXPECT_TRUE(ros::service::waitForService(kNode + "/save_map", 10000));
-    EXPECT_TRUE(ros::service::call(kNode + "/save_map", call));
-    return call.response;
-  }
-
-  ros::NodeHandle nh_;
   fs::path dir_;
   pid_t pid_ = -1;
-  ros::Subscriber diagnostics_sub_;
-  std::mutex mutex_;
-  int diagnostics_ = 0;
-  size_t points_ = 0, keyframes_ = 0;
+  test::MapDiagnostics diagnostics_{kNode};
 };
 }  // namespace
 
