@@ -30,6 +30,7 @@
 #include <kinect_mapping/SaveTrajectory.h>
 #include <kinect_mapping/keyframe_mapper.h>
 #include <kinect_mapping/map_io.h>
+#include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 #include <kinect_mapping/voxel_map.h>
 
@@ -54,16 +55,6 @@ public:
 private:
   std::function<void()> function_;
 };
-
-// The process's resident memory (bytes), from /proc; 0 where there is none.
-size_t residentBytes()
-{
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
-  return 0;
-}
 
 bool tracked(const nav_msgs::Odometry& odom) { return odom.pose.covariance[0] < 1.0; }
 

@@ -49,6 +49,7 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include <kinect_mapping/pipeline.h>
+#include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/trajectory.h>
 
 #include "yaml_parameters.h"
@@ -323,16 +324,6 @@ struct MemorySample
   size_t graph_keyframes = 0, kept_keyframes = 0, loop_closure_bytes = 0;
   size_t resident_bytes = 0;
 };
-
-// This process's resident memory (bytes) from /proc; 0 where there is none.
-size_t residentBytes()
-{
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
-  return 0;
-}
 
 struct RunResult
 {

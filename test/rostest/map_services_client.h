@@ -1,6 +1,6 @@
 #pragma once
-// What the rostests of the map accumulator's services share: waiting on a condition with a
-// wall-clock timeout, a temporary folder, the map's figures from /diagnostics and ~save_map calls.
+// What the rostests of the map accumulator's services share: a temporary folder, the map's figures
+// from /diagnostics and ~save_map calls (waiting is ros_test_support.h's).
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -12,23 +12,12 @@
 
 #include <kinect_mapping/SaveMap.h>
 
+#include "ros_test_support.h"
+
 namespace kinect_mapping
 {
 namespace test
 {
-/// Polls `condition` until it holds (true) or `seconds` of wall-clock time have passed (false).
-template <typename Condition>
-bool waitFor(Condition condition, double seconds)
-{
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (!condition())
-  {
-    if (ros::WallTime::now() > deadline) return false;
-    ros::WallDuration(0.05).sleep();
-  }
-  return true;
-}
-
 /// A new folder /tmp/NAME.XXXXXX; empty when it cannot be made.
 inline std::filesystem::path makeTempDir(const std::string& name)
 {

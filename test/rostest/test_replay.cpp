@@ -19,7 +19,7 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
-#include "replay_test_support.h"
+#include "ros_test_support.h"
 #include "tum_datasets.h"
 
 namespace fs = std::filesystem;

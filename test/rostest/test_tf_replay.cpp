@@ -23,7 +23,7 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
-#include "replay_test_support.h"
+#include "ros_test_support.h"
 #include "tum_datasets.h"
 
 namespace fs = std::filesystem;
@@ -92,12 +92,21 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   });
   // The chain's transforms odom -> base_link and map -> odom as they arrive, by stamp: a later pass
   // of the loop overwrites an earlier one's at the same stamp.
-  std::map<std::pair<std::string, ros::Time>, Isometry> published;
+  struct Published
+  {
+    Isometry latest;
+    int passes = 0;  // how many times a transform came at this stamp
+  };
+  std::map<std::pair<std::string, ros::Time>, Published> published;
   ros::Subscriber tf_sub = nh.subscribe<tf2_msgs::TFMessage>("/tf", 1000, [&](const tf2_msgs::TFMessageConstPtr& message) {
     std::lock_guard<std::mutex> lock(mutex);
     for (const geometry_msgs::TransformStamped& t : message->transforms)
       if (t.child_frame_id == "base_link" || t.child_frame_id == "odom")
-        published[{t.child_frame_id, t.header.stamp}] = tf2::transformToEigen(t);
+      {
+        Published& entry = published[{t.child_frame_id, t.header.stamp}];
+        entry.latest = tf2::transformToEigen(t);
+        ++entry.passes;
+      }
   });
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);
@@ -141,7 +150,8 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     tf2::fromMsg(odom->pose.pose, T_odom_base);
     // A looping bag's stamps repeat: the last frames of one pass, which the chain finishes after
     // the jump back, put transforms at stamps that the next pass reaches again, and a listener
-    // keeps the first it got. Only there may tf disagree with this pass's odometry.
+    // keeps the first it got. Only there, and at any stamp that a later pass reached before this
+    // frame was looked up, may tf disagree with this pass's odometry.
     if (pass_loops > 0 && stamp.toSec() > kBagEnd - kLag)
     {
       ++repeated_stamps;
@@ -157,8 +167,9 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
           std::lock_guard<std::mutex> lock(mutex);
           const auto base = published.find({"base_link", stamp});
           const auto odom_frame = published.find({"odom", stamp});
-          if (base == published.end() || odom_frame == published.end() || !near(base->second, T_odom_base)) return false;
-          T_map_odom = odom_frame->second;
+          if (base == published.end() || odom_frame == published.end() || !near(base->second.latest, T_odom_base))
+            return false;
+          T_map_odom = odom_frame->second.latest;
           return true;
         },
         5.0);
@@ -191,8 +202,15 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
           return near(T_map_camera, expected);
         },
         2.0);
+    bool published_twice = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      published_twice = published[{"base_link", stamp}].passes > 1 || published[{"odom", stamp}].passes > 1;
+    }
     if (agrees)
       ++agreed;
+    else if (published_twice)
+      ++repeated_stamps;  // a later pass has reached this stamp too: see above
     else if (!reason.empty())
       unavailable.push_back("at " + std::to_string(stamp.toSec()) + ": " + reason);
     else

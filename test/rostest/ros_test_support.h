@@ -1,7 +1,6 @@
 #pragma once
-// What the replay rostests (test_replay, test_tf_replay) share: waiting on the wall clock, which
-// keeps running when the simulated clock stops with the bag, asking the master who subscribes,
-// and removing the bag they wrote.
+// What the rostests share: waiting on the wall clock, which keeps running when the simulated clock
+// stops with a bag, asking the master who subscribes, and removing the files they wrote.
 #include <filesystem>
 #include <string>
 

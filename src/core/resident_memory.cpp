@@ -1,0 +1,16 @@
+#include <kinect_mapping/resident_memory.h>
+
+#include <fstream>
+#include <string>
+
+namespace kinect_mapping
+{
+size_t residentBytes()
+{
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
+  return 0;
+}
+}  // namespace kinect_mapping
