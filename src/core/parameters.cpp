@@ -140,7 +140,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
     bool valid = true;
     for (double level : levels) valid = valid && level > 0.0 && level < 10.0;
     if (valid) icp.coarse_levels = levels;
-    else problems.push_back("parameter icp/coarse_levels must list voxel sizes in (0, 10) m");
+    else problems.emplace_back("parameter icp/coarse_levels must list voxel sizes in (0, 10) m");
   }
 
   FbrSettings& fbr = s->fbr;
