@@ -1,6 +1,8 @@
 #pragma once
 // Rendered RGB-D frames as the messages a Kinect driver publishes (openni2_launch's layout).
+#include <cstddef>
 #include <cstring>
+#include <limits>
 
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -21,6 +23,29 @@ inline sensor_msgs::ImagePtr toDepthMessage(const RenderedFrame& frame, const st
   image->data.resize(static_cast<size_t>(image->step) * frame.height);
   std::memcpy(image->data.data(), frame.depth_mm.data(), image->data.size());
   return image;
+}
+
+/// Depth in metres as 32FC1 (the TUM bags' layout), NaN where the sensor has no reading;
+/// `value(i, metres)` decides each pixel's value (the fault bag's bad images).
+template <typename Value>
+sensor_msgs::ImagePtr toMetresMessage(const RenderedFrame& frame, const std_msgs::Header& header, const Value& value)
+{
+  auto image = boost::make_shared<sensor_msgs::Image>();
+  image->header = header;
+  image->width = frame.width;
+  image->height = frame.height;
+  image->encoding = sensor_msgs::image_encodings::TYPE_32FC1;
+  image->step = sizeof(float) * frame.width;
+  image->data.resize(static_cast<size_t>(image->step) * frame.height);
+  float* out = reinterpret_cast<float*>(image->data.data());
+  for (size_t i = 0; i < frame.depth_mm.size(); ++i)
+    out[i] = value(i, frame.depth_mm[i] == 0 ? std::numeric_limits<float>::quiet_NaN() : frame.depth_mm[i] * 1e-3f);
+  return image;
+}
+
+inline sensor_msgs::ImagePtr toMetresMessage(const RenderedFrame& frame, const std_msgs::Header& header)
+{
+  return toMetresMessage(frame, header, [](size_t, float metres) { return metres; });
 }
 
 inline sensor_msgs::ImagePtr toColorMessage(const RenderedFrame& frame, const std_msgs::Header& header)

@@ -88,23 +88,6 @@ Options parseOptions(int argc, char** argv)
   return options;
 }
 
-// Metres as float, with `value(i, metres)` deciding each pixel's value.
-template <typename Value>
-sensor_msgs::ImagePtr metresMessage(const RenderedFrame& frame, const std_msgs::Header& header, const Value& value)
-{
-  auto image = boost::make_shared<sensor_msgs::Image>();
-  image->header = header;
-  image->width = frame.width;
-  image->height = frame.height;
-  image->encoding = sensor_msgs::image_encodings::TYPE_32FC1;
-  image->step = sizeof(float) * frame.width;
-  image->data.resize(static_cast<size_t>(image->step) * frame.height);
-  float* out = reinterpret_cast<float*>(image->data.data());
-  for (size_t i = 0; i < frame.depth_mm.size(); ++i)
-    out[i] = value(i, frame.depth_mm[i] == 0 ? std::numeric_limits<float>::quiet_NaN() : frame.depth_mm[i] * 1e-3f);
-  return image;
-}
-
 class FaultBagWriter
 {
 public:
@@ -208,7 +191,7 @@ void writeFaults(FaultBagWriter* bag)
   }
   {
     const std_msgs::Header h = between(slot++);
-    auto nan = metresMessage(good, h, [](size_t, float) { return std::numeric_limits<float>::quiet_NaN(); });
+    auto nan = toMetresMessage(good, h, [](size_t, float) { return std::numeric_limits<float>::quiet_NaN(); });
     // The same problem as the frame before: its warning is throttled.
     bag->write("all-NaN 32FC1 depth", "dropped", "", nan, bag->info(h), nullptr);
   }
@@ -282,7 +265,7 @@ void writeFaults(FaultBagWriter* bag)
     const RenderedFrame frame = bag->render(truth);
     const std_msgs::Header h = bag->header(bag->stampOf(t));
     // Every third pixel +Inf, -Inf, 1e30 m or negative in turn: none is a reading.
-    auto image = metresMessage(frame, h, [](size_t i, float metres) {
+    auto image = toMetresMessage(frame, h, [](size_t i, float metres) {
       switch (i % 12)
       {
         case 0: return std::numeric_limits<float>::infinity();

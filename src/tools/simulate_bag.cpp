@@ -93,22 +93,6 @@ Options parseOptions(int argc, char** argv)
   return options;
 }
 
-// The TUM bags' depth: metres as float, NaN where the sensor has no reading.
-sensor_msgs::ImagePtr toMetresMessage(const RenderedFrame& frame, const std_msgs::Header& header)
-{
-  auto image = boost::make_shared<sensor_msgs::Image>();
-  image->header = header;
-  image->width = frame.width;
-  image->height = frame.height;
-  image->encoding = sensor_msgs::image_encodings::TYPE_32FC1;
-  image->step = sizeof(float) * frame.width;
-  image->data.resize(static_cast<size_t>(image->step) * frame.height);
-  float* out = reinterpret_cast<float*>(image->data.data());
-  for (size_t i = 0; i < frame.depth_mm.size(); ++i)
-    out[i] = frame.depth_mm[i] == 0 ? std::numeric_limits<float>::quiet_NaN() : frame.depth_mm[i] * 1e-3f;
-  return image;
-}
-
 void renameOrThrow(const std::string& from, const std::string& to)
 {
   if (std::rename(from.c_str(), to.c_str()) != 0)
