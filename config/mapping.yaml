@@ -13,7 +13,7 @@ downsample:
   max_range: 4.5            # m; Kinect v1 noise grows with the square of the range
   min_points_per_voxel: 1
   num_threads: 2            # the image is split into this many parts, voxelized in parallel
-  pixel_stride: 1           # 2: every 2nd pixel and row where they are still less than a leaf apart (faster, sparser)
+  pixel_stride: 2           # every 2nd pixel and row where they are still less than a leaf apart; 1: every pixel (denser, ~2x slower voxel pass)
   normal_pixel_step: 2      # pixels between the image neighbours that span each normal
   normal_max_depth_change: 0.05  # fraction of depth; neighbours across a larger depth step are not used
 

@@ -19,8 +19,10 @@ struct DownsampleSettings
   int num_threads = 2;
   /// Organized input only: every pixel_stride-th pixel of every pixel_stride-th row is used
   /// where pixels that far apart are still closer together than a leaf (a 1 cm voxel spans
-  /// 3-9 Kinect pixels within 2 m), and every pixel beyond. 1 uses every pixel.
-  int pixel_stride = 1;
+  /// 3-9 Kinect pixels within 2 m), and every pixel beyond. 1 uses every pixel: a frame then
+  /// has ~40 % more voxels, mostly slivers of surface cut by a voxel's corner, for about twice
+  /// the time of the voxel pass.
+  int pixel_stride = 2;
 };
 
 /// One point per occupied voxel: the mean position and color of the points in it. NaN and

@@ -639,13 +639,13 @@ struct OdometryConfiguration
   PipelineSettings settings;
 };
 
-// The defaults, and the faster sparser voxel pass, side by side on the same frames.
+// The defaults, and the denser, slower voxel pass over every pixel, side by side on the same frames.
 std::vector<OdometryConfiguration> odometryConfigurations()
 {
-  OdometryConfiguration defaults{"defaults (pixel_stride 1)", PipelineSettings()};
-  OdometryConfiguration strided{"downsample/pixel_stride 2", PipelineSettings()};
-  strided.settings.downsample.pixel_stride = 2;
-  return {defaults, strided};
+  OdometryConfiguration defaults{"defaults (pixel_stride 2)", PipelineSettings()};
+  OdometryConfiguration every_pixel{"downsample/pixel_stride 1", PipelineSettings()};
+  every_pixel.settings.downsample.pixel_stride = 1;
+  return {defaults, every_pixel};
 }
 
 void stageTable(std::ostringstream& md, const std::vector<OdometryConfiguration>& configurations,

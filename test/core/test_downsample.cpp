@@ -162,6 +162,8 @@ TEST(Downsample, OnePassWithNormalsEqualsNormalsThenVoxelGrid)
     DownsampleSettings settings;
     settings.max_range = 5.0;
     settings.num_threads = threads;
+    // The two-pass path has no image grid to stride over.
+    settings.pixel_stride = 1;
     const OrganizedNormalSettings normal_settings;
     const CloudNormal::Ptr two_pass = downsample(*computeOrganizedNormals(office, normal_settings), settings);
     const CloudNormal::Ptr one_pass = downsampleWithNormals(office, normal_settings, settings);
@@ -191,6 +193,7 @@ TEST(Downsample, PixelStrideKeepsTheSurfacesCovered)
   const Cloud office = loadOffice();
   DownsampleSettings settings;
   settings.max_range = 5.0;
+  settings.pixel_stride = 1;
   const CloudNormal::Ptr full = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
   settings.pixel_stride = 2;
   const CloudNormal::Ptr strided = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
