@@ -89,6 +89,10 @@ public:
   /// The keyframes' corrected poses in the map frame, of the camera moved by `T_camera_frame`
   /// (the identity: the camera itself; the inverse of a base -> camera mount: the base).
   Trajectory keyframePoses(const Isometry& T_camera_frame = Isometry::Identity()) const;
+  /// Odometry poses (T_odom_camera, stamps increasing) in the map frame: each moved by the
+  /// correction of the newest keyframe at or before its stamp, the one it was tracked against;
+  /// poses before the first keyframe are left as they are.
+  Trajectory corrected(const Trajectory& odometry) const;
   /// Memory held by loop closure and this mapper (the map's is VoxelMap::bytes()).
   size_t bytes() const { return loop_closure_.bytes() + map_nodes_.capacity() * sizeof(size_t); }
   /// Forgets the keyframes and the loops.

@@ -6,4 +6,9 @@ namespace kinect_mapping
 {
 /// Resident set size in bytes (VmRSS of /proc/self/status); 0 where there is none.
 size_t residentBytes();
+
+/// Hands the allocator's free pages back to the system (glibc's malloc_trim; nothing elsewhere).
+/// glibc keeps what a thread freed in that thread's arena, so the short-lived copies of a map
+/// rebuild or a loop check, made on changing threads, otherwise raise the resident memory for good.
+void releaseFreeMemory();
 }  // namespace kinect_mapping

@@ -132,4 +132,19 @@ Trajectory KeyframeMapper::keyframePoses(const Isometry& T_camera_frame) const
     poses.push_back({loop_closure_.stamp(i), orthonormalized(loop_closure_.T_map_camera(i) * T_camera_frame)});
   return poses;
 }
+
+Trajectory KeyframeMapper::corrected(const Trajectory& odometry) const
+{
+  Trajectory trajectory;
+  trajectory.reserve(odometry.size());
+  size_t next = 0;  // the first keyframe after the pose
+  Isometry correction = Isometry::Identity();
+  for (const StampedPose& pose : odometry)
+  {
+    for (; next < loop_closure_.size() && loop_closure_.stamp(next) <= pose.timestamp; ++next)
+      correction = this->correction(next);
+    trajectory.push_back({pose.timestamp, orthonormalized(correction * pose.pose)});
+  }
+  return trajectory;
+}
 }  // namespace kinect_mapping

@@ -3,6 +3,10 @@
 #include <fstream>
 #include <string>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 namespace kinect_mapping
 {
 size_t residentBytes()
@@ -12,5 +16,12 @@ size_t residentBytes()
   while (std::getline(status, line))
     if (line.compare(0, 6, "VmRSS:") == 0) return std::stoull(line.substr(6)) * 1024;
   return 0;
+}
+
+void releaseFreeMemory()
+{
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
 }
 }  // namespace kinect_mapping

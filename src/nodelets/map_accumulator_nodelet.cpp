@@ -346,16 +346,15 @@ private:
   {
     Isometry T_odom_camera, T_child_camera;
     if (camera_frame_.empty() || !cameraPose(odom, camera_frame_, &T_odom_camera, &T_child_camera)) return;
-    const Isometry T_map_camera = orthonormalized(mapToOdom() * T_odom_camera);
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!trajectory_.empty())
+    if (!odometry_trajectory_.empty())
     {
-      const Isometry step = trajectory_.back().pose.inverse() * T_map_camera;
+      const Isometry step = odometry_trajectory_.back().pose.inverse() * T_odom_camera;
       if (step.translation().norm() < kTrajectoryMinTranslation &&
           Eigen::AngleAxisd(step.linear()).angle() < kTrajectoryMinRotation)
         return;
     }
-    trajectory_.push_back({odom.header.stamp.toSec(), T_map_camera});
+    odometry_trajectory_.push_back({odom.header.stamp.toSec(), T_odom_camera});
   }
 
   // The worker: inserts keyframes and converts the map for publishing, off the callback queues.
@@ -373,6 +372,7 @@ private:
         const uint64_t generation = generation_;
         lock.unlock();
         insert(keyframe, generation);
+        releaseFreeMemory();
         lock.lock();
         continue;
       }
@@ -395,10 +395,10 @@ private:
     Isometry T_odom_camera, T_child_camera;
     if (!cameraPose(*keyframe.odom, camera_frame, &T_odom_camera, &T_child_camera, ros::WallDuration(1.0))) return;
     const double stamp = keyframe.odom->header.stamp.toSec();
-    // The mapper is this thread's alone: a reset (generation_) clears it here, before the first
-    // keyframe of the new map.
+    // A reset (generation_) clears the mapper here, before the first keyframe of the new map.
     if (generation != mapper_generation_)
     {
+      std::lock_guard<std::mutex> lock(mapper_mutex_);
       mapper_->clear();
       mapper_generation_ = generation;
     }
@@ -421,8 +421,10 @@ private:
       updateStats();
     }
     // Off the map's lock: verifying a loop (FBR and ICP) takes a fraction of a second.
+    std::unique_lock<std::mutex> mapper_lock(mapper_mutex_);
     const LoopClosureUpdate update =
         mapper_->addKeyframe(toPcl(keyframe.cloud), T_odom_camera, stamp, nullptr, in_map);
+    mapper_lock.unlock();
     mapper_bytes_ = mapper_->bytes();
     graph_keyframes_ = mapper_->size();
     if (update.loops_closed > 0)
@@ -497,7 +499,7 @@ private:
     ++generation_;
     pending_.clear();
     map_->clear();
-    trajectory_.clear();
+    odometry_trajectory_.clear();
     path_.poses.clear();
     path_pub_.publish(path_);
     changed_ = true;
@@ -550,10 +552,18 @@ private:
 
   bool saveTrajectory(SaveTrajectory::Request& request, SaveTrajectory::Response& response)
   {
-    Trajectory trajectory;
+    Trajectory odometry;
+    uint64_t generation = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      trajectory = trajectory_;
+      odometry = odometry_trajectory_;
+      generation = generation_;
+    }
+    Trajectory trajectory;
+    {
+      // A mapper of the map before a reset that no keyframe has cleared yet corrects nothing.
+      std::lock_guard<std::mutex> lock(mapper_mutex_);
+      trajectory = mapper_generation_ == generation ? mapper_->corrected(odometry) : odometry;
     }
     const SaveResult result = saveTrajectoryAtomically(trajectory, request.path);
     response.success = result.success;
@@ -653,7 +663,9 @@ private:
   // The loop-closure correction: set by the worker, read by the tf and trajectory callbacks.
   std::mutex correction_mutex_;
   Isometry T_map_odom_ = Isometry::Identity();
-  // Keyframes and loop closure: the worker's alone (cleared by it after a reset, see insert()).
+  // Keyframes and loop closure: changed only by the worker (cleared by it after a reset, see
+  // insert()), which reads it without a lock; the others read it under mapper_mutex_.
+  std::mutex mapper_mutex_;
   std::unique_ptr<KeyframeMapper> mapper_;
   uint64_t mapper_generation_ = 0;
   std::unique_ptr<StaticTransforms> static_transforms_;
@@ -670,7 +682,8 @@ private:
   std::deque<PendingKeyframe> pending_;
   uint64_t generation_ = 0;  // counts clears: a keyframe queued before one is dropped
   bool publish_requested_ = false, changed_ = false, stopping_ = false;
-  Trajectory trajectory_;
+  // The camera's odometry poses (T_odom_camera): ~save_trajectory corrects them by the keyframes.
+  Trajectory odometry_trajectory_;
   nav_msgs::Path path_;
 
   std::atomic<bool> paused_{false};

@@ -97,6 +97,7 @@ protected:
         if (value.key == "keyframes") keyframes_ = std::stod(value.value);
         if (value.key == "graph_keyframes") graph_keyframes_ = std::stod(value.value);
         if (value.key == "keyframes_dropped") dropped_ = std::stod(value.value);
+        if (value.key == "loops_closed") loops_closed_ = std::stod(value.value);
       }
     }
   }
@@ -117,7 +118,8 @@ protected:
   ros::WallTime first_odom_;
   std::vector<double> latencies_;
   double min_rss_bytes_ = 0;  // since the last sample; 0: no report yet
-  double map_points_ = 0, map_bytes_ = 0, loop_closure_bytes_ = 0, keyframes_ = 0, graph_keyframes_ = 0, dropped_ = 0;
+  double map_points_ = 0, map_bytes_ = 0, loop_closure_bytes_ = 0, keyframes_ = 0, graph_keyframes_ = 0, dropped_ = 0,
+         loops_closed_ = 0;
   size_t frames_ = 0, tracked_ = 0;
 };
 }  // namespace
@@ -202,6 +204,10 @@ TEST_F(SoakTest, MemoryAndLatencyStayFlatOnceTheRoomIsMapped)
   EXPECT_LE(rss_slope, kMaxRssSlope) << "memory grows once the room is mapped";
   EXPECT_LE(new_keyframes, kMaxNewMapKeyframes) << "the map keeps taking keyframes of a room it has mapped";
   EXPECT_GT(revisits, 0.0) << "the camera went on, but no keyframe was a revisit";
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    EXPECT_GT(loops_closed_, 0.0) << "the camera came round the room again, but the nodelet closed no loop";
+  }
 
   // Latency: the mean of the interval medians, the first third after the warm-up against the last.
   const auto third = (samples.end() - after_warmup) / 3;
