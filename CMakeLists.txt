@@ -175,14 +175,6 @@ if(CATKIN_ENABLE_TESTING)
 
   find_package(rostest REQUIRED)
   file(GLOB ROSTEST_SOURCES CONFIGURE_DEPENDS test/rostest/*.cpp)
-  # The 2-minute soak: memory flat for a minute once the room is mapped (the first revisit). The map
-  # no longer takes the revisits' keyframes (docs/benchmarks/memory.md), but on the shared 2-core
-  # machine (load 9 to 15) the live chain made no revisit within 90 s in 3 runs of 3, so it stays
-  # out of `make test` until it passes there.
-  option(KINECT_MAPPING_SOAK_TEST "Add the 2-minute soak rostest (test_soak) to run_tests" OFF)
-  if(NOT KINECT_MAPPING_SOAK_TEST)
-    list(FILTER ROSTEST_SOURCES EXCLUDE REGEX "/test_soak\\.cpp$")
-  endif()
   foreach(test_source ${ROSTEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_rostest_gtest(${test_name} test/rostest/${test_name}.test ${test_source})

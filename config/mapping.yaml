@@ -97,4 +97,7 @@ map_accumulator:
     odometry_rotation_sigma_deg: 0.5
     loop_translation_sigma: 0.01       # m; per loop edge
     loop_rotation_sigma_deg: 0.5
+    lost_translation_sigma: 1.0        # m; the odometry edge across a loss of tracking (the motion then is unknown)
+    lost_rotation_sigma_deg: 45.0
+    max_relocalization_keyframes: 15   # after a loss, keyframes stay out of the map until one closes a loop, at most this many
     max_iterations: 30      # Levenberg-Marquardt iterations per optimization

@@ -45,7 +45,7 @@ fi
 make cmake_check_build_system >/dev/null
 gtests=()
 for source in "$KM_ROOT"/test/core/test_*.cpp; do gtests+=("$(basename "$source" .cpp)"); done
-rm -rf "$logs" "$asan_dir/test_results"
+rm -rf "$logs" "$asan_dir/test_results" "$asan_dir/ros_log"
 mkdir -p "$logs" "$asan_dir/test_results"
 failed=()
 # The gtests are built and run before the nodelets are built: their results stand even when the
@@ -64,6 +64,16 @@ export ASAN_OPTIONS="log_path=$logs/asan:halt_on_error=1:detect_leaks=1:strict_s
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="log_path=$logs/ubsan:halt_on_error=1:print_stacktrace=1:suppressions=$supp/ubsan.supp"
 export OMP_WAIT_POLICY=passive
+# GCC links UBSan as its own runtime beside ASan's, and with ASan in the process UBSan ignores
+# log_path: its reports go to stderr. They are taken from each program's output into
+# ubsan.NAME files, so that they count as reports like ASan's.
+collect_ubsan_reports() {
+  local name="$1"
+  shift
+  if grep -q ': runtime error: ' "$@" 2>/dev/null; then
+    grep -h -A40 ': runtime error: ' "$@" >"$logs/ubsan.$name" || true
+  fi
+}
 
 for test in "${gtests[@]}"; do
   binary="$asan_dir/ws/devel/lib/kinect_mapping/$test"
@@ -77,6 +87,7 @@ for test in "${gtests[@]}"; do
     failed+=("$test")
     tail -20 "$logs/$test.out"
   fi
+  collect_ubsan_reports "$test" "$logs/$test.out"
   grep -E '^\[  (PASSED|FAILED) ' "$logs/$test.out" || true
 done
 
@@ -102,10 +113,14 @@ echo "== test_chain (rostest, nodelets under ASan)"
 # the nodelets and camera_frames.
 if ! make -j"${JOBS:-2}" kinect_mapping_nodelets camera_frames test_chain/fast; then
   failed+=(build:test_chain)
-elif ! rostest --results-base-dir="$asan_dir/test_results" "$chain_test" >"$logs/test_chain.out" 2>&1; then
+# rostest takes the package from the test file's folder unless told: this file is in none.
+# The manager's output is in test_chain.out (output="screen"), the test program's under ROS_LOG_DIR.
+elif ! ROS_LOG_DIR="$asan_dir/ros_log" rostest --package=kinect_mapping --pkgdir="$package_links" \
+  --results-base-dir="$asan_dir/test_results" "$chain_test" >"$logs/test_chain.out" 2>&1; then
   failed+=(test_chain)
   tail -30 "$logs/test_chain.out"
 fi
+collect_ubsan_reports test_chain "$logs/test_chain.out" $(find "$asan_dir/ros_log" -name '*.log' 2>/dev/null)
 grep -E '^SUMMARY|^ \* RESULT|^ \* TESTS' "$logs/test_chain.out" || true
 
 reports=("$logs"/asan.* "$logs"/ubsan.*)

@@ -32,9 +32,10 @@ struct RevisitCheck
 /// What inserting one keyframe did.
 struct KeyframeInsertion
 {
-  /// The keyframe was taken: it is in the pose graph (and in the map unless it is a revisit).
+  /// The keyframe was taken: it is in the pose graph (and in the map unless it is a revisit or
+  /// came while relocalizing).
   bool inserted = false;
-  /// It went into the voxel map too (false for a revisit).
+  /// It went into the voxel map too (false for a revisit and while relocalizing).
   bool in_map = false;
   RevisitCheck revisit;
   /// Why the keyframe was not inserted, or why the map could not be rebuilt.
@@ -58,9 +59,19 @@ public:
   /// enough, and enough of `cloud` lies near confirmed voxels.
   RevisitCheck revisit(const VoxelMap& map, const CloudNormal& cloud, const Isometry& T_odom_camera) const;
   /// Adds a keyframe to loop closure, after it was inserted into the map at T_map_camera()
-  /// (`in_map`) or found a revisit (not `in_map`: its features and points are not kept).
+  /// (`in_map`) or found a revisit or kept out while relocalizing (not `in_map`: its features and
+  /// points are not kept). `after_tracking_loss` (the odometry lost track since the previous
+  /// keyframe) starts relocalizing.
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
-                                std::shared_ptr<const FeatureSet> features = nullptr, bool in_map = true);
+                                std::shared_ptr<const FeatureSet> features = nullptr, bool in_map = true,
+                                bool after_tracking_loss = false);
+  /// Whether a keyframe that comes now may go into the map (if it is no revisit). Not from a
+  /// keyframe after a loss of tracking (its pose is off by the unknown motion while lost) until a
+  /// keyframe closes a loop, which places them, or max_relocalization_keyframes have come; always
+  /// without loop closure, which could not place them.
+  bool maps(bool after_tracking_loss) const;
+  /// Relocalizing: keyframes since a loss of tracking join only the pose graph.
+  bool relocalizing() const { return relocalizing_keyframes_ > 0; }
   /// Whether `map` (holding this mapper's map keyframes, in the same order) has a keyframe that
   /// the corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
   bool rebuildNeeded(const VoxelMap& map) const;
@@ -73,7 +84,8 @@ public:
   /// is not, adds it to loop closure and, after a closure, rebuilds `map` in place. An empty cloud
   /// or a non-finite pose inserts nothing.
   KeyframeInsertion insertKeyframe(VoxelMap* map, CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera,
-                                   double stamp = 0.0, std::shared_ptr<const FeatureSet> features = nullptr);
+                                   double stamp = 0.0, std::shared_ptr<const FeatureSet> features = nullptr,
+                                   bool after_tracking_loss = false);
 
   const LoopClosure& loopClosure() const { return loop_closure_; }
   /// Keyframes added since the last clear(), revisits included (the pose graph's nodes).
@@ -100,6 +112,11 @@ public:
 
 private:
   LoopClosure loop_closure_;
+  bool relocalizes() const;
+
   std::vector<size_t> map_nodes_;  // the keyframe (graph node) of each map keyframe
+  // Keyframes since a loss of tracking without a loop closed (counting the one after the loss);
+  // 0: mapping.
+  int relocalizing_keyframes_ = 0;
 };
 }  // namespace kinect_mapping

@@ -49,6 +49,14 @@ struct LoopClosureSettings
   double odometry_rotation_sigma_deg = 0.5;
   double loop_translation_sigma = 0.01;
   double loop_rotation_sigma_deg = 0.5;
+  /// The odometry edge into the first keyframe after the odometry lost track (m, deg): the motion
+  /// while lost is unknown, so the edge barely holds and a loop closure places the keyframes after
+  /// the loss instead.
+  double lost_translation_sigma = 1.0;
+  double lost_rotation_sigma_deg = 45.0;
+  /// After a loss the keyframes join only the pose graph, not the map, until one of them closes a
+  /// loop (relocalization); after this many without one, mapping resumes from the odometry as it is.
+  int max_relocalization_keyframes = 15;
   /// Levenberg-Marquardt iterations per optimization.
   int max_iterations = 30;
 
@@ -103,9 +111,11 @@ public:
   /// one by the odometry; verifies its candidates and optimizes when a loop is closed. `features`
   /// may be passed when already computed; otherwise they are computed here. A keyframe added with
   /// `keep` false (a revisit, see KeyframeMapper) closes loops too but keeps only its pose
-  /// afterwards, and is never a candidate.
+  /// afterwards, and is never a candidate. `after_tracking_loss`: the odometry lost track since the
+  /// previous keyframe, whose edge to this one is then the weak lost_* one.
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
-                                std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true);
+                                std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true,
+                                bool after_tracking_loss = false);
 
   /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
   /// max_candidates.

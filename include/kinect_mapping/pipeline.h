@@ -94,5 +94,7 @@ private:
   std::vector<TrackedFrame> frames_;  // since the last restart
   Trajectory trajectory_before_restart_, odometry_before_restart_;
   size_t loops_before_restart_ = 0;
+  // The odometry restarted after losing track since the last keyframe inserted.
+  bool lost_since_keyframe_ = false;
 };
 }  // namespace kinect_mapping

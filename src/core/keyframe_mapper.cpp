@@ -12,6 +12,7 @@ void KeyframeMapper::clear()
 {
   loop_closure_.clear();
   std::vector<size_t>().swap(map_nodes_);
+  relocalizing_keyframes_ = 0;
 }
 
 RevisitCheck KeyframeMapper::revisit(const VoxelMap& map, const CloudNormal& cloud,
@@ -45,13 +46,35 @@ RevisitCheck KeyframeMapper::revisit(const VoxelMap& map, const CloudNormal& clo
 }
 
 LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera,
-                                              double stamp, std::shared_ptr<const FeatureSet> features, bool in_map)
+                                              double stamp, std::shared_ptr<const FeatureSet> features, bool in_map,
+                                              bool after_tracking_loss)
 {
   const size_t node = size();
-  LoopClosureUpdate update =
-      loop_closure_.addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features), in_map);
-  if (update.added && in_map) map_nodes_.push_back(node);
+  const bool after_loss = after_tracking_loss && node > 0;
+  LoopClosureUpdate update = loop_closure_.addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features),
+                                                       in_map, after_loss);
+  if (!update.added) return update;
+  if (in_map) map_nodes_.push_back(node);
+  if (after_loss && relocalizes())
+    relocalizing_keyframes_ = 1;
+  else if (relocalizing_keyframes_ > 0)
+    ++relocalizing_keyframes_;
+  if (relocalizing_keyframes_ > 0 && (update.loops_closed > 0 || relocalizing_keyframes_ >=
+                                                                    loop_closure_.settings().max_relocalization_keyframes))
+    relocalizing_keyframes_ = 0;
   return update;
+}
+
+bool KeyframeMapper::relocalizes() const
+{
+  const LoopClosureSettings& settings = loop_closure_.settings();
+  return settings.enabled && settings.max_relocalization_keyframes > 0;
+}
+
+bool KeyframeMapper::maps(bool after_tracking_loss) const
+{
+  if (relocalizing_keyframes_ > 0) return false;
+  return !(after_tracking_loss && size() > 0 && relocalizes());
 }
 
 std::vector<Isometry> KeyframeMapper::mapPoses() const
@@ -78,7 +101,7 @@ bool KeyframeMapper::rebuildNeeded(const VoxelMap& map) const
 
 KeyframeInsertion KeyframeMapper::insertKeyframe(VoxelMap* map, CloudNormal::ConstPtr cloud,
                                                  const Isometry& T_odom_camera, double stamp,
-                                                 std::shared_ptr<const FeatureSet> features)
+                                                 std::shared_ptr<const FeatureSet> features, bool after_tracking_loss)
 {
   KeyframeInsertion result;
   if (!cloud || cloud->empty())
@@ -98,8 +121,9 @@ KeyframeInsertion KeyframeMapper::insertKeyframe(VoxelMap* map, CloudNormal::Con
     result.reason = "the keyframe's pose is not finite";
     return result;
   }
-  result.revisit = revisit(*map, *cloud, T_odom_camera);
-  if (!result.revisit.revisit)
+  const bool maps_keyframe = maps(after_tracking_loss);
+  if (maps_keyframe) result.revisit = revisit(*map, *cloud, T_odom_camera);
+  if (maps_keyframe && !result.revisit.revisit)
   {
     if (!map->insertKeyframe(*cloud, T_map_camera(T_odom_camera), stamp))
     {
@@ -108,7 +132,8 @@ KeyframeInsertion KeyframeMapper::insertKeyframe(VoxelMap* map, CloudNormal::Con
     }
     result.in_map = true;
   }
-  result.loop_closure = addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features), result.in_map);
+  result.loop_closure =
+      addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features), result.in_map, after_tracking_loss);
   result.inserted = result.loop_closure.added;
   if (!result.inserted) result.reason = result.loop_closure.reason;
   if (result.loop_closure.loops_closed == 0 || !rebuildNeeded(*map)) return result;

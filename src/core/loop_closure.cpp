@@ -126,7 +126,8 @@ const FeatureSet& LoopClosure::features(size_t i)
 }
 
 LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp,
-                                           std::shared_ptr<const FeatureSet> features, bool keep)
+                                           std::shared_ptr<const FeatureSet> features, bool keep,
+                                           bool after_tracking_loss)
 {
   LoopClosureUpdate update;
   if (!cloud || cloud->empty())
@@ -142,8 +143,11 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
   if (query > 0)
   {
     const Isometry T_previous_query = keyframes_.back().T_odom_camera.inverse() * T_odom_camera;
-    const Matrix6d information = informationFromSigmas(settings_.odometry_translation_sigma,
-                                                       settings_.odometry_rotation_sigma_deg * kDegToRad);
+    const Matrix6d information =
+        after_tracking_loss
+            ? informationFromSigmas(settings_.lost_translation_sigma, settings_.lost_rotation_sigma_deg * kDegToRad)
+            : informationFromSigmas(settings_.odometry_translation_sigma,
+                                    settings_.odometry_rotation_sigma_deg * kDegToRad);
     graph_.addEdge(query - 1, query, T_previous_query, information);
   }
   update.added = true;

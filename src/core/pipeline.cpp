@@ -123,9 +123,16 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
     loops_before_restart_ += mapper_.loopsClosed();
     mapper_.clear();
     map_.clear();
+    lost_since_keyframe_ = false;
   }
+  // A keyframe that was not tracked: the odometry lost track and restarted from this frame.
+  if (!result.odometry.tracked && result.odometry.keyframe) lost_since_keyframe_ = true;
   if (result.odometry.tracked && result.odometry.keyframe)
-    result.keyframe = mapper_.insertKeyframe(&map_, with_normals, result.odometry.T_odom_camera, stamp, features);
+  {
+    result.keyframe = mapper_.insertKeyframe(&map_, with_normals, result.odometry.T_odom_camera, stamp, features,
+                                             lost_since_keyframe_);
+    lost_since_keyframe_ = false;
+  }
   if (result.odometry.tracked)
     frames_.push_back({stamp, result.odometry.T_odom_camera, static_cast<long>(mapper_.size()) - 1});
   result.times.map = watch.lap();

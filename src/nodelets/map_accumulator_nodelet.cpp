@@ -32,6 +32,7 @@
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/thread_priority.h>
 #include <kinect_mapping/voxel_map.h>
 
 #include "ros_parameters.h"
@@ -67,6 +68,9 @@ constexpr double kTrajectoryMinRotation = 1e-3;     // rad
 // rebuild falls behind the keyframes, the oldest waiting one is dropped (the odometry still links
 // the ones around it), rather than memory growing with the backlog.
 constexpr size_t kMaxPendingKeyframes = 4;
+
+// The worker's nice value above the manager's.
+constexpr int kWorkerNiceIncrement = 10;
 }  // namespace
 
 class MapAccumulatorNodelet : public nodelet::Nodelet
@@ -360,6 +364,11 @@ private:
   // The worker: inserts keyframes and converts the map for publishing, off the callback queues.
   void work()
   {
+    // Loop closure and rebuilds take the CPU the odometry leaves: on a loaded machine the
+    // keyframe queue overflows (counted, warned) rather than the odometry falling behind the camera.
+    std::string error;
+    if (!lowerThreadPriority(kWorkerNiceIncrement, &error))
+      NODELET_WARN("Map accumulator's worker keeps the normal priority: %s", error.c_str());
     std::unique_lock<std::mutex> lock(mutex_);
     while (true)
     {

@@ -197,11 +197,10 @@ class RegistrationNodelet : public nodelet::Nodelet
       transform.child_frame_id = odom->child_frame_id;
       tf_broadcaster_.sendTransform(transform);
     }
-    if (update.tracked)
-    {
-      registered_pub_.publish(cloud);
-      if (update.keyframe) keyframe_pub_.publish(cloud);
-    }
+    if (update.tracked) registered_pub_.publish(cloud);
+    // A keyframe that is not tracked is the odometry's restart after losing track: the map
+    // accumulator (its odometry says untracked) maps nothing of it, but relocalizes.
+    if (update.keyframe) keyframe_pub_.publish(cloud);
   }
 
   std::mutex mutex_;  // the odometry, its settings and the stamps: frames, ~reset and reconfigure

@@ -205,3 +205,64 @@ TEST(KeyframeMapper, TheCorrectedTrajectoryMovesEachFrameWithItsKeyframe)
   }
   EXPECT_GT(largest_correction, 0.003) << "the loop closure moved no keyframe";
 }
+
+// The odometry loses track on the second loop and comes back off by the motion it missed (20 cm,
+// 12 deg): the keyframes after the loss stay out of the map until one of them closes a loop, and
+// the weak edge across the loss lets the loop place them; told nothing, the pose graph holds them
+// between the odometry and the loop.
+TEST(KeyframeMapper, AfterALossOfTrackingTheMapWaitsForALoopClosure)
+{
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  const size_t per_loop = keyframes.size() / 2;
+  const size_t loss = per_loop + 4;
+  const size_t end = std::min(keyframes.size(), loss + 12);
+  const Isometry missed = test::motion(0.0, 12.0, 0.0, 0.2, 0.1, 0.0);
+  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
+  const auto odometry = [&](size_t k) {
+    return (k >= loss ? missed : Isometry::Identity()) * T_odom_world * keyframes[k].T_world_camera;
+  };
+  struct Run
+  {
+    size_t first_loop_keyframes = 0, map_keyframes = 0, first_loop_voxels = 0, voxels = 0;
+    bool relocalizing_after_loss = false;
+    Isometry T_map_last;
+  };
+  const auto run = [&](bool tell_loss) {
+    KeyframeMapper mapper{LoopClosureSettings()};
+    VoxelMap map{VoxelMapSettings()};
+    Run result;
+    for (size_t k = 0; k < end; ++k)
+    {
+      const KeyframeInsertion insertion =
+          mapper.insertKeyframe(&map, keyframes[k].cloud, odometry(k), keyframes[k].stamp, nullptr, tell_loss && k == loss);
+      EXPECT_TRUE(insertion.inserted) << insertion.reason;
+      if (k + 1 == per_loop)
+      {
+        result.first_loop_keyframes = map.keyframes().size();
+        result.first_loop_voxels = map.voxelCount();
+      }
+      if (k == loss) result.relocalizing_after_loss = mapper.relocalizing() || mapper.loopsClosed() > 0;
+    }
+    result.map_keyframes = map.keyframes().size();
+    result.voxels = map.voxelCount();
+    result.T_map_last = mapper.poses().back();
+    EXPECT_FALSE(mapper.relocalizing()) << "never relocalized on a loop through the mapped room";
+    return result;
+  };
+  const Run told = run(true);
+  const Run untold = run(false);
+  const Isometry truth = T_odom_world * keyframes[end - 1].T_world_camera;
+  for (const auto& [name, r] : {std::make_pair("loss told", told), std::make_pair("loss not told", untold)})
+    std::printf("%s: map keyframes %zu -> %zu, voxels %zu -> %zu, last keyframe off by %.1f mm, %.2f deg\n", name,
+                r.first_loop_keyframes, r.map_keyframes, r.first_loop_voxels, r.voxels,
+                1e3 * (r.T_map_last.translation() - truth.translation()).norm(),
+                Eigen::AngleAxisd((r.T_map_last.inverse() * truth).linear()).angle() * 180.0 / M_PI);
+  EXPECT_TRUE(told.relocalizing_after_loss);
+  EXPECT_LE(told.map_keyframes, told.first_loop_keyframes + 3);
+  EXPECT_LT(told.voxels, told.first_loop_voxels * 115 / 100);
+  EXPECT_LT((told.T_map_last.translation() - truth.translation()).norm(), 0.02);
+  // Told nothing, the strong odometry edge across the loss holds the keyframes after it away from
+  // where the loop puts them (measured: 62 mm, 2.8 deg off; told: 0.4 mm).
+  EXPECT_GT((untold.T_map_last.translation() - truth.translation()).norm(), 0.03)
+      << "the loss did no harm either way: the test shows nothing";
+}

@@ -301,15 +301,18 @@ TEST(MapIo, SavesReadablePcdAndPly)
   EXPECT_EQ(loaded_ply.points[7].r, cloud->points[7].r);
   EXPECT_FLOAT_EQ(loaded_ply.points[7].z, cloud->points[7].z);
 
+  // Read untyped, as loadCloud does: PCL's conversion to a typed cloud indexes the empty point
+  // buffer of a zero-point file (undefined behaviour that UBSan reports, in PCL's header).
   for (const MapFileFormat empty_format : {MapFileFormat::Pcd, MapFileFormat::Ply})
   {
     const std::string path = dir / ("empty." + toString(empty_format));
     ASSERT_TRUE(saveCloudAtomically(Cloud(), path, empty_format).success);
-    Cloud empty;
+    pcl::PCLPointCloud2 empty;
     const int status = empty_format == MapFileFormat::Pcd ? pcl::io::loadPCDFile(path, empty)
                                                           : pcl::io::loadPLYFile(path, empty);
     EXPECT_EQ(status, 0) << path;
-    EXPECT_TRUE(empty.empty()) << path;
+    EXPECT_EQ(static_cast<size_t>(empty.width) * empty.height, 0u) << path;
+    EXPECT_TRUE(empty.data.empty()) << path;
   }
 
   Trajectory trajectory(3);
