@@ -120,7 +120,8 @@ elif ! ROS_LOG_DIR="$asan_dir/ros_log" rostest --package=kinect_mapping --pkgdir
   failed+=(test_chain)
   tail -30 "$logs/test_chain.out"
 fi
-collect_ubsan_reports test_chain "$logs/test_chain.out" $(find "$asan_dir/ros_log" -name '*.log' 2>/dev/null)
+mapfile -t node_logs < <(find "$asan_dir/ros_log" -name '*.log' 2>/dev/null)
+collect_ubsan_reports test_chain "$logs/test_chain.out" "${node_logs[@]}"
 grep -E '^SUMMARY|^ \* RESULT|^ \* TESTS' "$logs/test_chain.out" || true
 
 reports=("$logs"/asan.* "$logs"/ubsan.*)

@@ -1,17 +1,13 @@
 // Inserts registered keyframes into the voxel map on a worker thread, closes loops over them there
-// (KeyframeMapper) and rebuilds the map from the corrected poses; publishes the merged cloud
-// (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom (the loop-closure
-// correction) and the map's size on /diagnostics; saves the map and the trajectory, resets, pauses and resumes on request.
+// (KeyframeMapper) and rebuilds the map from the corrected poses (MapAccumulator); publishes the
+// merged cloud (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom (the
+// loop-closure correction) and the map's size on /diagnostics; saves the map and the trajectory,
+// resets, pauses and resumes on request.
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <deque>
-#include <fstream>
 #include <future>
-#include <mutex>
-#include <thread>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/TransformStamped.h>
@@ -28,13 +24,12 @@
 
 #include <kinect_mapping/SaveMap.h>
 #include <kinect_mapping/SaveTrajectory.h>
-#include <kinect_mapping/keyframe_mapper.h>
+#include <kinect_mapping/map_accumulator.h>
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
-#include <kinect_mapping/thread_priority.h>
-#include <kinect_mapping/voxel_map.h>
 
+#include "function_callback.h"
 #include "ros_parameters.h"
 #include "static_transforms.h"
 
@@ -42,78 +37,36 @@ namespace kinect_mapping
 {
 namespace
 {
-// A function as a callback of a ros::CallbackQueue.
-class FunctionCallback : public ros::CallbackInterface
-{
-public:
-  explicit FunctionCallback(std::function<void()> function) : function_(std::move(function)) {}
-  CallResult call() override
-  {
-    function_();
-    return Success;
-  }
-
-private:
-  std::function<void()> function_;
-};
-
 bool tracked(const nav_msgs::Odometry& odom) { return odom.pose.covariance[0] < 1.0; }
-
-// Frames in which the camera moved less add no pose to the trajectory: a camera standing still
-// must not grow memory with time. Well below the odometry's jitter on a moving camera.
-constexpr double kTrajectoryMinTranslation = 1e-3;  // m
-constexpr double kTrajectoryMinRotation = 1e-3;     // rad
-
-// Keyframes waiting for the worker at most: each holds its cloud (a few MB). When loop closure or a
-// rebuild falls behind the keyframes, the oldest waiting one is dropped (the odometry still links
-// the ones around it), rather than memory growing with the backlog.
-constexpr size_t kMaxPendingKeyframes = 4;
-
-// The worker's nice value above the manager's.
-constexpr int kWorkerNiceIncrement = 10;
 }  // namespace
 
 class MapAccumulatorNodelet : public nodelet::Nodelet
 {
 public:
+  // The members are destroyed in an order that matters too: see their declarations.
   ~MapAccumulatorNodelet() override
   {
     if (service_spinner_) service_spinner_->stop();
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stopping_ = true;
-    }
-    work_.notify_all();
-    if (worker_.joinable()) worker_.join();
   }
 
 private:
-  // A keyframe waiting for the worker: its cloud and the pose of the frame its odometry is of.
-  struct PendingKeyframe
-  {
-    RosConstPtr<CloudNormal> cloud;
-    nav_msgs::OdometryConstPtr odom;
-  };
-
   void onInit() override
   {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    VoxelMapSettings settings;
-    for (const std::string& problem : readVoxelMapSettings(RosParameters(pnh), &settings))
+    MapAccumulatorSettings settings;
+    for (const std::string& problem : readVoxelMapSettings(RosParameters(pnh), &settings.map))
       NODELET_ERROR("%s", problem.c_str());
-    map_ = std::make_unique<VoxelMap>(settings);
-    LoopClosureSettings loop_closure;
-    for (const std::string& problem :
-         readLoopClosureSettings(SectionParameters(RosParameters(pnh), "loop_closure"), &loop_closure))
+    for (const std::string& problem : readLoopClosureSettings(SectionParameters(RosParameters(pnh), "loop_closure"),
+                                                              &settings.loop_closure))
       NODELET_ERROR("%s", problem.c_str());
-    mapper_ = std::make_unique<KeyframeMapper>(loop_closure);
     pnh.param<std::string>("map_frame", map_frame_, "map");
-    pnh.param("publish_rate", publish_rate_, 1.0);
-    if (!(publish_rate_ > 0.0))
+    double publish_rate = 1.0;
+    pnh.param("publish_rate", publish_rate, 1.0);
+    if (!(publish_rate > 0.0))
     {
-      NODELET_ERROR("~publish_rate must be positive, got %f: using 1 Hz", publish_rate_);
-      publish_rate_ = 1.0;
+      NODELET_ERROR("~publish_rate must be positive, got %f: using 1 Hz", publish_rate);
+      publish_rate = 1.0;
     }
     path_.header.frame_id = map_frame_;
 
@@ -121,6 +74,7 @@ private:
     map_pub_ = nh.advertise<Cloud>("map_cloud", 1, true);
     path_pub_ = nh.advertise<nav_msgs::Path>("path", 1, true);
     diagnostics_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 1);
+    accumulator_ = std::make_unique<MapAccumulator>(settings, accumulatorCallbacks());
     // On the multi-threaded queue: map -> odom must keep pace with the odometry.
     tf_odom_sub_ = getMTNodeHandle().subscribe("odom", 10, &MapAccumulatorNodelet::publishMapToOdom, this);
     // The odometry and the keyframes on the single-threaded queue, in the order they were published.
@@ -142,17 +96,56 @@ private:
     service_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &service_queue_);
     service_spinner_->start();
 
-    worker_ = std::thread(&MapAccumulatorNodelet::work, this);
-    publish_timer_ = getMTNodeHandle().createTimer(ros::Duration(1.0 / publish_rate_), [this](const ros::TimerEvent&) {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        publish_requested_ = true;
-      }
-      work_.notify_all();
-    });
+    publish_timer_ = getMTNodeHandle().createTimer(ros::Duration(1.0 / publish_rate),
+                                                   [this](const ros::TimerEvent&) { accumulator_->requestPublish(); });
     diagnostics_timer_ =
         getMTNodeHandle().createWallTimer(ros::WallDuration(1.0), &MapAccumulatorNodelet::publishDiagnostics, this);
     startLoadAndAutosave(pnh);
+  }
+
+  // path_ is only touched here: under the accumulator's lock (a clear and a keyframe's path are
+  // published in the order they happened), and its stamp is written only on the worker, which
+  // also publishes the map.
+  MapAccumulatorCallbacks accumulatorCallbacks()
+  {
+    MapAccumulatorCallbacks callbacks;
+    callbacks.cleared = [this] {
+      path_.poses.clear();
+      path_pub_.publish(path_);
+    };
+    callbacks.map_wanted = [this] { return map_pub_.getNumSubscribers() > 0; };
+    callbacks.publish_map = [this](Cloud::Ptr cloud) {
+      cloud->header.frame_id = map_frame_;
+      pcl_conversions::toPCL(path_.header.stamp, cloud->header.stamp);
+      map_pub_.publish(toBoost(cloud));
+    };
+    callbacks.loop_closed = [this](const AccumulatorLoopClosure& closure) {
+      NODELET_INFO("Loop closed at keyframe %zu (%zu loops): map -> odom moved to %.3f m, %.2f deg; checks %.0f ms, "
+                   "optimization %.1f ms",
+                   closure.keyframe, closure.loops_closed, closure.T_map_odom.translation().norm(),
+                   Eigen::AngleAxisd(closure.T_map_odom.linear()).angle() * 180.0 / M_PI, closure.check_ms,
+                   closure.optimize_ms);
+    };
+    callbacks.relocalization = [this](const AccumulatorRelocalization& relocalization) {
+      if (relocalization.started)
+        NODELET_WARN("The odometry lost track and restarted before the keyframe at %.3f s: keyframes join only the "
+                     "pose graph, not the map, until one closes a loop",
+                     relocalization.stamp);
+      else if (relocalization.by_loop_closure)
+        NODELET_INFO("Relocalized by a loop closure at %.3f s: mapping resumes", relocalization.stamp);
+      else
+        NODELET_WARN("No loop closed since the odometry lost track, up to the keyframe at %.3f s: mapping resumes "
+                     "from the odometry as it is",
+                     relocalization.stamp);
+    };
+    callbacks.warning = [this](const std::string& message) { NODELET_WARN("%s", message.c_str()); };
+    callbacks.rebuilt = [this](const AccumulatorRebuild& rebuild) {
+      if (rebuild.success)
+        NODELET_INFO("Map rebuilt from %zu corrected keyframes in %.2f s", rebuild.keyframes, rebuild.seconds);
+      else
+        NODELET_WARN("Map not rebuilt after the loop closure: %s", rebuild.error.c_str());
+    };
+    return callbacks;
   }
 
   // ~load_map (read on a thread of its own, not to hold up onInit and the manager) and the
@@ -190,20 +183,12 @@ private:
   // The map of an earlier run: its points become confirmed voxels that mapping continues on.
   void loadPrior(const std::string& path)
   {
-    Cloud cloud;
-    std::string error;
-    const ros::WallTime start = ros::WallTime::now();
-    if (!loadCloud(path, &cloud, &error))
-      NODELET_ERROR("~load_map: %s; mapping starts from an empty map", error.c_str());
+    const AccumulatorPrior prior = accumulator_->loadPrior(path);
+    if (!prior.success)
+      NODELET_ERROR("~load_map: %s; mapping starts from an empty map", prior.error.c_str());
     else
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      const size_t voxels = map_->insertPrior(cloud);
-      changed_ = true;
-      updateStats();
-      NODELET_INFO("~load_map: %zu points (%zu voxels) from %s in %.2f s", cloud.size(), voxels, path.c_str(),
-                   (ros::WallTime::now() - start).toSec());
-    }
+      NODELET_INFO("~load_map: %zu points (%zu voxels) from %s in %.2f s", prior.points, prior.voxels, path.c_str(),
+                   prior.seconds);
     prior_loaded_ = true;
   }
 
@@ -211,33 +196,19 @@ private:
   // leaves the previous file). Not before ~load_map is in: the file may be the one being loaded.
   void autosave(const ros::WallTimerEvent&)
   {
-    if (!prior_loaded_) return;
-    Cloud::Ptr cloud;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      const std::array<size_t, 3> state = {static_cast<size_t>(generation_), map_->keyframes().size(), map_->size()};
-      if (state == autosaved_state_) return;
-      autosaved_state_ = state;
-      cloud = map_->toCloud();
-    }
-    const SaveResult result = saveCloudAtomically(*cloud, autosave_path_, autosave_format_);
+    SaveResult result;
+    if (!prior_loaded_ || !accumulator_->autosave(autosave_path_, autosave_format_, &result)) return;
     if (result.success)
       NODELET_DEBUG("autosave: %s", result.message.c_str());
     else
       NODELET_WARN_THROTTLE(60, "autosave failed: %s", result.message.c_str());
   }
 
-  Isometry mapToOdom()
-  {
-    std::lock_guard<std::mutex> lock(correction_mutex_);
-    return T_map_odom_;
-  }
-
   // map -> odom is the identity until loop closure corrects it; it is stamped like each odometry
   // message so that map -> camera can be looked up at every frame's time.
   void publishMapToOdom(const nav_msgs::OdometryConstPtr& odom)
   {
-    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(mapToOdom());
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(accumulator_->mapToOdom());
     transform.header.stamp = odom->header.stamp;
     transform.header.frame_id = map_frame_;
     transform.child_frame_id = odom->header.frame_id;
@@ -250,9 +221,10 @@ private:
     {
       NODELET_WARN("Time went backwards (%.3f s after %.3f s): the map, the path and the trajectory restart",
                    odom->header.stamp.toSec(), last_odom_stamp_.toSec());
-      clearMap();
+      accumulator_->clear();
       recent_odoms_.clear();
       unmatched_clouds_.clear();
+      lost_since_keyframe_ = false;
     }
     last_odom_stamp_ = odom->header.stamp;
     recent_odoms_.push_back(odom);
@@ -298,29 +270,33 @@ private:
 
   void enqueue(const RosConstPtr<CloudNormal>& cloud, const nav_msgs::OdometryConstPtr& odom)
   {
-    if (!tracked(*odom)) return;
-    if (paused_)
+    // An untracked keyframe: the odometry lost track and restarts from it, off by the motion it missed.
+    if (!tracked(*odom))
     {
-      NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", odom->header.stamp.toSec());
+      lost_since_keyframe_ = true;
       return;
     }
-    size_t dropped = 0;
-    double dropped_stamp = 0.0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      pending_.push_back({cloud, odom});
-      while (pending_.size() > kMaxPendingKeyframes)
-      {
-        dropped_stamp = pending_.front().odom->header.stamp.toSec();
-        pending_.pop_front();
-        dropped = ++keyframes_dropped_;
-      }
-    }
-    work_.notify_all();
-    if (dropped > 0)
+    AccumulatorKeyframe keyframe;
+    keyframe.after_tracking_loss = lost_since_keyframe_;
+    keyframe.cloud = toPcl(cloud);
+    keyframe.stamp = odom->header.stamp.toSec();
+    // On the worker: waiting there for the mount holds up neither queue.
+    keyframe.locate = [this, odom, camera_frame = cloud->header.frame_id](Isometry* T_odom_camera,
+                                                                          Isometry* T_camera_path) {
+      Isometry T_child_camera;
+      if (!cameraPose(*odom, camera_frame, T_odom_camera, &T_child_camera, ros::WallDuration(1.0))) return false;
+      *T_camera_path = T_child_camera.inverse();
+      return true;
+    };
+    keyframe.inserted = [this, stamp = odom->header.stamp](const Trajectory& poses) { publishPath(poses, stamp); };
+    const AccumulatorAdmission admission = accumulator_->add(std::move(keyframe));
+    if (admission.queued) lost_since_keyframe_ = false;
+    if (!admission.queued) NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", odom->header.stamp.toSec());
+    if (admission.dropped)
       NODELET_WARN_THROTTLE(10, "Map accumulator's pending keyframe queue is full (%zu keyframes wait for loop closure "
                             "and the map): dropped the oldest, at %.3f s (%zu dropped so far)",
-                            kMaxPendingKeyframes, dropped_stamp, dropped);
+                            accumulator_->settings().max_pending_keyframes, admission.dropped_stamp,
+                            admission.dropped_total);
   }
 
   // T_odom_camera of a frame, from its odometry (of the base, or of the camera when it has no
@@ -350,145 +326,13 @@ private:
   {
     Isometry T_odom_camera, T_child_camera;
     if (camera_frame_.empty() || !cameraPose(odom, camera_frame_, &T_odom_camera, &T_child_camera)) return;
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!odometry_trajectory_.empty())
-    {
-      const Isometry step = odometry_trajectory_.back().pose.inverse() * T_odom_camera;
-      if (step.translation().norm() < kTrajectoryMinTranslation &&
-          Eigen::AngleAxisd(step.linear()).angle() < kTrajectoryMinRotation)
-        return;
-    }
-    odometry_trajectory_.push_back({odom.header.stamp.toSec(), T_odom_camera});
+    accumulator_->recordPose(odom.header.stamp.toSec(), T_odom_camera);
   }
 
-  // The worker: inserts keyframes and converts the map for publishing, off the callback queues.
-  void work()
+  // The path of the odometry's frame (the base) through the keyframes, at their corrected poses;
+  // under the accumulator's lock (see accumulatorCallbacks).
+  void publishPath(const Trajectory& poses, const ros::Time& stamp)
   {
-    // Loop closure and rebuilds take the CPU the odometry leaves: on a loaded machine the
-    // keyframe queue overflows (counted, warned) rather than the odometry falling behind the camera.
-    std::string error;
-    if (!lowerThreadPriority(kWorkerNiceIncrement, &error))
-      NODELET_WARN("Map accumulator's worker keeps the normal priority: %s", error.c_str());
-    std::unique_lock<std::mutex> lock(mutex_);
-    while (true)
-    {
-      work_.wait(lock, [this] { return stopping_ || !pending_.empty() || publish_requested_; });
-      if (stopping_) return;
-      if (!pending_.empty())
-      {
-        const PendingKeyframe keyframe = pending_.front();
-        pending_.pop_front();
-        const uint64_t generation = generation_;
-        lock.unlock();
-        insert(keyframe, generation);
-        releaseFreeMemory();
-        lock.lock();
-        continue;
-      }
-      publish_requested_ = false;
-      if (!changed_ || map_pub_.getNumSubscribers() == 0) continue;
-      changed_ = false;
-      const Cloud::Ptr cloud = map_->toCloud();
-      const ros::Time stamp = path_.header.stamp;
-      lock.unlock();
-      cloud->header.frame_id = map_frame_;
-      pcl_conversions::toPCL(stamp, cloud->header.stamp);
-      map_pub_.publish(toBoost(cloud));
-      lock.lock();
-    }
-  }
-
-  void insert(const PendingKeyframe& keyframe, uint64_t generation)
-  {
-    const std::string& camera_frame = keyframe.cloud->header.frame_id;
-    Isometry T_odom_camera, T_child_camera;
-    if (!cameraPose(*keyframe.odom, camera_frame, &T_odom_camera, &T_child_camera, ros::WallDuration(1.0))) return;
-    const double stamp = keyframe.odom->header.stamp.toSec();
-    // A reset (generation_) clears the mapper here, before the first keyframe of the new map.
-    if (generation != mapper_generation_)
-    {
-      std::lock_guard<std::mutex> lock(mapper_mutex_);
-      mapper_->clear();
-      mapper_generation_ = generation;
-    }
-    bool in_map = false;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      // A reset while this keyframe waited for its mount: it belongs to the map before.
-      if (generation != generation_) return;
-      // A revisit of a place the map covers joins only the pose graph: memory grows with the
-      // explored volume, not with the time spent in it.
-      const RevisitCheck revisit = mapper_->revisit(*map_, *keyframe.cloud, T_odom_camera);
-      if (!revisit.revisit)
-      {
-        if (!map_->insertKeyframe(*keyframe.cloud, mapper_->T_map_camera(T_odom_camera), stamp)) return;
-        in_map = true;
-        changed_ = true;
-      }
-      else
-        ++revisits_;
-      updateStats();
-    }
-    // Off the map's lock: verifying a loop (FBR and ICP) takes a fraction of a second.
-    std::unique_lock<std::mutex> mapper_lock(mapper_mutex_);
-    const LoopClosureUpdate update =
-        mapper_->addKeyframe(toPcl(keyframe.cloud), T_odom_camera, stamp, nullptr, in_map);
-    mapper_lock.unlock();
-    mapper_bytes_ = mapper_->bytes();
-    graph_keyframes_ = mapper_->size();
-    if (update.loops_closed > 0)
-    {
-      const Isometry correction = mapper_->T_map_odom();
-      {
-        std::lock_guard<std::mutex> lock(correction_mutex_);
-        T_map_odom_ = correction;
-      }
-      loops_ = mapper_->loopsClosed();
-      NODELET_INFO("Loop closed at keyframe %zu (%zu loops): map -> odom moved to %.3f m, %.2f deg; checks %.0f ms, "
-                   "optimization %.1f ms",
-                   mapper_->size() - 1, mapper_->loopsClosed(), correction.translation().norm(),
-                   Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI, update.check_ms, update.optimize_ms);
-      rebuild(generation);
-    }
-    publishPath(generation, T_child_camera.inverse(), keyframe.odom->header.stamp);
-  }
-
-  // Rebuilds a copy of the map at the corrected poses without holding the map's lock (saving,
-  // publishing and the callbacks carry on meanwhile), then swaps it in.
-  void rebuild(uint64_t generation)
-  {
-    VoxelMap copy(map_->settings());
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (generation != generation_ || !mapper_->rebuildNeeded(*map_)) return;
-      // The keyframes' points are shared, not copied; the voxels are made anew.
-      copy = map_->withoutVoxels();
-    }
-    const ros::WallTime start = ros::WallTime::now();
-    std::string error;
-    if (!copy.rebuild(mapper_->mapPoses(), &error))
-    {
-      NODELET_WARN("Map not rebuilt after the loop closure: %s", error.c_str());
-      return;
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    // Reset or given a prior meanwhile: the copy is of a map that is gone.
-    if (generation != generation_ || copy.keyframes().size() != map_->keyframes().size() ||
-        copy.priorSize() != map_->priorSize())
-      return;
-    *map_ = std::move(copy);
-    changed_ = true;
-    updateStats();
-    NODELET_INFO("Map rebuilt from %zu corrected keyframes in %.2f s", map_->keyframes().size(),
-                 (ros::WallTime::now() - start).toSec());
-  }
-
-  // The path of the odometry's frame (the base) through the keyframes, at their corrected poses.
-  void publishPath(uint64_t generation, const Isometry& T_camera_child, const ros::Time& stamp)
-  {
-    const Trajectory poses = mapper_->keyframePoses(T_camera_child);
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (generation != generation_) return;
     path_.header.stamp = stamp;
     path_.header.frame_id = map_frame_;
     path_.poses.resize(poses.size());
@@ -501,88 +345,33 @@ private:
     path_pub_.publish(path_);
   }
 
-  // Empties the map, the path and the trajectory (under mutex_ or on the single-threaded queue).
-  void clearMap()
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++generation_;
-    pending_.clear();
-    map_->clear();
-    odometry_trajectory_.clear();
-    path_.poses.clear();
-    path_pub_.publish(path_);
-    changed_ = true;
-    updateStats();
-    loops_ = 0;
-    revisits_ = 0;
-    std::lock_guard<std::mutex> correction_lock(correction_mutex_);
-    T_map_odom_ = Isometry::Identity();
-  }
-
-  void updateStats()
-  {
-    points_ = map_->size();
-    bytes_ = map_->bytes();
-    voxels_ = map_->voxelCount();
-    keyframes_ = map_->keyframes().size();
-  }
-
   bool saveMap(SaveMap::Request& request, SaveMap::Response& response)
   {
-    MapFileFormat format;
-    if (request.format.empty() ? !mapFileFormatFromPath(request.path, &format)
-                               : !parseMapFileFormat(request.format, &format))
-    {
-      response.message = request.format.empty()
-                             ? "cannot tell the format of '" + request.path + "': name it .pcd or .ply, or give format"
-                             : "format must be pcd or ply, got '" + request.format + "'";
-      return true;
-    }
-    if (!(request.voxel_size >= 0.0) || !std::isfinite(request.voxel_size))
-    {
-      response.message = "voxel_size must be 0 (the map's) or positive, got " + std::to_string(request.voxel_size);
-      return true;
-    }
-    Cloud::Ptr cloud;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      cloud = map_->toCloud(request.voxel_size);
-    }
-    const SaveResult result = saveCloudAtomically(*cloud, request.path, format);
+    bool refused = false;
+    const SaveResult result = accumulator_->saveMap(request.path, request.format, request.voxel_size, &refused);
     response.success = result.success;
     response.message = result.message;
     response.points = result.success ? result.count : 0;
-    if (result.success)
-      NODELET_INFO("~save_map: %s", result.message.c_str());
-    else
-      NODELET_WARN("~save_map failed: %s", result.message.c_str());
+    if (!refused) logSave("~save_map", result);
     return true;
   }
 
   bool saveTrajectory(SaveTrajectory::Request& request, SaveTrajectory::Response& response)
   {
-    Trajectory odometry;
-    uint64_t generation = 0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      odometry = odometry_trajectory_;
-      generation = generation_;
-    }
-    Trajectory trajectory;
-    {
-      // A mapper of the map before a reset that no keyframe has cleared yet corrects nothing.
-      std::lock_guard<std::mutex> lock(mapper_mutex_);
-      trajectory = mapper_generation_ == generation ? mapper_->corrected(odometry) : odometry;
-    }
-    const SaveResult result = saveTrajectoryAtomically(trajectory, request.path);
+    const SaveResult result = accumulator_->saveTrajectory(request.path);
     response.success = result.success;
     response.message = result.message;
     response.poses = result.success ? static_cast<uint32_t>(result.count) : 0;
-    if (result.success)
-      NODELET_INFO("~save_trajectory: %s", result.message.c_str());
-    else
-      NODELET_WARN("~save_trajectory failed: %s", result.message.c_str());
+    logSave("~save_trajectory", result);
     return true;
+  }
+
+  void logSave(const char* service, const SaveResult& result)
+  {
+    if (result.success)
+      NODELET_INFO("%s: %s", service, result.message.c_str());
+    else
+      NODELET_WARN("%s failed: %s", service, result.message.c_str());
   }
 
   // Resets the odometry first (the registration nodelet's ~reset, which runs between two of its
@@ -601,9 +390,10 @@ private:
     auto cleared = std::make_shared<std::promise<void>>();
     std::future<void> done = cleared->get_future();
     getNodeHandle().getCallbackQueue()->addCallback(boost::make_shared<FunctionCallback>([this, cleared] {
-      clearMap();
+      accumulator_->clear();
       unmatched_clouds_.clear();
       recent_odoms_.clear();
+      lost_since_keyframe_ = false;
       cleared->set_value();
     }));
     if (done.wait_for(std::chrono::seconds(10)) != std::future_status::ready)
@@ -619,7 +409,7 @@ private:
 
   bool pauseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
   {
-    const bool was = paused_.exchange(true);
+    const bool was = accumulator_->pause();
     response.success = true;
     response.message = was ? "already paused" : "paused: keyframes are tracked but not inserted";
     NODELET_INFO("~pause: %s", response.message.c_str());
@@ -628,7 +418,7 @@ private:
 
   bool resumeService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
   {
-    const bool was = paused_.exchange(false);
+    const bool was = accumulator_->resume();
     response.success = true;
     response.message = was ? "resumed: the next keyframe is inserted" : "not paused";
     NODELET_INFO("~resume: %s", response.message.c_str());
@@ -637,28 +427,29 @@ private:
 
   void publishDiagnostics(const ros::WallTimerEvent&)
   {
+    const MapAccumulatorStats stats = accumulator_->stats();
+    const bool paused = accumulator_->paused();
     diagnostic_msgs::DiagnosticStatus status;
     status.name = getName() + ": map";
     status.hardware_id = map_frame_;
-    status.level = paused_ ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
-    status.message = paused_ ? "paused" : "mapping";
+    status.level = paused ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
+    status.message = paused ? "paused" : "mapping";
     const auto value = [&status](const std::string& key, const std::string& text) {
       diagnostic_msgs::KeyValue pair;
       pair.key = key;
       pair.value = text;
       status.values.push_back(pair);
     };
-    value("points", std::to_string(points_.load()));
-    value("bytes", std::to_string(bytes_.load()));
-    value("voxels", std::to_string(voxels_.load()));
-    value("keyframes", std::to_string(keyframes_.load()));
-    value("loops_closed", std::to_string(loops_.load()));
-    value("revisits", std::to_string(revisits_.load()));
-    value("graph_keyframes", std::to_string(graph_keyframes_.load()));
-    value("loop_closure_bytes", std::to_string(mapper_bytes_.load()));
-    value("keyframes_dropped", std::to_string(keyframes_dropped_.load()));
-    value("leaf_size", std::to_string(map_->settings().leaf_size));
-    value("paused", paused_ ? "true" : "false");
+    using Count = std::pair<const char*, size_t>;
+    for (const auto& [key, count] :
+         {Count{"points", stats.points}, Count{"bytes", stats.bytes}, Count{"voxels", stats.voxels},
+          Count{"keyframes", stats.keyframes}, Count{"loops_closed", stats.loops_closed},
+          Count{"revisits", stats.revisits}, Count{"graph_keyframes", stats.graph_keyframes},
+          Count{"loop_closure_bytes", stats.loop_closure_bytes}, Count{"keyframes_dropped", stats.keyframes_dropped}})
+      value(key, std::to_string(count));
+    value("leaf_size", std::to_string(accumulator_->settings().map.leaf_size));
+    value("paused", paused ? "true" : "false");
+    value("relocalizing", stats.relocalizing ? "true" : "false");
     value("resident_bytes", std::to_string(residentBytes()));
     auto array = boost::make_shared<diagnostic_msgs::DiagnosticArray>();
     array->header.stamp = ros::Time::now();
@@ -666,45 +457,26 @@ private:
     diagnostics_pub_.publish(array);
   }
 
-  std::unique_ptr<VoxelMap> map_;
+  // What the accumulator's worker uses (its callbacks, keyframe.locate): declared before it, so
+  // destroyed after it has joined its worker.
   std::string map_frame_;
-  double publish_rate_ = 1.0;
-  // The loop-closure correction: set by the worker, read by the tf and trajectory callbacks.
-  std::mutex correction_mutex_;
-  Isometry T_map_odom_ = Isometry::Identity();
-  // Keyframes and loop closure: changed only by the worker (cleared by it after a reset, see
-  // insert()), which reads it without a lock; the others read it under mapper_mutex_.
-  std::mutex mapper_mutex_;
-  std::unique_ptr<KeyframeMapper> mapper_;
-  uint64_t mapper_generation_ = 0;
   std::unique_ptr<StaticTransforms> static_transforms_;
+  ros::Publisher map_pub_, path_pub_, diagnostics_pub_;
+  nav_msgs::Path path_;  // see accumulatorCallbacks()
 
   // Only on the single-threaded queue.
   std::string camera_frame_;  // the keyframes' frame: the trajectory is of it
   ros::Time last_odom_stamp_;
   std::deque<nav_msgs::OdometryConstPtr> recent_odoms_;
   std::deque<RosConstPtr<CloudNormal>> unmatched_clouds_;
+  // The odometry restarted after losing track since the last keyframe queued.
+  bool lost_since_keyframe_ = false;
 
-  // Under mutex_.
-  std::mutex mutex_;
-  std::condition_variable work_;
-  std::deque<PendingKeyframe> pending_;
-  uint64_t generation_ = 0;  // counts clears: a keyframe queued before one is dropped
-  bool publish_requested_ = false, changed_ = false, stopping_ = false;
-  // The camera's odometry poses (T_odom_camera): ~save_trajectory corrects them by the keyframes.
-  Trajectory odometry_trajectory_;
-  nav_msgs::Path path_;
+  std::unique_ptr<MapAccumulator> accumulator_;
 
-  std::atomic<bool> paused_{false};
-  std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0}, loops_{0};
-  // Keyframes that were revisits (not in the map), in the pose graph, and dropped from pending_;
-  // loop closure's memory.
-  std::atomic<size_t> revisits_{0}, graph_keyframes_{0}, keyframes_dropped_{0}, mapper_bytes_{0};
-
-  std::thread worker_;
+  // What calls the accumulator: declared after it, so destroyed before it.
   ros::CallbackQueue service_queue_;
   std::unique_ptr<ros::AsyncSpinner> service_spinner_;
-  ros::Publisher map_pub_, path_pub_, diagnostics_pub_;
   ros::Subscriber tf_odom_sub_, odom_sub_, cloud_sub_;
   ros::ServiceClient registration_reset_;
   std::vector<ros::ServiceServer> services_;
@@ -716,7 +488,6 @@ private:
   std::string autosave_path_;
   MapFileFormat autosave_format_ = MapFileFormat::Pcd;
   ros::WallTimer autosave_timer_;
-  std::array<size_t, 3> autosaved_state_{};  // generation, keyframes, points of the last autosave
   std::atomic<bool> prior_loaded_{true};
   // Last, so that it is destroyed first: its destructor waits for the loading thread, which uses
   // the members above.
