@@ -13,6 +13,7 @@
 #include <kinect_mapping/keyframe_mapper.h>
 #include <kinect_mapping/simulated_scene.h>
 
+#include "simulated_keyframe.h"
 #include "test_data.h"
 
 using namespace kinect_mapping;
@@ -36,20 +37,12 @@ const std::vector<Keyframe>& twoLoops()
   static const std::vector<Keyframe> keyframes = [] {
     std::vector<Keyframe> result;
     const SimulatedScene scene = makeIndoorRoom(1);
-    const SimulatedCameraSettings camera;
     const int per_loop = static_cast<int>(kPeriod / kSpacing);
     for (int k = 0; k < 2 * per_loop; ++k)
     {
       const double t = k * kSpacing + (k >= per_loop ? 0.5 * kSpacing : 0.0);
       const Isometry T_world_camera = scriptedCameraPose(t);
-      const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(100 + k));
-      const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width,
-                                 frame.height, 2 * frame.width};
-      std::string error;
-      const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
-      EXPECT_TRUE(organized) << error;
-      result.push_back({t, T_world_camera, downsampleWithNormals(*organized, OrganizedNormalSettings(),
-                                                                 DownsampleSettings())});
+      result.push_back({t, T_world_camera, test::simulatedKeyframeCloud(scene, T_world_camera, static_cast<unsigned>(100 + k))});
     }
     return result;
   }();

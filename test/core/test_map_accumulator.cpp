@@ -18,6 +18,7 @@
 #include <kinect_mapping/map_accumulator.h>
 #include <kinect_mapping/simulated_scene.h>
 
+#include "simulated_keyframe.h"
 #include "test_data.h"
 
 using namespace kinect_mapping;
@@ -40,20 +41,13 @@ const std::vector<Keyframe>& keyframes()
   static const std::vector<Keyframe> result = [] {
     std::vector<Keyframe> frames;
     const SimulatedScene scene = makeIndoorRoom(1);
-    const SimulatedCameraSettings camera;
     const Isometry T_odom_world = scriptedCameraPose(0.0).inverse();
     for (int k = 0; k < 8; ++k)
     {
       const double t = k * kSpacing;
       const Isometry T_world_camera = scriptedCameraPose(t);
-      const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(100 + k));
-      const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width,
-                                 frame.height, 2 * frame.width};
-      std::string error;
-      const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
-      EXPECT_TRUE(organized) << error;
       frames.push_back({1000.0 + t, orthonormalized(T_odom_world * T_world_camera),
-                        downsampleWithNormals(*organized, OrganizedNormalSettings(), DownsampleSettings())});
+                        test::simulatedKeyframeCloud(scene, T_world_camera, static_cast<unsigned>(100 + k))});
     }
     return frames;
   }();
