@@ -6,9 +6,8 @@
 #include <string>
 #include <vector>
 
-#include <pcl/io/pcd_io.h>
-
 #include <kinect_mapping/image_io.h>
+#include <kinect_mapping/map_io.h>
 #include <kinect_mapping/types.h>
 
 #include "command_line.h"
@@ -42,7 +41,7 @@ Options parseOptions(int argc, char** argv)
 {
   Options options;
   CommandLine(kUsage,
-              {Flag::text("--map", "MAP.pcd", "the map cloud (required)", &options.map_path),
+              {Flag::text("--map", "MAP.pcd", "the map cloud, .pcd or .ply as ~save_map writes it (required)", &options.map_path),
                Flag::text("--output", "MAP.png", "the image to write (required)", &options.output_path),
                Flag::text("--up", "AXIS",
                           "the map's up direction: x, y, z, -x, -y or -z (default -y: the\n"
@@ -82,9 +81,11 @@ int main(int argc, char** argv)
   const int size = options.size;
 
   Cloud map;
-  if (pcl::io::loadPCDFile(map_path, map) != 0 || map.empty())
+  std::string error;
+  if (!loadCloud(map_path, &map, &error) || map.empty())
   {
-    std::fprintf(stderr, "render_map: cannot read a non-empty cloud from %s\n", map_path.c_str());
+    std::fprintf(stderr, "render_map: cannot read a non-empty cloud from %s%s\n", map_path.c_str(),
+                 error.empty() ? "" : (": " + error).c_str());
     return 1;
   }
   // The two ground axes, in the order that keeps the view right-handed from above.
