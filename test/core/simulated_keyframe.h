@@ -12,11 +12,13 @@ namespace kinect_mapping
 {
 namespace test
 {
-/// The downsampled cloud with normals of the camera at `T_world_camera`, rendered with noise `seed`.
+/// The downsampled cloud with normals of the camera at `T_world_camera`, rendered with noise `seed`
+/// (or none).
 inline CloudNormal::Ptr simulatedKeyframeCloud(const SimulatedScene& scene, const Isometry& T_world_camera,
-                                               unsigned seed)
+                                               unsigned seed, bool noise = true)
 {
-  const SimulatedCameraSettings camera;
+  SimulatedCameraSettings camera;
+  camera.noise = noise;
   const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, seed);
   const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
                              2 * frame.width};

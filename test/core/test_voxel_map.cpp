@@ -21,6 +21,7 @@
 #include <kinect_mapping/simulated_scene.h>
 #include <kinect_mapping/voxel_map.h>
 
+#include "simulated_keyframe.h"
 #include "test_data.h"
 
 namespace fs = std::filesystem;
@@ -32,15 +33,7 @@ namespace
 CloudNormal::Ptr renderedCloud(const Isometry& T_world_camera, unsigned noise_sample, bool noise = true)
 {
   static const SimulatedScene scene = makeIndoorRoom(1);
-  SimulatedCameraSettings camera;
-  camera.noise = noise;
-  const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, noise_sample);
-  const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
-                             2 * frame.width};
-  std::string error;
-  const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
-  EXPECT_TRUE(organized) << error;
-  return downsampleWithNormals(*organized, OrganizedNormalSettings(), DownsampleSettings());
+  return test::simulatedKeyframeCloud(scene, T_world_camera, noise_sample, noise);
 }
 
 CloudNormal pointsAt(const std::vector<Eigen::Vector3f>& positions, uint8_t gray = 100)
