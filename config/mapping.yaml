@@ -100,4 +100,7 @@ map_accumulator:
     lost_translation_sigma: 1.0        # m; the odometry edge across a loss of tracking (the motion then is unknown)
     lost_rotation_sigma_deg: 45.0
     max_relocalization_keyframes: 15   # after a loss, keyframes stay out of the map until one closes a loop, at most this many
+    relocalization_radius: 3.0         # m; while relocalizing, candidates this far and corrections this large
+    relocalization_max_angle_deg: 90.0 # ... and turned this far
+    relocalization_max_candidates: 4   # ... and this many verified per keyframe
     max_iterations: 30      # Levenberg-Marquardt iterations per optimization

@@ -57,6 +57,12 @@ struct LoopClosureSettings
   /// After a loss the keyframes join only the pose graph, not the map, until one of them closes a
   /// loop (relocalization); after this many without one, mapping resumes from the odometry as it is.
   int max_relocalization_keyframes = 15;
+  /// While relocalizing the pose estimate is off by the motion missed while lost: candidates are
+  /// looked for this far (m) and this far turned (deg), these many of them, and a correction up to
+  /// the same bounds is accepted (FBR needs no initial guess; the ICP bounds still verify).
+  double relocalization_radius = 3.0;
+  double relocalization_max_angle_deg = 90.0;
+  int relocalization_max_candidates = 4;
   /// Levenberg-Marquardt iterations per optimization.
   int max_iterations = 30;
 
@@ -117,6 +123,10 @@ public:
                                 std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true,
                                 bool after_tracking_loss = false);
 
+  /// While set, candidates and corrections are bounded by the relocalization_* settings.
+  void setRelocalizing(bool relocalizing) { relocalizing_ = relocalizing; }
+  bool relocalizing() const { return relocalizing_; }
+
   /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
   /// max_candidates.
   std::vector<size_t> candidates(size_t query) const;
@@ -128,6 +138,10 @@ public:
   size_t size() const;
   /// Keyframes whose features and points are kept (the possible candidates).
   size_t keptSize() const;
+  /// The pose graph, in which a keyframe not kept is culled once the next one is added (see
+  /// PoseGraph::cull): its nodes and edges grow with the map keyframes, not with the time spent
+  /// revisiting them.
+  const PoseGraph& graph() const { return graph_; }
   /// Memory held by the kept features and points, the newest cloud and the graph (an estimate).
   size_t bytes() const;
   /// Corrected camera pose of keyframe `i` in the map frame.
@@ -157,5 +171,8 @@ private:
   // The newest query's ICP target, built once for all its candidates.
   std::unique_ptr<IcpTarget> query_target_;
   size_t query_target_index_ = 0;
+  bool relocalizing_ = false;
+  double candidateRadius() const;
+  double maxAngleDeg() const;
 };
 }  // namespace kinect_mapping

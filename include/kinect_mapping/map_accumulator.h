@@ -121,6 +121,10 @@ struct MapAccumulatorStats
   /// Keyframes that were revisits (not in the map), in the pose graph, and dropped from the queue.
   size_t revisits = 0;
   size_t graph_keyframes = 0;
+  /// The pose graph's nodes not culled (map keyframes and the newest keyframe) and its edges: what
+  /// an optimization costs.
+  size_t graph_nodes = 0;
+  size_t graph_edges = 0;
   size_t keyframes_dropped = 0;
   size_t loop_closure_bytes = 0;
   bool relocalizing = false;

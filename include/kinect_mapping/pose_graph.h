@@ -53,13 +53,22 @@ public:
   /// Adds a node at `T_world_node` and returns its index; the first node is fixed. A non-finite
   /// pose adds nothing, returns -1 and says why in `error`.
   long addNode(const Isometry& T_world_node, std::string* error = nullptr);
-  /// Adds a measurement between two existing, distinct nodes. An unknown node, a non-finite
-  /// transform or an information matrix that is not finite, symmetric and positive definite adds
-  /// nothing and returns false with the reason in `error`.
+  /// Adds a measurement between two existing, distinct nodes. An unknown or culled node, a
+  /// non-finite transform or an information matrix that is not finite, symmetric and positive
+  /// definite adds nothing and returns false with the reason in `error`.
   bool addEdge(size_t from, size_t to, const Isometry& T_from_to, const Matrix6d& information,
                std::string* error = nullptr);
   /// Fixed nodes keep their pose (the first node is fixed from the start: the gauge).
   bool setFixed(size_t node, bool fixed);
+  /// Takes `node` out of the optimization, so that the graph stops growing with keyframes that
+  /// add no place: its edges are composed through the neighbour of its strongest edge (its
+  /// anchor) into edges from the anchor to its other neighbours, each fused with an edge already
+  /// between the two, and its pose follows the anchor's from then on. A fixed node, a culled one or
+  /// one without edges is refused with the reason in `error`.
+  bool cull(size_t node, std::string* error = nullptr);
+  bool culled(size_t node) const { return anchor_[node] >= 0; }
+  /// Nodes not culled: the ones the optimization moves (or holds, when fixed).
+  size_t activeSize() const { return poses_.size() - culled_count_; }
 
   /// Minimizes the weighted residuals of all edges over the free nodes' poses, in place.
   PoseGraphResult optimize(const PoseGraphSettings& settings = PoseGraphSettings());
@@ -79,5 +88,10 @@ private:
   std::vector<Isometry> poses_;
   std::vector<bool> fixed_;
   std::vector<PoseGraphEdge> edges_;
+  // A culled node's anchor (an active node) and its pose relative to it; -1: active.
+  std::vector<long> anchor_;
+  std::vector<Isometry> T_anchor_node_;
+  size_t culled_count_ = 0;
+  void placeCulledNodes();
 };
 }  // namespace kinect_mapping

@@ -51,6 +51,7 @@ LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const
 {
   const size_t node = size();
   const bool after_loss = after_tracking_loss && node > 0;
+  loop_closure_.setRelocalizing((after_loss && relocalizes()) || relocalizing_keyframes_ > 0);
   LoopClosureUpdate update = loop_closure_.addKeyframe(std::move(cloud), T_odom_camera, stamp, std::move(features),
                                                        in_map, after_loss);
   if (!update.added) return update;

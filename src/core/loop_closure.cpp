@@ -89,7 +89,7 @@ size_t LoopClosure::bytes() const
   }
   if (newest_cloud_) total += newest_cloud_->points.capacity() * sizeof(PointNormal);
   // A node and about two edges (a 6x6 information matrix, a relative pose) per keyframe.
-  total += graph_.size() * (sizeof(Isometry) + 2 * (sizeof(Matrix6d) + sizeof(Isometry) + 2 * sizeof(size_t)));
+  total += graph_.size() * (2 * sizeof(Isometry) + sizeof(long) + 1) + graph_.edges().capacity() * sizeof(PoseGraphEdge);
   return total;
 }
 
@@ -111,6 +111,7 @@ Isometry LoopClosure::T_map_odom() const
 void LoopClosure::clear()
 {
   keyframes_.clear();
+  relocalizing_ = false;
   newest_cloud_.reset();
   graph_.clear();
   loops_.clear();
@@ -149,6 +150,9 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
             : informationFromSigmas(settings_.odometry_translation_sigma,
                                     settings_.odometry_rotation_sigma_deg * kDegToRad);
     graph_.addEdge(query - 1, query, T_previous_query, information);
+    // A keyframe not kept (a revisit, or one while relocalizing) adds no place: its loops and
+    // odometry now go through its neighbours, and it follows them.
+    if (settings_.enabled && !keyframes_.back().icp_cloud) graph_.cull(query - 1);
   }
   update.added = true;
   // The previous newest keyframe's whole cloud is no longer any check's target.
@@ -200,25 +204,40 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
   return update;
 }
 
+double LoopClosure::candidateRadius() const
+{
+  return relocalizing_ ? std::max(settings_.relocalization_radius, settings_.candidate_radius)
+                       : settings_.candidate_radius;
+}
+
+double LoopClosure::maxAngleDeg() const
+{
+  return relocalizing_ ? std::max(settings_.relocalization_max_angle_deg, settings_.candidate_max_angle_deg)
+                       : settings_.candidate_max_angle_deg;
+}
+
 std::vector<size_t> LoopClosure::candidates(size_t query) const
 {
   std::vector<std::pair<double, size_t>> near;
-  if (query >= keyframes_.size() || settings_.max_candidates <= 0) return {};
+  const int max_candidates = relocalizing_ ? std::max(settings_.relocalization_max_candidates, settings_.max_candidates)
+                                           : settings_.max_candidates;
+  if (query >= keyframes_.size() || max_candidates <= 0) return {};
   const Isometry& T_map_query = graph_.pose(query);
-  const double min_cos = std::cos(settings_.candidate_max_angle_deg * kDegToRad);
+  const double radius = candidateRadius();
+  const double min_cos = std::cos(maxAngleDeg() * kDegToRad);
   const size_t separation = static_cast<size_t>(std::max(settings_.min_keyframe_separation, 1));
   for (size_t i = 0; i + separation <= query; ++i)
   {
     if (!keyframes_[i].icp_cloud) continue;  // not kept: nothing to register with
     const Isometry& T_map_i = graph_.pose(i);
     const double distance = (T_map_i.translation() - T_map_query.translation()).norm();
-    if (distance > settings_.candidate_radius) continue;
+    if (distance > radius) continue;
     if (T_map_i.linear().col(2).dot(T_map_query.linear().col(2)) < min_cos) continue;
     near.emplace_back(distance, i);
   }
   std::sort(near.begin(), near.end());
   std::vector<size_t> result;
-  for (size_t k = 0; k < near.size() && k < static_cast<size_t>(settings_.max_candidates); ++k)
+  for (size_t k = 0; k < near.size() && k < static_cast<size_t>(max_candidates); ++k)
     result.push_back(near[k].second);
   return result;
 }
@@ -272,10 +291,11 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
   const Isometry difference = estimate_T_query_candidate.inverse() * icp.T_target_source;
   check.correction = difference.translation().norm();
   check.correction_deg = degrees(difference);
-  if (check.correction > settings_.max_correction || check.correction_deg > settings_.max_correction_deg)
+  const double max_correction = relocalizing_ ? candidateRadius() : settings_.max_correction;
+  const double max_correction_deg = relocalizing_ ? maxAngleDeg() : settings_.max_correction_deg;
+  if (check.correction > max_correction || check.correction_deg > max_correction_deg)
     return reject("correction of " + number(check.correction) + " m, " + number(check.correction_deg) +
-                  " deg exceeds " + number(settings_.max_correction) + " m, " +
-                  number(settings_.max_correction_deg) + " deg");
+                  " deg exceeds " + number(max_correction) + " m, " + number(max_correction_deg) + " deg");
   check.T_candidate_query = orthonormalized(icp.T_target_source.inverse());
   check.accepted = true;
   check.time_ms = milliseconds(start);

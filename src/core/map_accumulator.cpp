@@ -194,6 +194,8 @@ public:
     stats.loops_closed = loops_;
     stats.revisits = revisits_;
     stats.graph_keyframes = graph_keyframes_;
+    stats.graph_nodes = graph_nodes_;
+    stats.graph_edges = graph_edges_;
     stats.keyframes_dropped = keyframes_dropped_;
     stats.loop_closure_bytes = mapper_bytes_;
     stats.relocalizing = relocalizing_;
@@ -279,6 +281,8 @@ private:
       callbacks_.relocalization({relocalizing_, !relocalizing_ && update.loops_closed > 0, keyframe.stamp});
     mapper_bytes_ = mapper_.bytes();
     graph_keyframes_ = mapper_.size();
+    graph_nodes_ = mapper_.loopClosure().graph().activeSize();
+    graph_edges_ = mapper_.loopClosure().graph().edges().size();
     if (update.loops_closed > 0)
     {
       const Isometry correction = mapper_.T_map_odom();
@@ -367,7 +371,8 @@ private:
 
   std::atomic<bool> paused_{false}, relocalizing_{false};
   std::atomic<size_t> points_{0}, bytes_{0}, voxels_{0}, keyframes_{0}, loops_{0};
-  std::atomic<size_t> revisits_{0}, graph_keyframes_{0}, keyframes_dropped_{0}, mapper_bytes_{0};
+  std::atomic<size_t> revisits_{0}, graph_keyframes_{0}, graph_nodes_{0}, graph_edges_{0}, keyframes_dropped_{0};
+  std::atomic<size_t> mapper_bytes_{0};
 
   // Last: started once everything above is in place, joined before any of it goes.
   std::thread worker_;

@@ -194,6 +194,9 @@ std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, 
   read(source, "lost_translation_sigma", &s->lost_translation_sigma, 1e-6, kHuge, &problems);
   read(source, "lost_rotation_sigma_deg", &s->lost_rotation_sigma_deg, 1e-6, 180.0, &problems);
   read(source, "max_relocalization_keyframes", &s->max_relocalization_keyframes, 0, 1000000, &problems);
+  read(source, "relocalization_radius", &s->relocalization_radius, 0.0, kHuge, &problems);
+  read(source, "relocalization_max_angle_deg", &s->relocalization_max_angle_deg, 0.0, 180.0, &problems);
+  read(source, "relocalization_max_candidates", &s->relocalization_max_candidates, 0, 1000, &problems);
   read(source, "max_iterations", &s->max_iterations, 1, 10000, &problems);
   // Verification registers clouds of the chain's resolution, described as the Features nodelet does.
   double leaf_size = s->fbr.voxel_size;

@@ -1,5 +1,6 @@
 #include <kinect_mapping/pose_graph.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -42,6 +43,71 @@ Vector6d error(const Isometry& T_from_to, const Isometry& T_world_from, const Is
 
 bool finite(const Isometry& T) { return T.matrix().allFinite(); }
 
+Eigen::Matrix3d skew(const Eigen::Vector3d& v)
+{
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
+// T * exp(x) = exp(adjoint(T) * x) * T, for x = (translation, rotation) as the residuals order it.
+Matrix6d adjoint(const Isometry& T)
+{
+  Matrix6d A = Matrix6d::Zero();
+  A.topLeftCorner<3, 3>() = T.linear();
+  A.topRightCorner<3, 3>() = skew(T.translation()) * T.linear();
+  A.bottomRightCorner<3, 3>() = T.linear();
+  return A;
+}
+
+Matrix6d symmetric(const Matrix6d& m) { return 0.5 * (m + m.transpose()); }
+
+// A measurement of a culled node from one of its neighbours: T_neighbour_node and the covariance
+// of its error, in the node's frame (as an edge neighbour -> node has it).
+struct Relative
+{
+  size_t neighbour = 0;
+  Isometry T_neighbour_node = Isometry::Identity();
+  Matrix6d covariance = Matrix6d::Identity();
+};
+
+Relative relativeTo(const PoseGraphEdge& edge, size_t node)
+{
+  Relative relative;
+  const Matrix6d covariance = symmetric(edge.information.inverse());
+  if (edge.to == node)
+  {
+    relative.neighbour = edge.from;
+    relative.T_neighbour_node = edge.T_from_to;
+    relative.covariance = covariance;
+  }
+  else
+  {
+    // Inverted, the error moves into the other end's frame.
+    const Matrix6d A = adjoint(edge.T_from_to);
+    relative.neighbour = edge.to;
+    relative.T_neighbour_node = orthonormalized(edge.T_from_to.inverse());
+    relative.covariance = symmetric(A * covariance * A.transpose());
+  }
+  return relative;
+}
+
+double logDeterminant(const Matrix6d& spd)
+{
+  const Eigen::LLT<Matrix6d> llt(spd);
+  return 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+}
+
+// Two measurements of the same relative pose as one: the information-weighted mean (linearized at
+// the first) and the summed information.
+void fuse(PoseGraphEdge* edge, const Isometry& T_from_to, const Matrix6d& information)
+{
+  const Matrix6d total = symmetric(edge->information + information);
+  const Vector6d difference = error(edge->T_from_to, Isometry::Identity(), T_from_to);
+  edge->T_from_to = retract(edge->T_from_to, total.ldlt().solve(information * difference));
+  edge->information = total;
+}
+
 double milliseconds(std::chrono::steady_clock::time_point since)
 {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
@@ -65,6 +131,8 @@ long PoseGraph::addNode(const Isometry& T_world_node, std::string* error)
   }
   poses_.push_back(orthonormalized(T_world_node));
   fixed_.push_back(poses_.size() == 1);
+  anchor_.push_back(-1);
+  T_anchor_node_.push_back(Isometry::Identity());
   return static_cast<long>(poses_.size()) - 1;
 }
 
@@ -79,6 +147,8 @@ bool PoseGraph::addEdge(size_t from, size_t to, const Isometry& T_from_to, const
     return fail("edge " + std::to_string(from) + " -> " + std::to_string(to) + " names an unknown node (" +
                 std::to_string(poses_.size()) + " nodes)");
   if (from == to) return fail("edge " + std::to_string(from) + " -> " + std::to_string(to) + " is a self-loop");
+  if (culled(from) || culled(to))
+    return fail("edge " + std::to_string(from) + " -> " + std::to_string(to) + " names a culled node");
   if (!finite(T_from_to)) return fail("edge transform is not finite");
   if (!information.allFinite()) return fail("edge information is not finite");
   if (!information.isApprox(information.transpose(), 1e-9)) return fail("edge information is not symmetric");
@@ -93,6 +163,72 @@ bool PoseGraph::setFixed(size_t node, bool fixed)
   if (node >= poses_.size()) return false;
   fixed_[node] = fixed;
   return true;
+}
+
+bool PoseGraph::cull(size_t node, std::string* error)
+{
+  const auto fail = [error](const std::string& reason) {
+    if (error) *error = reason;
+    return false;
+  };
+  if (node >= poses_.size())
+    return fail("node " + std::to_string(node) + " does not exist (" + std::to_string(poses_.size()) + " nodes)");
+  if (culled(node)) return fail("node " + std::to_string(node) + " is culled already");
+  if (fixed_[node]) return fail("node " + std::to_string(node) + " is fixed");
+  std::vector<Relative> relatives;
+  for (const PoseGraphEdge& edge : edges_)
+    if (edge.from == node || edge.to == node) relatives.push_back(relativeTo(edge, node));
+  if (relatives.empty()) return fail("node " + std::to_string(node) + " has no edges");
+
+  // The strongest measurement ties the node to its anchor; the others become measurements of
+  // their neighbours from the anchor, through the node, their errors added.
+  const auto strongest = std::min_element(relatives.begin(), relatives.end(), [](const Relative& a, const Relative& b) {
+    return logDeterminant(a.covariance) < logDeterminant(b.covariance);
+  });
+  const Relative anchor = *strongest;
+  for (const Relative& other : relatives)
+  {
+    if (other.neighbour == anchor.neighbour) continue;
+    const Isometry T_neighbour_node = other.T_neighbour_node;
+    const Matrix6d A = adjoint(T_neighbour_node);
+    const Isometry T_anchor_neighbour = orthonormalized(anchor.T_neighbour_node * T_neighbour_node.inverse());
+    const Matrix6d covariance = symmetric(A * (anchor.covariance + other.covariance) * A.transpose());
+    auto existing = std::find_if(edges_.begin(), edges_.end(), [&](const PoseGraphEdge& edge) {
+      return (edge.from == anchor.neighbour && edge.to == other.neighbour) ||
+             (edge.from == other.neighbour && edge.to == anchor.neighbour);
+    });
+    if (existing == edges_.end())
+      edges_.push_back({anchor.neighbour, other.neighbour, T_anchor_neighbour, symmetric(covariance.inverse())});
+    else if (existing->from == anchor.neighbour)
+      fuse(&*existing, T_anchor_neighbour, symmetric(covariance.inverse()));
+    else
+    {
+      const Matrix6d B = adjoint(T_anchor_neighbour);
+      fuse(&*existing, orthonormalized(T_anchor_neighbour.inverse()),
+           symmetric(symmetric(B * covariance * B.transpose()).inverse()));
+    }
+  }
+  edges_.erase(std::remove_if(edges_.begin(), edges_.end(),
+                              [node](const PoseGraphEdge& edge) { return edge.from == node || edge.to == node; }),
+               edges_.end());
+
+  const size_t to = anchor.neighbour;
+  anchor_[node] = static_cast<long>(to);
+  T_anchor_node_[node] = orthonormalized(poses_[to].inverse() * poses_[node]);
+  for (size_t i = 0; i < poses_.size(); ++i)
+  {
+    if (anchor_[i] != static_cast<long>(node)) continue;
+    anchor_[i] = static_cast<long>(to);
+    T_anchor_node_[i] = orthonormalized(T_anchor_node_[node] * T_anchor_node_[i]);
+  }
+  ++culled_count_;
+  return true;
+}
+
+void PoseGraph::placeCulledNodes()
+{
+  for (size_t i = 0; i < poses_.size(); ++i)
+    if (anchor_[i] >= 0) poses_[i] = orthonormalized(poses_[static_cast<size_t>(anchor_[i])] * T_anchor_node_[i]);
 }
 
 Vector6d PoseGraph::residual(const PoseGraphEdge& edge) const
@@ -116,6 +252,9 @@ void PoseGraph::clear()
   poses_.clear();
   fixed_.clear();
   edges_.clear();
+  anchor_.clear();
+  T_anchor_node_.clear();
+  culled_count_ = 0;
 }
 
 PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
@@ -126,8 +265,9 @@ PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
   std::vector<long> variable(poses_.size(), -1);  // first column of a free node's block
   long columns = 0;
   for (size_t i = 0; i < poses_.size(); ++i)
-    if (!fixed_[i]) variable[i] = columns, columns += 6;
+    if (!fixed_[i] && !culled(i)) variable[i] = columns, columns += 6;
   const auto stop = [&](const std::string& reason, bool converged) {
+    placeCulledNodes();
     result.reason = reason;
     result.converged = converged;
     result.final_cost = cost();
@@ -135,7 +275,7 @@ PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
     return result;
   };
   if (edges_.empty()) return stop("no edges", false);
-  if (columns == 0) return stop("every node is fixed", false);
+  if (columns == 0) return stop("every node is fixed or culled", false);
   if (!std::isfinite(result.initial_cost)) return stop("the cost at the initial poses is not finite", false);
 
   double current = result.initial_cost;

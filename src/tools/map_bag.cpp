@@ -322,6 +322,7 @@ struct MemorySample
   size_t frames = 0;
   size_t map_points = 0, map_bytes = 0, map_keyframes = 0;
   size_t graph_keyframes = 0, kept_keyframes = 0, loop_closure_bytes = 0;
+  size_t graph_nodes = 0, graph_edges = 0;  // what an optimization works on (revisits are culled)
   size_t resident_bytes = 0;
 };
 
@@ -500,16 +501,18 @@ private:
     sample.map_keyframes = map.keyframes().size();
     sample.graph_keyframes = mapper.size();
     sample.kept_keyframes = mapper.loopClosure().keptSize();
+    sample.graph_nodes = mapper.loopClosure().graph().activeSize();
+    sample.graph_edges = mapper.loopClosure().graph().edges().size();
     sample.loop_closure_bytes = mapper.bytes();
     sample.resident_bytes = residentBytes();
     result_.memory.push_back(sample);
-    char text[256];
+    char text[320];
     std::snprintf(text, sizeof(text),
                   "map_bag: memory at %.0f s (%zu frames): map %zu points, %.1f MB, %zu keyframes; pose graph %zu "
-                  "keyframes (%zu revisits), loop closure %.1f MB; resident %.0f MB",
+                  "keyframes (%zu revisits; %zu nodes, %zu edges optimized), loop closure %.1f MB; resident %.0f MB",
                   sample.seconds, sample.frames, sample.map_points, sample.map_bytes / 1e6, sample.map_keyframes,
-                  sample.graph_keyframes, sample.graph_keyframes - sample.map_keyframes,
-                  sample.loop_closure_bytes / 1e6, sample.resident_bytes / 1e6);
+                  sample.graph_keyframes, sample.graph_keyframes - sample.map_keyframes, sample.graph_nodes,
+                  sample.graph_edges, sample.loop_closure_bytes / 1e6, sample.resident_bytes / 1e6);
     progress_->message(text);
   }
 
@@ -876,6 +879,8 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
     const MemorySample& last = run.memory.back();
     json << "  \"graph_keyframes\": " << last.graph_keyframes << ",\n"
          << "  \"revisits\": " << last.graph_keyframes - last.map_keyframes << ",\n"
+         << "  \"graph_nodes\": " << last.graph_nodes << ",\n"
+         << "  \"graph_edges\": " << last.graph_edges << ",\n"
          << "  \"loop_closure_bytes\": " << last.loop_closure_bytes << ",\n"
          << "  \"memory\": [";
     for (size_t i = 0; i < run.memory.size(); ++i)
@@ -884,6 +889,7 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
       json << (i ? ",\n    " : "\n    ") << "{\"seconds\": " << m.seconds << ", \"frames\": " << m.frames
            << ", \"map_points\": " << m.map_points << ", \"map_bytes\": " << m.map_bytes
            << ", \"map_keyframes\": " << m.map_keyframes << ", \"graph_keyframes\": " << m.graph_keyframes
+           << ", \"graph_nodes\": " << m.graph_nodes << ", \"graph_edges\": " << m.graph_edges
            << ", \"loop_closure_bytes\": " << m.loop_closure_bytes << ", \"resident_bytes\": " << m.resident_bytes
            << "}";
     }

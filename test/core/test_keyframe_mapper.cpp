@@ -162,12 +162,6 @@ TEST(KeyframeMapper, ARevisitNeedsAnOlderKeyframeNearbyAndAHighOverlap)
   EXPECT_FALSE(mapper.revisit(map, *back_at_start.cloud, turned).revisit);
 }
 
-int main(int argc, char** argv)
-{
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}
-
 // The trajectory a user saves after a loop closure: every frame moves with the keyframe it was
 // tracked against, not with the correction known when it was recorded.
 TEST(KeyframeMapper, TheCorrectedTrajectoryMovesEachFrameWithItsKeyframe)
@@ -199,63 +193,108 @@ TEST(KeyframeMapper, TheCorrectedTrajectoryMovesEachFrameWithItsKeyframe)
   EXPECT_GT(largest_correction, 0.003) << "the loop closure moved no keyframe";
 }
 
+namespace
+{
+struct LossRun
+{
+  size_t first_loop_keyframes = 0, map_keyframes = 0, first_loop_voxels = 0, voxels = 0;
+  bool relocalizing_after_loss = false, relocalizing_at_end = false;
+  size_t loops_closed_after_loss = 0;
+  Isometry T_map_last, truth_last;
+  double errorMm() const { return 1e3 * (T_map_last.translation() - truth_last.translation()).norm(); }
+  double errorDeg() const { return Eigen::AngleAxisd((T_map_last.inverse() * truth_last).linear()).angle() * 180.0 / M_PI; }
+};
+
+// The two loops with the odometry losing track 4 keyframes into the second and coming back off by
+// `missed`, the motion it did not see; 12 keyframes after the loss. `tell_loss`: the keyframe after
+// the loss says so.
+LossRun mapAcrossALoss(const Isometry& missed, const LoopClosureSettings& settings, bool tell_loss)
+{
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  const size_t per_loop = keyframes.size() / 2;
+  const size_t loss = per_loop + 4;
+  const size_t end = std::min(keyframes.size(), loss + 12);
+  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
+  const auto odometry = [&](size_t k) {
+    return (k >= loss ? missed : Isometry::Identity()) * T_odom_world * keyframes[k].T_world_camera;
+  };
+  KeyframeMapper mapper(settings);
+  VoxelMap map{VoxelMapSettings()};
+  LossRun result;
+  for (size_t k = 0; k < end; ++k)
+  {
+    const KeyframeInsertion insertion =
+        mapper.insertKeyframe(&map, keyframes[k].cloud, odometry(k), keyframes[k].stamp, nullptr, tell_loss && k == loss);
+    EXPECT_TRUE(insertion.inserted) << insertion.reason;
+    if (k + 1 == per_loop)
+    {
+      result.first_loop_keyframes = map.keyframes().size();
+      result.first_loop_voxels = map.voxelCount();
+    }
+    if (k == loss) result.relocalizing_after_loss = mapper.relocalizing() || mapper.loopsClosed() > 0;
+    if (k >= loss) result.loops_closed_after_loss += insertion.loop_closure.loops_closed;
+  }
+  result.map_keyframes = map.keyframes().size();
+  result.voxels = map.voxelCount();
+  result.T_map_last = mapper.poses().back();
+  result.truth_last = T_odom_world * keyframes[end - 1].T_world_camera;
+  result.relocalizing_at_end = mapper.relocalizing();
+  return result;
+}
+
+void print(const char* name, const LossRun& r)
+{
+  std::printf("%s: map keyframes %zu -> %zu, voxels %zu -> %zu, %zu loops closed after the loss, last keyframe off "
+              "by %.1f mm, %.2f deg%s\n",
+              name, r.first_loop_keyframes, r.map_keyframes, r.first_loop_voxels, r.voxels, r.loops_closed_after_loss,
+              r.errorMm(), r.errorDeg(), r.relocalizing_at_end ? ", still relocalizing" : "");
+}
+}  // namespace
+
 // The odometry loses track on the second loop and comes back off by the motion it missed (20 cm,
 // 12 deg): the keyframes after the loss stay out of the map until one of them closes a loop, and
 // the weak edge across the loss lets the loop place them; told nothing, the pose graph holds them
 // between the odometry and the loop.
 TEST(KeyframeMapper, AfterALossOfTrackingTheMapWaitsForALoopClosure)
 {
-  const std::vector<Keyframe>& keyframes = twoLoops();
-  const size_t per_loop = keyframes.size() / 2;
-  const size_t loss = per_loop + 4;
-  const size_t end = std::min(keyframes.size(), loss + 12);
   const Isometry missed = test::motion(0.0, 12.0, 0.0, 0.2, 0.1, 0.0);
-  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
-  const auto odometry = [&](size_t k) {
-    return (k >= loss ? missed : Isometry::Identity()) * T_odom_world * keyframes[k].T_world_camera;
-  };
-  struct Run
-  {
-    size_t first_loop_keyframes = 0, map_keyframes = 0, first_loop_voxels = 0, voxels = 0;
-    bool relocalizing_after_loss = false;
-    Isometry T_map_last;
-  };
-  const auto run = [&](bool tell_loss) {
-    KeyframeMapper mapper{LoopClosureSettings()};
-    VoxelMap map{VoxelMapSettings()};
-    Run result;
-    for (size_t k = 0; k < end; ++k)
-    {
-      const KeyframeInsertion insertion =
-          mapper.insertKeyframe(&map, keyframes[k].cloud, odometry(k), keyframes[k].stamp, nullptr, tell_loss && k == loss);
-      EXPECT_TRUE(insertion.inserted) << insertion.reason;
-      if (k + 1 == per_loop)
-      {
-        result.first_loop_keyframes = map.keyframes().size();
-        result.first_loop_voxels = map.voxelCount();
-      }
-      if (k == loss) result.relocalizing_after_loss = mapper.relocalizing() || mapper.loopsClosed() > 0;
-    }
-    result.map_keyframes = map.keyframes().size();
-    result.voxels = map.voxelCount();
-    result.T_map_last = mapper.poses().back();
-    EXPECT_FALSE(mapper.relocalizing()) << "never relocalized on a loop through the mapped room";
-    return result;
-  };
-  const Run told = run(true);
-  const Run untold = run(false);
-  const Isometry truth = T_odom_world * keyframes[end - 1].T_world_camera;
-  for (const auto& [name, r] : {std::make_pair("loss told", told), std::make_pair("loss not told", untold)})
-    std::printf("%s: map keyframes %zu -> %zu, voxels %zu -> %zu, last keyframe off by %.1f mm, %.2f deg\n", name,
-                r.first_loop_keyframes, r.map_keyframes, r.first_loop_voxels, r.voxels,
-                1e3 * (r.T_map_last.translation() - truth.translation()).norm(),
-                Eigen::AngleAxisd((r.T_map_last.inverse() * truth).linear()).angle() * 180.0 / M_PI);
+  const LossRun told = mapAcrossALoss(missed, LoopClosureSettings(), true);
+  const LossRun untold = mapAcrossALoss(missed, LoopClosureSettings(), false);
+  print("loss told", told);
+  print("loss not told", untold);
   EXPECT_TRUE(told.relocalizing_after_loss);
+  EXPECT_FALSE(told.relocalizing_at_end) << "never relocalized on a loop through the mapped room";
   EXPECT_LE(told.map_keyframes, told.first_loop_keyframes + 3);
   EXPECT_LT(told.voxels, told.first_loop_voxels * 115 / 100);
-  EXPECT_LT((told.T_map_last.translation() - truth.translation()).norm(), 0.02);
+  EXPECT_LT(told.errorMm(), 20.0);
   // Told nothing, the strong odometry edge across the loss holds the keyframes after it away from
-  // where the loop puts them (measured: 62 mm, 2.8 deg off; told: 0.4 mm).
-  EXPECT_GT((untold.T_map_last.translation() - truth.translation()).norm(), 0.03)
-      << "the loss did no harm either way: the test shows nothing";
+  // where the loops put them (measured: 27 mm, 1.3 deg off; told: 1.4 mm).
+  EXPECT_GT(untold.errorMm(), 15.0) << "the loss did no harm either way: the test shows nothing";
+}
+
+// A loss that misses more than a loop may correct (58 cm and 40 deg): only the relocalization
+// bounds find and accept the loops that place the keyframes after it (measured: 19 loops, the last
+// keyframe 1.6 mm off); with the loop bounds alone no loop closes and the map waits in vain (873 mm).
+TEST(KeyframeMapper, AFarLossIsRelocalizedWithinTheRelocalizationBounds)
+{
+  const Isometry missed = test::motion(0.0, 40.0, 0.0, 0.5, 0.0, 0.3);
+  LoopClosureSettings loop_bounds_only;
+  loop_bounds_only.relocalization_radius = 0.0;
+  loop_bounds_only.relocalization_max_angle_deg = 0.0;
+  loop_bounds_only.relocalization_max_candidates = 0;
+  const LossRun relocalized = mapAcrossALoss(missed, LoopClosureSettings(), true);
+  const LossRun waiting = mapAcrossALoss(missed, loop_bounds_only, true);
+  print("relocalization bounds", relocalized);
+  print("loop bounds only", waiting);
+  EXPECT_FALSE(relocalized.relocalizing_at_end);
+  EXPECT_LT(relocalized.errorMm(), 20.0);
+  EXPECT_LE(relocalized.map_keyframes, relocalized.first_loop_keyframes + 3);
+  EXPECT_TRUE(waiting.relocalizing_at_end) << "the loss was within the loop bounds: the test shows nothing";
+  EXPECT_GT(waiting.errorMm(), 100.0);
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
 }

@@ -182,6 +182,110 @@ TEST(PoseGraph, RejectsBadInputWithAReason)
   EXPECT_NE(fixed.reason.find("fixed"), std::string::npos) << fixed.reason;
 }
 
+// Culling with consistent measurements: a node's composed edges say what its own said, so the
+// optimum is still the truth and the culled node follows its anchor onto it.
+TEST(PoseGraph, ACulledNodesEdgesLiveOnThroughItsAnchor)
+{
+  const std::vector<Isometry> truth = squareLoop(2.0, 4);
+  PoseGraph graph = driftedGraph(truth, Isometry::Identity(), 1);
+  const Matrix6d information = informationFromSigmas(0.01, 0.5 * kDeg);
+  // Node 5 sees node 9 too: three edges, composed through one of them into two.
+  ASSERT_TRUE(graph.addEdge(5, 9, truth[5].inverse() * truth[9], information));
+  const size_t edges = graph.edges().size();
+  std::string error;
+  ASSERT_TRUE(graph.cull(5, &error)) << error;
+  EXPECT_TRUE(graph.culled(5));
+  EXPECT_EQ(graph.activeSize(), truth.size() - 1);
+  EXPECT_EQ(graph.edges().size(), edges - 3 + 2);
+  for (const PoseGraphEdge& edge : graph.edges()) EXPECT_TRUE(edge.from != 5 && edge.to != 5);
+  for (const PoseGraphEdge& edge : graph.edges())
+    EXPECT_TRUE(edge.T_from_to.isApprox(truth[edge.from].inverse() * truth[edge.to], 1e-9)) << edge.from << " -> " << edge.to;
+  EXPECT_FALSE(graph.addEdge(5, 6, Isometry::Identity(), information, &error));
+  EXPECT_NE(error.find("culled"), std::string::npos) << error;
+  EXPECT_FALSE(graph.cull(5, &error));
+  EXPECT_FALSE(graph.cull(0, &error)) << "the fixed gauge";
+
+  // With drift: culled node 5 and then its neighbour 4 (whatever is anchored at 4 is handed on to
+  // 4's anchor) end where the full graph puts them, and so does the rest.
+  PoseGraph full = driftedGraph(truth, pose(0.005, 0.0, 0.0, 1.0 * kDeg), 2);
+  ASSERT_TRUE(full.addEdge(5, 9, truth[5].inverse() * truth[9], information));
+  PoseGraph culled = full;
+  ASSERT_TRUE(culled.cull(5, &error)) << error;
+  ASSERT_TRUE(culled.cull(4, &error)) << error;
+  EXPECT_EQ(culled.activeSize(), truth.size() - 2);
+  const PoseGraphResult full_result = full.optimize();
+  const PoseGraphResult culled_result = culled.optimize();
+  EXPECT_TRUE(full_result.converged) << full_result.reason;
+  EXPECT_TRUE(culled_result.converged) << culled_result.reason;
+  std::printf("drifted square: max error %.4f m full, %.4f m with 2 nodes culled, %.4f m apart\n",
+              maxPositionError(full.poses(), truth), maxPositionError(culled.poses(), truth),
+              maxPositionError(full.poses(), culled.poses()));
+  EXPECT_LT(maxPositionError(full.poses(), culled.poses()), 0.02);
+  EXPECT_LT(maxPositionError(culled.poses(), truth), maxPositionError(full.poses(), truth) + 0.01);
+}
+
+// Revisits culled as they come, as loop closure does: laps around a mapped square, every revisit
+// seen from the map node it revisits. The graph keeps the map nodes and the newest revisit, its
+// edges stop growing after the first revisiting lap, and the map nodes end as near the truth as
+// with the full graph.
+TEST(PoseGraph, CullingRevisitsBoundsTheGraphAndKeepsTheSolution)
+{
+  const std::vector<Isometry> truth = squareLoop(4.0, 8);  // 32 map nodes
+  const Isometry drift = pose(0.003, 0.0, 0.0, 0.3 * kDeg);
+  const Isometry beside = pose(0.05, 0.02, 0.0, 2.0 * kDeg);  // a revisit's pose near its map node
+  const Matrix6d information = informationFromSigmas(0.01, 0.5 * kDeg);
+  constexpr int kLaps = 6;
+  struct Run
+  {
+    double max_error = 0.0, optimize_ms = 0.0;
+    size_t active = 0, edges_after_lap2 = 0, edges = 0;
+    std::vector<Isometry> map_poses;
+  };
+  const auto run = [&](bool cull) {
+    PoseGraph graph = driftedGraph(truth, drift, 0);
+    Isometry previous_truth = truth.back();
+    Run result;
+    for (int lap = 1; lap < kLaps; ++lap)
+    {
+      for (size_t i = 0; i < truth.size(); ++i)
+      {
+        const Isometry revisit_truth = truth[i] * beside;
+        const Isometry measured = previous_truth.inverse() * revisit_truth * drift;
+        const size_t previous = graph.size() - 1;
+        const long node = graph.addNode(graph.pose(previous) * measured);
+        EXPECT_TRUE(graph.addEdge(previous, static_cast<size_t>(node), measured, information));
+        if (cull && previous >= truth.size()) EXPECT_TRUE(graph.cull(previous));
+        EXPECT_TRUE(graph.addEdge(i, static_cast<size_t>(node), beside, information));
+        result.optimize_ms += graph.optimize().time_ms;
+        previous_truth = revisit_truth;
+      }
+      if (lap == 1) result.edges_after_lap2 = graph.edges().size();
+    }
+    result.active = graph.activeSize();
+    result.edges = graph.edges().size();
+    result.map_poses.assign(graph.poses().begin(), graph.poses().begin() + static_cast<long>(truth.size()));
+    result.max_error = maxPositionError(result.map_poses, truth);
+    return result;
+  };
+  const Run culled = run(true);
+  const Run full = run(false);
+  std::printf("%d laps of %zu: culled %zu active nodes, %zu edges (%zu after the first revisiting lap), %.0f ms of "
+              "optimization, max error %.4f m; full graph %zu nodes, %zu edges, %.0f ms, max error %.4f m; map nodes "
+              "%.4f m apart\n",
+              kLaps, truth.size(), culled.active, culled.edges, culled.edges_after_lap2, culled.optimize_ms,
+              culled.max_error, full.active, full.edges, full.optimize_ms, full.max_error,
+              maxPositionError(culled.map_poses, full.map_poses));
+  EXPECT_EQ(culled.active, truth.size() + 1);
+  EXPECT_EQ(full.active, truth.size() * kLaps);
+  // Measured: 55 edges after the first revisiting lap, 58 from the second on (to the tenth).
+  EXPECT_LE(culled.edges, culled.edges_after_lap2 * 11 / 10);
+  EXPECT_LT(culled.max_error, 0.05);
+  // The fused edges count every lap's measurements as independent, which they are not quite: the
+  // map nodes settle a few centimetres from where the full graph puts them, no farther from the
+  // truth (measured at 10 laps: 3.7 against 3.2 cm, 4.6 cm apart).
+  EXPECT_LT(culled.max_error, full.max_error + 0.01);
+}
+
 int main(int argc, char** argv)
 {
   testing::InitGoogleTest(&argc, argv);
