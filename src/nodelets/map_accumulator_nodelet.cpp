@@ -140,11 +140,13 @@ private:
 
   std::unique_ptr<MapAccumulator> accumulator_;
 
+  // Used by the tf_odom_sub_ callback: destroyed after it.
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+
   // What calls the accumulator: declared after it, so destroyed before it.
   ros::Subscriber tf_odom_sub_, odom_sub_, cloud_sub_;
   ros::Timer publish_timer_;
   ros::WallTimer diagnostics_timer_;
-  tf2_ros::TransformBroadcaster tf_broadcaster_;
   // Last, so that it is destroyed first: its destructor stops the services' thread, then waits for
   // the ~load_map thread, before any member they use goes.
   std::unique_ptr<MapServices> services_;

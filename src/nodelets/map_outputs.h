@@ -113,6 +113,7 @@ public:
          {Count{"points", stats.points}, Count{"bytes", stats.bytes}, Count{"voxels", stats.voxels},
           Count{"keyframes", stats.keyframes}, Count{"loops_closed", stats.loops_closed},
           Count{"revisits", stats.revisits}, Count{"graph_keyframes", stats.graph_keyframes},
+          Count{"graph_nodes", stats.graph_nodes}, Count{"graph_edges", stats.graph_edges},
           Count{"loop_closure_bytes", stats.loop_closure_bytes}, Count{"keyframes_dropped", stats.keyframes_dropped}})
       value(key, std::to_string(count));
     value("leaf_size", std::to_string(accumulator.settings().map.leaf_size));
