@@ -87,6 +87,7 @@ map_accumulator:
     candidate_max_angle_deg: 45.0   # ... and whose optical axis is within this angle
     min_keyframe_separation: 10     # ... and that lie at least this many keyframes back
     max_candidates: 2       # nearest candidates verified per new keyframe (each costs FBR + ICP)
+    revisit_loop_interval: 1   # a revisit is verified only this many keyframes after the last loop closed (more: less CPU, less accuracy)
     min_fbr_inliers: 20     # FBR RANSAC inliers a loop needs
     min_fitness: 0.4        # ICP fitness (fraction of points with a correspondence) a loop needs
     min_inliers: 1000       # ICP inliers a loop needs

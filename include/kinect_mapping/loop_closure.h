@@ -31,6 +31,11 @@ struct LoopClosureSettings
   int min_keyframe_separation = 10;
   /// The nearest this many candidates of each new keyframe are verified (each costs FBR + ICP).
   int max_candidates = 2;
+  /// A keyframe not kept (a revisit of the map) is verified only when this many keyframes have
+  /// come since the last one that closed a loop. 1 verifies every revisit (the most accurate: on
+  /// four simulated loops ATE 3.3 mm, against 5.2 mm at 2 and 5.9 mm at 5); more saves FBR + ICP
+  /// per revisit where the CPU is short.
+  int revisit_loop_interval = 1;
   /// Verification. FBR must keep at least this many RANSAC inliers (a loop's views overlap less
   /// than consecutive frames, and a wrong match of a repeated structure keeps few).
   int min_fbr_inliers = 20;
@@ -116,8 +121,9 @@ public:
   /// Adds a keyframe (its cloud in the camera frame and its odometry pose), linked to the previous
   /// one by the odometry; verifies its candidates and optimizes when a loop is closed. `features`
   /// may be passed when already computed; otherwise they are computed here. A keyframe added with
-  /// `keep` false (a revisit, see KeyframeMapper) closes loops too but keeps only its pose
-  /// afterwards, and is never a candidate. `after_tracking_loss`: the odometry lost track since the
+  /// `keep` false (a revisit, see KeyframeMapper) closes loops too (every revisit_loop_interval
+  /// keyframes, always while relocalizing) but keeps only its pose afterwards, and is never a
+  /// candidate. `after_tracking_loss`: the odometry lost track since the
   /// previous keyframe, whose edge to this one is then the weak lost_* one.
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
                                 std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true,
@@ -172,6 +178,8 @@ private:
   std::unique_ptr<IcpTarget> query_target_;
   size_t query_target_index_ = 0;
   bool relocalizing_ = false;
+  // The newest keyframe that closed a loop, -1 before any.
+  long last_loop_query_ = -1;
   double candidateRadius() const;
   double maxAngleDeg() const;
 };

@@ -12,6 +12,7 @@
 
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/normals.h>
+#include <kinect_mapping/skew.h>
 
 namespace kinect_mapping
 {
@@ -70,13 +71,6 @@ Eigen::Matrix3f planeCovariance(const Vec3& normal)
 {
   constexpr float epsilon = 1e-3f;
   return Eigen::Matrix3f::Identity() - (1.0f - epsilon) * normal * normal.transpose();
-}
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v)
-{
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
 }
 
 Isometry expSE3(const Vec6& xi)

@@ -112,6 +112,7 @@ void LoopClosure::clear()
 {
   keyframes_.clear();
   relocalizing_ = false;
+  last_loop_query_ = -1;
   newest_cloud_.reset();
   graph_.clear();
   loops_.clear();
@@ -174,7 +175,10 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
 
   const Matrix6d loop_information =
       informationFromSigmas(settings_.loop_translation_sigma, settings_.loop_rotation_sigma_deg * kDegToRad);
-  for (size_t candidate : candidates(query))
+  const bool checked = keep || relocalizing_ || last_loop_query_ < 0 ||
+                       query >= static_cast<size_t>(last_loop_query_) +
+                                    static_cast<size_t>(std::max(settings_.revisit_loop_interval, 1));
+  for (size_t candidate : checked ? candidates(query) : std::vector<size_t>())
   {
     update.checks.push_back(verify(query, candidate));
     const LoopCheck& check = update.checks.back();
@@ -186,6 +190,7 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     }
     loops_.emplace_back(candidate, query);
     ++update.loops_closed;
+    last_loop_query_ = static_cast<long>(query);
   }
   update.check_ms = milliseconds(start);
   if (!keep)

@@ -193,6 +193,7 @@ std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, 
   read(source, "loop_rotation_sigma_deg", &s->loop_rotation_sigma_deg, 1e-6, 180.0, &problems);
   read(source, "lost_translation_sigma", &s->lost_translation_sigma, 1e-6, kHuge, &problems);
   read(source, "lost_rotation_sigma_deg", &s->lost_rotation_sigma_deg, 1e-6, 180.0, &problems);
+  read(source, "revisit_loop_interval", &s->revisit_loop_interval, 1, 1000000, &problems);
   read(source, "max_relocalization_keyframes", &s->max_relocalization_keyframes, 0, 1000000, &problems);
   read(source, "relocalization_radius", &s->relocalization_radius, 0.0, kHuge, &problems);
   read(source, "relocalization_max_angle_deg", &s->relocalization_max_angle_deg, 0.0, 180.0, &problems);

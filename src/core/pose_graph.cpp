@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Sparse>
 
+#include <kinect_mapping/skew.h>
+
 namespace kinect_mapping
 {
 namespace
@@ -42,13 +44,6 @@ Vector6d error(const Isometry& T_from_to, const Isometry& T_world_from, const Is
 }
 
 bool finite(const Isometry& T) { return T.matrix().allFinite(); }
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v)
-{
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
 
 // T * exp(x) = exp(adjoint(T) * x) * T, for x = (translation, rotation) as the residuals order it.
 Matrix6d adjoint(const Isometry& T)

@@ -55,6 +55,7 @@
 #include "yaml_parameters.h"
 
 #include "command_line.h"
+#include "json_text.h"
 
 using namespace kinect_mapping;
 
@@ -741,25 +742,6 @@ double median(std::vector<double> values)
   const double upper = values[middle];
   if (values.size() % 2 == 1) return upper;
   return 0.5 * (upper + *std::max_element(values.begin(), values.begin() + middle));
-}
-
-std::string jsonString(const std::string& text)
-{
-  std::string quoted = "\"";
-  for (const char c : text)
-  {
-    if (c == '"' || c == '\\')
-      quoted += std::string("\\") + c;
-    else if (static_cast<unsigned char>(c) < 0x20)
-    {
-      char escape[8];
-      std::snprintf(escape, sizeof(escape), "\\u%04x", c);
-      quoted += escape;
-    }
-    else
-      quoted += c;
-  }
-  return quoted + "\"";
 }
 
 // The trajectories against the ground truth.

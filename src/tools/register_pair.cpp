@@ -19,6 +19,7 @@
 
 #include "bench_common.h"
 #include "command_line.h"
+#include "json_text.h"
 #include "yaml_parameters.h"
 
 using namespace kinect_mapping;
@@ -211,25 +212,6 @@ Prepared prepare(const Cloud& cloud, const Settings& settings, const Options& op
 }
 
 // ---- Output ---------------------------------------------------------------------------------
-
-std::string jsonString(const std::string& text)
-{
-  std::string quoted = "\"";
-  for (const char c : text)
-  {
-    if (c == '"' || c == '\\')
-      quoted += std::string("\\") + c;
-    else if (static_cast<unsigned char>(c) < 0x20)
-    {
-      char escape[8];
-      std::snprintf(escape, sizeof(escape), "\\u%04x", c);
-      quoted += escape;
-    }
-    else
-      quoted += c;
-  }
-  return quoted + "\"";
-}
 
 // JSON has no NaN or infinity.
 std::string jsonNumber(double value, const char* format = "%.10g")

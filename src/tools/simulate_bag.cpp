@@ -64,7 +64,23 @@ struct Options
   long seed = 1;
   bool noise = true;
   long every = 1;
+  // --skip: the frames of path time [skip_start, skip_start + skip_seconds) are not written.
+  double skip_start = 0.0;
+  double skip_seconds = 0.0;
 };
+
+// "START:SECONDS" of --skip: two numbers, START >= 0 and SECONDS > 0.
+void parseSkip(const char* value, Options* options)
+{
+  const std::string text = value;
+  const size_t colon = text.find(':');
+  if (colon == std::string::npos)
+    throw UsageError(std::string("--skip expects START:SECONDS, got '") + value + "'");
+  options->skip_start = numberFlag("--skip", text.substr(0, colon).c_str());
+  options->skip_seconds = numberFlag("--skip", text.substr(colon + 1).c_str());
+  if (options->skip_start < 0.0 || !(options->skip_seconds > 0.0))
+    throw UsageError(std::string("--skip expects START >= 0 and SECONDS > 0, got '") + value + "'");
+}
 
 
 Options parseOptions(int argc, char** argv)
@@ -80,6 +96,10 @@ Options parseOptions(int argc, char** argv)
                Flag::toggle("--no-noise", "exact depth and color (no Kinect noise model)", &options.noise, false),
                Flag::integer("--every", "N", "keep every Nth frame: larger motion between frames (default 1)",
                              &options.every, 1),
+               Flag::custom("--skip", "START:SECONDS",
+                            "leave out the frames of path time [START, START+SECONDS): the camera\n"
+                            "jumps ahead; the others keep their stamps (a gap), --groundtruth too",
+                            [&options](const char* value) { parseSkip(value, &options); }),
                Flag::text("--depth-encoding", "E", "16UC1 (default) or 32FC1", &options.depth_encoding),
                Flag::text("--groundtruth", "FILE", "also write the ground truth as a TUM trajectory",
                           &options.groundtruth)},
@@ -102,6 +122,7 @@ void renameOrThrow(const std::string& from, const std::string& to)
 struct Summary
 {
   size_t frames = 0;
+  size_t skipped = 0;  // frames not written for --skip
   int width = 0;
   int height = 0;
 };
@@ -130,6 +151,12 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
     // The pose is rendered at the rounded stamp, so the ground truth is exact at that stamp.
     const int64_t stamp_us = kFirstStampUs + std::llround(i * 1e6 / options.rate);
     const double path_time = (stamp_us - kFirstStampUs) * 1e-6;
+    // Checked on the path time of the rounded stamp, as the ground truth is.
+    if (path_time >= options.skip_start && path_time < options.skip_start + options.skip_seconds)
+    {
+      ++summary.skipped;
+      continue;
+    }
     const Isometry T_world_camera = scriptedCameraPose(path_time);
     renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(i), &frame);
 
@@ -186,9 +213,13 @@ int main(int argc, char** argv)
       renameOrThrow(groundtruth_temporary, options.groundtruth);
     }
     renameOrThrow(temporary, options.output);
-    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path, depth %s%s%s\n",
+    char skipped[96] = "";
+    if (summary.skipped > 0)
+      std::snprintf(skipped, sizeof(skipped), " (%zu frames skipped from %g s for %g s)", summary.skipped,
+                    options.skip_start, options.skip_seconds);
+    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path%s, depth %s%s%s\n",
                 options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
-                options.duration, options.depth_encoding.c_str(), options.noise ? "" : ", no noise",
+                options.duration, skipped, options.depth_encoding.c_str(), options.noise ? "" : ", no noise",
                 options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());
   }
   catch (const std::exception& error)

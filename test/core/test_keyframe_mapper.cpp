@@ -293,6 +293,36 @@ TEST(KeyframeMapper, AFarLossIsRelocalizedWithinTheRelocalizationBounds)
   EXPECT_GT(waiting.errorMm(), 100.0);
 }
 
+// With revisit_loop_interval 4 a revisit is verified only 4 keyframes after the last one that
+// closed a loop; the map's keyframes are verified as always.
+TEST(KeyframeMapper, RevisitsAreVerifiedEveryRevisitLoopIntervalKeyframes)
+{
+  LoopClosureSettings settings;
+  settings.revisit_loop_interval = 4;
+  KeyframeMapper mapper(settings);
+  VoxelMap map{VoxelMapSettings()};
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  long last_loop = -1;
+  size_t revisits = 0, checked_revisits = 0;
+  for (size_t k = 0; k < keyframes.size(); ++k)
+  {
+    const KeyframeInsertion insertion = mapper.insertKeyframe(&map, keyframes[k].cloud, driftedOdometry(k), keyframes[k].stamp);
+    ASSERT_TRUE(insertion.inserted) << insertion.reason;
+    const bool checked = !insertion.loop_closure.checks.empty();
+    if (insertion.revisit.revisit)
+    {
+      ++revisits;
+      checked_revisits += checked ? 1 : 0;
+      if (last_loop >= 0 && static_cast<long>(k) < last_loop + 4) EXPECT_FALSE(checked) << "keyframe " << k;
+    }
+    if (insertion.loop_closure.loops_closed > 0) last_loop = static_cast<long>(k);
+  }
+  std::printf("%zu revisits, %zu verified, %zu loops closed\n", revisits, checked_revisits, mapper.loopsClosed());
+  EXPECT_GT(revisits, 10u);
+  EXPECT_GT(mapper.loopsClosed(), 0u);
+  EXPECT_LT(checked_revisits, revisits / 2);
+}
+
 int main(int argc, char** argv)
 {
   testing::InitGoogleTest(&argc, argv);

@@ -17,12 +17,12 @@
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
-#include <std_srvs/SetBool.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
+#include "paused_replay.h"
 #include "ros_test_support.h"
 #include "tum_datasets.h"
 
@@ -111,15 +111,8 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);
 
-  ASSERT_TRUE(waitFor([] { return hasSubscriber("/camera/depth/image"); }, 40))
-      << "the chain of replay.launch did not subscribe to the bag's depth images";
-  std::string error;
-  ASSERT_TRUE(waitFor([&] { return buffer.canTransform("base_link", kCamera, ros::Time(0), &error); }, 10)) << error;
-  const Isometry T_base_camera = tf2::transformToEigen(buffer.lookupTransform("base_link", kCamera, ros::Time(0)));
-  ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", 10000));
-  std_srvs::SetBool resume;
-  resume.request.data = false;
-  ASSERT_TRUE(ros::service::call("/player/pause_playback", resume)) << "cannot resume the player";
+  Isometry T_base_camera;
+  ASSERT_TRUE(resumePausedReplay(buffer, kCamera, &T_base_camera));
 
   // Look up every tracked frame's camera pose at its stamp until two loops are done and the third
   // pass has tracked frames too.
@@ -180,7 +173,7 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     }
     const Isometry expected = T_map_odom * T_odom_base * T_base_camera;
     Isometry T_map_camera = Isometry::Identity();
-    std::string reason;
+    std::string reason, error;
     const bool agrees = waitFor(
         [&] {
           if (!buffer.canTransform("map", kCamera, stamp, &error))
