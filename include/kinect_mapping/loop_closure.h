@@ -123,15 +123,14 @@ public:
   /// may be passed when already computed; otherwise they are computed here. A keyframe added with
   /// `keep` false (a revisit, see KeyframeMapper) closes loops too (every revisit_loop_interval
   /// keyframes, always while relocalizing) but keeps only its pose afterwards, and is never a
-  /// candidate. `after_tracking_loss`: the odometry lost track since the
-  /// previous keyframe, whose edge to this one is then the weak lost_* one.
+  /// candidate. `after_tracking_loss`: the odometry lost track since the previous keyframe, whose
+  /// edge to this one is then the weak lost_* one.
   LoopClosureUpdate addKeyframe(CloudNormal::ConstPtr cloud, const Isometry& T_odom_camera, double stamp = 0.0,
                                 std::shared_ptr<const FeatureSet> features = nullptr, bool keep = true,
                                 bool after_tracking_loss = false);
 
   /// While set, candidates and corrections are bounded by the relocalization_* settings.
   void setRelocalizing(bool relocalizing) { relocalizing_ = relocalizing; }
-  bool relocalizing() const { return relocalizing_; }
 
   /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
   /// max_candidates.

@@ -88,7 +88,7 @@ size_t LoopClosure::bytes() const
     if (keyframe.features) total += featureBytes(*keyframe.features);
   }
   if (newest_cloud_) total += newest_cloud_->points.capacity() * sizeof(PointNormal);
-  // A node and about two edges (a 6x6 information matrix, a relative pose) per keyframe.
+  // Every keyframe's pose and anchor (culled ones too), and the edges left between active nodes.
   total += graph_.size() * (2 * sizeof(Isometry) + sizeof(long) + 1) + graph_.edges().capacity() * sizeof(PoseGraphEdge);
   return total;
 }

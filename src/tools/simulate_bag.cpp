@@ -82,7 +82,6 @@ void parseSkip(const char* value, Options* options)
     throw UsageError(std::string("--skip expects START >= 0 and SECONDS > 0, got '") + value + "'");
 }
 
-
 Options parseOptions(int argc, char** argv)
 {
   Options options;
