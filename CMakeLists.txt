@@ -126,6 +126,8 @@ install(TARGETS kinect_mapping_core
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# Python nodes, run with the interpreter catkin was configured with.
+catkin_install_python(PROGRAMS nodes/play_bag DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # Real captures live beside the checkout, never inside it.
@@ -184,6 +186,9 @@ if(CATKIN_ENABLE_TESTING)
     # Rostests start the nodelets and run the tools.
     add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
   endforeach()
+
+  # Rostests whose test is a Python script beside them.
+  add_rostest(test/rostest/test_new_user.test)
 
   # The capture tests drive the device layer and OpenNI2 itself through the fake Kinect.
   foreach(test_name test_capture test_capture_device)

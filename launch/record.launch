@@ -9,12 +9,9 @@
   <arg name="color" default="true" doc="Record the color image and its camera_info too"/>
   <arg name="capture" default="false" doc="Also start the camera here with kinect_mapping/Capture"/>
   <arg name="backend" default="openni2" doc="With capture: openni2 | libfreenect"/>
-  <arg name="device" default="" doc="With capture: empty = the first device; #N; a URI; a serial; or file.oni"/>
+  <arg name="device" default="first" doc="With capture: first = the first device; #N; a URI; a serial; or file.oni"/>
   <arg name="split_size" default="0" doc="Start a new bag every this many MB (0 = one bag)"/>
 
-  <arg name="depth" value="$(eval camera + ('/depth_registered' if depth_registration else '/depth'))"/>
-  <arg name="color_topics" value="$(eval '/' + camera + '/rgb/image_raw /' + camera + '/rgb/camera_info' if color else '')"/>
-  <arg name="split_flag" value="$(eval '--split --size=' + str(split_size) if int(split_size) > 0 else '')"/>
 
   <group if="$(arg capture)" ns="$(arg camera)">
     <include file="$(find kinect_mapping)/launch/includes/manager.launch.xml">
@@ -23,10 +20,10 @@
     <include file="$(find kinect_mapping)/launch/includes/capture.launch.xml">
       <arg name="manager" value="capture_manager"/>
       <arg name="backend" value="$(arg backend)"/>
-      <arg name="device" value="$(arg device)"/>
+      <arg name="device" value="$(eval '' if device in ('', 'first') else device)"/>
       <arg name="depth_registration" value="$(arg depth_registration)"/>
     </include>
   </group>
   <node pkg="rosbag" type="record" name="recorder" output="screen"
-        args="-O $(arg bag) $(arg split_flag) /$(arg depth)/image_raw /$(arg depth)/camera_info $(arg color_topics) /tf /tf_static"/>
+        args="$(eval ' '.join(['-O', bag] + (['--split', '--size=' + str(split_size)] if int(split_size) > 0 else []) + ['/' + camera + ('/depth_registered' if depth_registration else '/depth') + '/image_raw', '/' + camera + ('/depth_registered' if depth_registration else '/depth') + '/camera_info'] + (['/' + camera + '/rgb/image_raw', '/' + camera + '/rgb/camera_info'] if color else []) + ['/tf', '/tf_static']))"/>
 </launch>

@@ -9,13 +9,13 @@
   <arg name="loop" default="true" doc="Go round the scripted path again and again"/>
   <arg name="use_color" default="true" doc="Color the map"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
-  <arg name="leaf_size" default="" doc="Voxel size (m); empty = config's"/>
+  <arg name="leaf_size" default="config" doc="Voxel size (m); config = the config file's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
-  <arg name="camera_manager" default="" doc="Run the simulated camera in a nodelet manager of this name of its own (/camera/NAME): its images reach the chain serialized; empty = in the chain's manager"/>
+  <arg name="camera_manager" default="none" doc="Run the simulated camera in a nodelet manager of this name of its own (/camera/NAME): its images reach the chain serialized; none = in the chain's manager"/>
 
-  <arg name="load_map" default="" doc="Map file (.pcd / .ply) to continue mapping on; empty = an empty map"/>
+  <arg name="load_map" default="none" doc="Map file (.pcd / .ply) to continue mapping on; none = an empty map"/>
   <arg name="autosave_period" default="0" doc="Seconds between atomic saves of the map to autosave_path; 0 = off"/>
-  <arg name="autosave_path" default="" doc="Map file (.pcd / .ply) the autosave writes"/>
+  <arg name="autosave_path" default="none" doc="Map file (.pcd / .ply) the autosave writes; none = no autosave"/>
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="mapping"/>
     <arg name="manager" value="mapping_manager"/>
@@ -31,7 +31,7 @@
     <arg name="camera_manager" value="$(arg camera_manager)"/>
   </include>
   <!-- $(eval) must be a whole attribute, so the manager's path is an arg of its own. -->
-  <arg name="camera_manager_path" value="$(eval '/camera/' + camera_manager if camera_manager else '/mapping/mapping_manager')"/>
+  <arg name="camera_manager_path" value="$(eval '/camera/' + camera_manager if camera_manager not in ('', 'none') else '/mapping/mapping_manager')"/>
   <node pkg="nodelet" type="nodelet" name="simulated_camera" ns="camera"
         args="load kinect_mapping/SimulatedCamera $(arg camera_manager_path)">
     <param name="rate" value="$(arg rate)"/>

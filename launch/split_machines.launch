@@ -23,7 +23,7 @@
   <arg name="robot_timeout" default="20" doc="Seconds roslaunch waits for the robot's processes to come up"/>
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
   <arg name="backend" default="openni2" doc="Capture backend on the robot: openni2 | libfreenect"/>
-  <arg name="device" default="" doc="Capture device on the robot: empty = the first; #N; a URI; a serial number; or a file.oni on the robot"/>
+  <arg name="device" default="first" doc="Capture device on the robot: first = the first; #N; a URI; a serial number; or a file.oni on the robot"/>
   <arg name="use_color" default="false" doc="Color the map (depth registered to color; twice the image traffic)"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view on this machine"/>
   <arg name="simulated" default="false" doc="Run the simulated camera (kinect_mapping/SimulatedCamera) on the robot instead of the capture: tries the split with no camera attached"/>

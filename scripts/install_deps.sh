@@ -13,6 +13,11 @@ packages=(
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   libdiagnostic-msgs-dev libopenni2-dev libfreenect-dev libpng-dev libyaml-cpp-dev libopen3d-dev libgtest-dev googletest
   python3-rostest python3-rosbag python3-roslaunch python3-rostopic rosbash topic-tools
+  # What the README's commands need against the running chain: the Python message and service
+  # classes (rostopic, rosservice), the service, param and node tools, tf_echo and tf2's echo.
+  python3-rosservice python3-rosparam python3-rosnode python3-std-srvs python3-std-msgs
+  python3-sensor-msgs python3-geometry-msgs python3-nav-msgs python3-tf2-msgs python3-tf2-ros
+  python3-diagnostic-msgs tf-tools tf2-tools
   rviz xvfb xauth imagemagick
 )
 
