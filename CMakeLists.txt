@@ -27,9 +27,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 set(CATKIN_DEPS
   roscpp nodelet pluginlib pcl_ros pcl_conversions sensor_msgs geometry_msgs nav_msgs std_msgs
-  std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs dynamic_reconfigure)
+  std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs diagnostic_updater
+  dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search
+find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search surface
   kdtree sample_consensus)
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)

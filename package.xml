@@ -32,6 +32,7 @@
   <depend>message_filters</depend>
   <depend>tf2_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>libpcl-all-dev</depend>
   <depend>eigen</depend>

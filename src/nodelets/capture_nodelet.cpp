@@ -1,7 +1,8 @@
 // The camera driver: an RGB-D camera through OpenNI2 or libfreenect, or an .oni recording, on the
 // topics of openni2_launch's driver. Streams run only while someone listens. The device is opened
 // on a timer of its own callback queue with back-off, so neither onInit nor the manager's threads
-// wait for USB; a device that goes away is closed and opened again.
+// wait for USB; a device that goes away is closed and opened again. /diagnostics says ERROR while
+// no device is open.
 #include <algorithm>
 #include <atomic>
 #include <cstring>
@@ -16,6 +17,7 @@
 #include <kinect_mapping/capture_device.h>
 
 #include "image_messages.h"
+#include "nodelet_diagnostics.h"
 
 namespace kinect_mapping
 {
@@ -24,6 +26,7 @@ class CaptureNodelet : public nodelet::Nodelet
 public:
   ~CaptureNodelet() override
   {
+    diagnostics_.reset();
     timer_.stop();
     if (spinner_) spinner_->stop();
     std::lock_guard<std::mutex> lock(mutex_);
@@ -90,6 +93,39 @@ private:
     timer_ = device_nh.createWallTimer(ros::WallDuration(0.1), &CaptureNodelet::poll, this);
     spinner_ = std::make_unique<ros::AsyncSpinner>(1, &device_queue_);
     spinner_->start();
+
+    depth_output_.setTopic(depth_pub_.getTopic());
+    color_output_.setTopic(color_pub_.getTopic());
+    depth_output_.watch(false);
+    color_output_.watch(false);
+    const std::string hardware_id = settings_.device.empty() ? backend_ + ": the first device" : settings_.device;
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), hardware_id);
+    diagnostics_->add("device", [this](DiagnosticStatus& status) { reportDevice(status); });
+  }
+
+  // ERROR without a device; with one, the rate of the depth images (of the color ones when only
+  // they are wanted), WARN when they stop.
+  void reportDevice(DiagnosticStatus& status) const
+  {
+    const bool color_only = !depth_output_.active() && color_output_.active();
+    (color_only ? color_output_ : depth_output_).report(status);
+    status.add(color_only ? "depth_output_rate" : "color_output_rate",
+               formatSeconds((color_only ? depth_output_ : color_output_).rate()));
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    if (device_description_.empty())
+      status.summary(DiagnosticStatus::ERROR, open_error_.empty() ? "opening the device" : "no device: " + open_error_);
+    status.add("backend", backend_);
+    status.add("device", device_description_.empty() ? "none" : device_description_);
+    if (!open_error_.empty()) status.add("last_error", open_error_);
+  }
+
+  // Which streams the diagnostics watch, and the device they name; mutex_ held.
+  void updateState(bool depth, bool color)
+  {
+    depth_output_.watch(depth);
+    color_output_.watch(color);
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    device_description_ = device_ ? device_->description() : "";
   }
 
   void connectCallback()
@@ -108,6 +144,7 @@ private:
     std::string error;
     if (!device_->setStreams(depth, color, &error)) NODELET_ERROR_THROTTLE(10, "%s", error.c_str());
     streaming_ = depth || color;
+    updateState(depth, color);
   }
 
   // On the device queue: open with back-off, and close a device that has gone.
@@ -126,11 +163,16 @@ private:
           reason = "no frames for " + std::to_string(frame_timeout_) + " s";
         if (reason.empty()) return;
         gone = std::move(device_);
+        updateState(false, false);
       }
     }
     if (gone)
     {
       NODELET_WARN("%s: %s; opening it again", gone->description().c_str(), reason.c_str());
+      {
+        std::lock_guard<std::mutex> lock(state_mutex_);
+        open_error_ = gone->description() + ": " + reason;
+      }
       gone.reset();
       backoff_ = retry_interval_;
       next_attempt_ = now + retry_interval_;
@@ -155,12 +197,20 @@ private:
         last_error_ = error;
         last_error_time_ = now;
       }
+      {
+        std::lock_guard<std::mutex> lock(state_mutex_);
+        open_error_ = error;
+      }
       next_attempt_ = now + backoff_;
       backoff_ = std::min(2.0 * backoff_, max_retry_interval_);
       return;
     }
     NODELET_INFO("Opened %s", device->description().c_str());
     last_error_.clear();
+    {
+      std::lock_guard<std::mutex> lock(state_mutex_);
+      open_error_.clear();
+    }
     backoff_ = retry_interval_;
     std::lock_guard<std::mutex> lock(mutex_);
     device_ = std::move(device);
@@ -187,6 +237,7 @@ private:
       std::memcpy(&image->data[static_cast<size_t>(v) * image->step], frame.data + static_cast<size_t>(v) * frame.step, image->step);
     (depth ? depth_info_pub_ : color_info_pub_).publish(cameraInfo(frame, header));
     (depth ? depth_pub_ : color_pub_).publish(image);
+    (depth ? depth_output_ : color_output_).received();
   }
 
   // The calibration file's camera_info (scaled to this resolution), or the device's intrinsics.
@@ -237,6 +288,11 @@ private:
   CameraCalibration depth_calibration_, rgb_calibration_;
   double retry_interval_ = 1.0, max_retry_interval_ = 8.0, frame_timeout_ = 5.0;
 
+  // Before the device and the timer, whose callbacks use them.
+  RateMonitor depth_output_{"output", "depth image"}, color_output_{"output", "color image"};
+  mutable std::mutex state_mutex_;  // device_description_, open_error_: read by the diagnostics
+  std::string device_description_, open_error_;
+
   std::mutex mutex_;  // device_, streaming_, the publishers' subscriber counts
   std::unique_ptr<CaptureDevice> device_;
   bool streaming_ = false;
@@ -253,6 +309,7 @@ private:
   std::mutex stamp_mutex_;
   double clock_offset_ = 0;
   bool clock_valid_ = false;
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;  // reset first, in the destructor
 };
 }  // namespace kinect_mapping
 

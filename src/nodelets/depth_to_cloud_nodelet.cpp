@@ -2,10 +2,12 @@
 // cloud has subscribers (depth_image_proc's pattern). Each image is paired with the camera_info of
 // its own stamp, as image_transport's CameraSubscriber does: the two topics come on connections of
 // their own in no set order, so the latest camera_info may be another frame's (of another size, or
-// other intrinsics). The depth range can change at run time (cfg/DepthToCloud.cfg).
+// other intrinsics). The depth range can change at run time (cfg/DepthToCloud.cfg). While it
+// waits in vain for depth images, it says which image topics do exist.
 #include <algorithm>
 #include <deque>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include <dynamic_reconfigure/server.h>
@@ -22,6 +24,7 @@
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
+#include "nodelet_diagnostics.h"
 #include "reconfigure.h"
 #include "ros_parameters.h"
 #include "throttled_warnings.h"
@@ -38,6 +41,10 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     pnh.param("use_color", use_color_, false);
     pnh.param("max_color_delay", max_color_delay_, 0.02);
     pnh.param("queue_size", queue_size_, 5);
+    depth_topic_ = getNodeHandle().resolveName("depth/image");
+    info_topic_ = getNodeHandle().resolveName("depth/camera_info");
+    input_.setTopic(depth_topic_);
+    input_.watch(false);
     reconfigure_ = std::make_unique<dynamic_reconfigure::Server<DepthToCloudConfig>>(pnh);
     reconfigure_->setCallback([this](DepthToCloudConfig& config, uint32_t) {
       std::lock_guard<std::mutex> lock(data_mutex_);
@@ -58,12 +65,45 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     std::lock_guard<std::mutex> lock(connect_mutex_);
     const auto connect = boost::bind(&DepthToCloudNodelet::connectCallback, this);
     cloud_pub_ = getNodeHandle().advertise<Cloud>("cloud", 2, connect, connect);
+
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), depth_topic_);
+    diagnostics_->add("depth images", [this](DiagnosticStatus& status) {
+      input_.report(status);
+      status.add("camera_info_topic", info_topic_);
+    });
+    silence_timer_ = getMTNodeHandle().createWallTimer(ros::WallDuration(1.0), &DepthToCloudNodelet::checkSilence, this);
+  }
+
+  // Subscribed but no depth image for a while: most often a topic name that nothing publishes.
+  void checkSilence(const ros::WallTimerEvent&)
+  {
+    const double silent = input_.secondsWithout();
+    const double now = ros::WallTime::now().toSec();
+    if (silent < kSilenceWarning || now - last_silence_warning_ < kSilenceWarningPeriod) return;
+    last_silence_warning_ = now;
+    std::string images;
+    ros::master::V_TopicInfo topics;
+    if (ros::master::getTopics(topics))
+      for (const ros::master::TopicInfo& topic : topics)
+        if (topic.datatype == "sensor_msgs/Image" && topic.name != depth_topic_)
+          images += (images.empty() ? "" : ", ") + topic.name;
+    NODELET_WARN("No depth image on %s for %.0f s; image topics published: %s (remap depth/image to the depth one: "
+                 "depth_image:= of mapping.launch and replay.launch)",
+                 depth_topic_.c_str(), silent, images.empty() ? "none" : images.c_str());
+  }
+
+  // Reports a message that cannot be used, on /diagnostics and (throttled per `key`) in the log.
+  void reject(const std::string& key, const std::string& reason)
+  {
+    input_.rejected(reason);
+    KM_WARN_THROTTLED(warnings_, key, reason + ": skipping the depth image");
   }
 
   void connectCallback()
   {
     std::lock_guard<std::mutex> lock(connect_mutex_);
     ros::NodeHandle& nh = getNodeHandle();
+    input_.watch(cloud_pub_.getNumSubscribers() > 0);
     if (cloud_pub_.getNumSubscribers() == 0)
     {
       depth_sub_.shutdown();
@@ -124,14 +164,12 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       std::lock_guard<std::mutex> lock(data_mutex_);
       if (!infos_.empty()) latest = infos_.back();
     }
-    const std::string topic = getNodeHandle().resolveName("depth/camera_info");
     if (!latest)
-      KM_WARN_THROTTLED(warnings_, "no camera_info", "No camera_info received yet on " + topic + ": skipping depth images");
+      reject("no camera_info", "No camera_info received yet on " + info_topic_);
     else
-      KM_WARN_THROTTLED(warnings_, "unpaired",
-                        "No camera_info on " + topic + " with the depth image's stamp " +
-                            std::to_string(depth->header.stamp.toSec()) + " s (the latest is stamped " +
-                            std::to_string(latest->header.stamp.toSec()) + " s): skipping the image");
+      reject("unpaired", "No camera_info on " + info_topic_ + " with the depth image's stamp " +
+                             std::to_string(depth->header.stamp.toSec()) + " s (the latest is stamped " +
+                             std::to_string(latest->header.stamp.toSec()) + " s)");
   }
 
   void colorCallback(const sensor_msgs::ImageConstPtr& color)
@@ -158,6 +196,7 @@ class DepthToCloudNodelet : public nodelet::Nodelet
   // wait (the oldest goes).
   void depthCallback(const sensor_msgs::ImageConstPtr& depth)
   {
+    input_.received();
     sensor_msgs::CameraInfoConstPtr info;
     sensor_msgs::ImageConstPtr expired;
     {
@@ -195,18 +234,18 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       view.encoding = DepthEncoding::Metres32;
     else
     {
-      KM_WARN_THROTTLED(warnings_, "encoding " + depth->encoding,
-                        "Unsupported depth encoding '" + depth->encoding + "' (expected 16UC1 or 32FC1): skipping");
+      reject("encoding " + depth->encoding,
+             "Unsupported depth encoding '" + depth->encoding + "' (expected 16UC1 or 32FC1)");
       return;
     }
     if (depth->is_bigendian)
     {
-      KM_WARN_THROTTLED(warnings_, "big-endian", "Big-endian depth images are not supported: skipping");
+      reject("big-endian", "Big-endian depth images are not supported");
       return;
     }
     if (depth->data.size() < static_cast<size_t>(depth->step) * depth->height)
     {
-      KM_WARN_THROTTLED(warnings_, "bytes", "Depth image holds fewer bytes than step x height: skipping");
+      reject("bytes", "Depth image holds fewer bytes than step x height");
       return;
     }
 
@@ -234,9 +273,10 @@ class DepthToCloudNodelet : public nodelet::Nodelet
     if (!cloud)
     {
       // Each distinct error throttled on its own: a stream repeats the same one.
-      KM_WARN_THROTTLED(warnings_, error, "Skipping depth image: " + error);
+      reject(error, error);
       return;
     }
+    input_.accepted();
     pcl_conversions::toPCL(depth->header, cloud->header);
     // tf2 rejects frame ids with a leading slash, which the 2011 TUM RGB-D bags still use.
     if (!cloud->header.frame_id.empty() && cloud->header.frame_id[0] == '/') cloud->header.frame_id.erase(0, 1);
@@ -246,6 +286,9 @@ class DepthToCloudNodelet : public nodelet::Nodelet
   bool use_color_ = false;
   double max_color_delay_ = 0.02;
   int queue_size_ = 5;
+  std::string depth_topic_, info_topic_;
+  // Before the subscribers, whose callbacks use it.
+  RateMonitor input_{"input", "depth image"};
 
   std::mutex connect_mutex_;
   ros::Publisher cloud_pub_;
@@ -262,6 +305,12 @@ class DepthToCloudNodelet : public nodelet::Nodelet
   std::deque<sensor_msgs::CameraInfoConstPtr> infos_;
   std::deque<sensor_msgs::ImageConstPtr> waiting_;  // images whose camera_info has not come yet
   std::deque<sensor_msgs::ImageConstPtr> colors_;
+
+  static constexpr double kSilenceWarning = 5.0, kSilenceWarningPeriod = 10.0;
+  double last_silence_warning_ = 0.0;  // only on the silence timer
+  // Last, so that they stop first: their callbacks use the members above.
+  ros::WallTimer silence_timer_;
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping
 

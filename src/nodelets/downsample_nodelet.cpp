@@ -13,6 +13,7 @@
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
+#include "nodelet_diagnostics.h"
 #include "reconfigure.h"
 #include "ros_parameters.h"
 #include "throttled_warnings.h"
@@ -60,14 +61,29 @@ class DownsampleNodelet : public nodelet::Nodelet
       config.normal_max_depth_change = settings_.normals.max_depth_change;
     });
 
-    std::lock_guard<std::mutex> lock(connect_mutex_);
-    const auto connect = boost::bind(&DownsampleNodelet::connectCallback, this);
-    pub_ = getNodeHandle().advertise<CloudNormal>("cloud_downsampled", 2, connect, connect);
+    const std::string input_topic = getNodeHandle().resolveName("cloud");
+    input_.setTopic(input_topic);
+    input_.watch(false);
+    {
+      std::lock_guard<std::mutex> lock(connect_mutex_);
+      const auto connect = boost::bind(&DownsampleNodelet::connectCallback, this);
+      pub_ = getNodeHandle().advertise<CloudNormal>("cloud_downsampled", 2, connect, connect);
+    }
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), getPrivateNodeHandle(), getName(), input_topic);
+    diagnostics_->add("clouds", input_);
+  }
+
+  // Reports a cloud that cannot be used, on /diagnostics and (throttled per `key`) in the log.
+  void reject(const std::string& key, const std::string& reason)
+  {
+    input_.rejected(reason);
+    KM_WARN_THROTTLED(warnings_, key, "Skipping " + reason);
   }
 
   void connectCallback()
   {
     std::lock_guard<std::mutex> lock(connect_mutex_);
+    input_.watch(pub_.getNumSubscribers() > 0);
     if (pub_.getNumSubscribers() == 0)
       sub_.shutdown();
     else if (!sub_)
@@ -76,10 +92,10 @@ class DownsampleNodelet : public nodelet::Nodelet
 
   void cloudCallback(const RosConstPtr<Cloud>& cloud)
   {
+    input_.received();
     if (cloud->height <= 1)
     {
-      KM_WARN_THROTTLED(warnings_, "unorganized",
-                        "Skipping an unorganized cloud: normals come from the depth image's pixel grid");
+      reject("unorganized", "an unorganized cloud: normals come from the depth image's pixel grid");
       return;
     }
     Settings settings;
@@ -90,16 +106,17 @@ class DownsampleNodelet : public nodelet::Nodelet
     CloudNormal::Ptr out = downsampleWithNormals(*cloud, settings.normals, settings.downsample);
     if (out->size() < 3)
     {
-      KM_WARN_THROTTLED(warnings_, "too few points",
-                        "Skipping a cloud of " + std::to_string(cloud->size()) + " points: " +
-                            std::to_string(out->size()) + " finite with a normal within " +
-                            std::to_string(settings.downsample.min_range) + "-" +
-                            std::to_string(settings.downsample.max_range) + " m");
+      reject("too few points", "a cloud of " + std::to_string(cloud->size()) + " points: " +
+                                   std::to_string(out->size()) + " finite with a normal within " +
+                                   std::to_string(settings.downsample.min_range) + "-" +
+                                   std::to_string(settings.downsample.max_range) + " m");
       return;
     }
+    input_.accepted();
     pub_.publish(toBoost(out));
   }
 
+  RateMonitor input_{"input", "cloud"};  // before the subscriber, whose callback uses it
   std::mutex settings_mutex_;  // settings_ change between messages, in the reconfigure callback
   Settings settings_;
   bool first_reconfigure_ = true;
@@ -108,6 +125,8 @@ class DownsampleNodelet : public nodelet::Nodelet
   std::mutex connect_mutex_;
   ros::Publisher pub_;
   ros::Subscriber sub_;
+  // Last, so that it stops first: its tasks use the members above.
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping
 

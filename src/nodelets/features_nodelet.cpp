@@ -1,6 +1,7 @@
 // Keypoints and descriptors of each downsampled cloud, computed only while someone subscribes to
 // them, so ICP-only odometry never pays for features. The radii and the keypoint cap can change
 // at run time (cfg/Features.cfg).
+#include <atomic>
 #include <mutex>
 
 #include <dynamic_reconfigure/server.h>
@@ -13,6 +14,7 @@
 #include <kinect_mapping/shared_ptr_bridge.h>
 
 #include "feature_message.h"
+#include "nodelet_diagnostics.h"
 #include "reconfigure.h"
 #include "ros_parameters.h"
 
@@ -45,14 +47,25 @@ class FeaturesNodelet : public nodelet::Nodelet
       config.max_keypoints = settings_.max_keypoints;
     });
 
-    std::lock_guard<std::mutex> lock(connect_mutex_);
-    const auto connect = boost::bind(&FeaturesNodelet::connectCallback, this);
-    pub_ = getNodeHandle().advertise<kinect_mapping::Features>("features", 2, connect, connect);
+    const std::string input_topic = getNodeHandle().resolveName("cloud_downsampled");
+    input_.setTopic(input_topic);
+    input_.watch(false);
+    {
+      std::lock_guard<std::mutex> lock(connect_mutex_);
+      const auto connect = boost::bind(&FeaturesNodelet::connectCallback, this);
+      pub_ = getNodeHandle().advertise<kinect_mapping::Features>("features", 2, connect, connect);
+    }
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), input_topic);
+    diagnostics_->add("clouds", [this](DiagnosticStatus& status) {
+      input_.report(status);
+      status.add("clouds_without_keypoints", std::to_string(clouds_without_keypoints_.load()));
+    });
   }
 
   void connectCallback()
   {
     std::lock_guard<std::mutex> lock(connect_mutex_);
+    input_.watch(pub_.getNumSubscribers() > 0);
     if (pub_.getNumSubscribers() == 0)
       sub_.shutdown();
     else if (!sub_)
@@ -61,18 +74,27 @@ class FeaturesNodelet : public nodelet::Nodelet
 
   void cloudCallback(const RosConstPtr<CloudNormal>& cloud)
   {
+    input_.received();
     FeatureSettings settings;
     {
       std::lock_guard<std::mutex> lock(settings_mutex_);
       settings = settings_;
     }
     const FeatureSet features = computeFeatures(*cloud, settings);
+    // Not a rejection: a featureless view (a bare wall) is the scene's, not the input's fault.
     if (features.empty())
+    {
+      ++clouds_without_keypoints_;
       NODELET_WARN_THROTTLE(5, "No keypoint with a descriptor in a cloud of %zu points", cloud->size());
+    }
+    input_.accepted();
     // An empty set is still published: registration pairs it with its cloud and reports the failure.
     pub_.publish(toMessage(features, cloud->header));
   }
 
+  // Before the subscriber, whose callback uses them.
+  RateMonitor input_{"input", "cloud"};
+  std::atomic<size_t> clouds_without_keypoints_{0};
   std::mutex settings_mutex_;  // settings_ change between clouds, in the reconfigure callback
   FeatureSettings settings_;
   bool first_reconfigure_ = true;
@@ -80,6 +102,8 @@ class FeaturesNodelet : public nodelet::Nodelet
   std::mutex connect_mutex_;
   ros::Publisher pub_;
   ros::Subscriber sub_;
+  // Last, so that it stops first: its tasks use the members above.
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping
 

@@ -1,7 +1,7 @@
 // Inserts registered keyframes into the voxel map on a worker thread, closes loops over them there
 // (KeyframeMapper) and rebuilds the map from the corrected poses (MapAccumulator); publishes the
 // merged cloud (latched, on a timer, only while subscribed), the keyframe path, tf map -> odom (the
-// loop-closure correction) and the map's size on /diagnostics; saves the map and the trajectory,
+// loop-closure correction), the map's size and the odometry's rate on /diagnostics; saves the map and the trajectory,
 // resets, pauses and resumes on request.
 #include <memory>
 #include <string>
@@ -23,6 +23,7 @@
 #include "keyframe_odometry_pairing.h"
 #include "map_outputs.h"
 #include "map_services.h"
+#include "nodelet_diagnostics.h"
 #include "ros_parameters.h"
 
 namespace kinect_mapping
@@ -68,8 +69,14 @@ private:
 
     publish_timer_ = getMTNodeHandle().createTimer(ros::Duration(1.0 / publish_rate),
                                                    [this](const ros::TimerEvent&) { accumulator_->requestPublish(); });
-    diagnostics_timer_ = getMTNodeHandle().createWallTimer(
-        ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { outputs_->publishDiagnostics(*accumulator_); });
+    // The odometry, not the keyframes, tells whether the chain feeds the map: a camera at rest
+    // makes no keyframe.
+    odometry_input_.setTopic(nh.resolveName("odom"));
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), map_frame_);
+    diagnostics_->add("map", [this](DiagnosticStatus& status) {
+      odometry_input_.report(status);
+      MapOutputs::reportMap(*accumulator_, status);
+    });
     services_->startLoadAndAutosave(pnh);
   }
 
@@ -122,6 +129,7 @@ private:
   // message so that map -> camera can be looked up at every frame's time.
   void publishMapToOdom(const nav_msgs::OdometryConstPtr& odom)
   {
+    odometry_input_.received();
     geometry_msgs::TransformStamped transform = tf2::eigenToTransform(accumulator_->mapToOdom());
     transform.header.stamp = odom->header.stamp;
     transform.header.frame_id = map_frame_;
@@ -135,6 +143,8 @@ private:
   std::unique_ptr<CameraPoses> camera_poses_;
   std::unique_ptr<MapOutputs> outputs_;
 
+  RateMonitor odometry_input_{"input", "odometry message"};
+
   // Only on the single-threaded queue.
   std::unique_ptr<KeyframeOdometryPairing> pairing_;
 
@@ -146,7 +156,8 @@ private:
   // What calls the accumulator: declared after it, so destroyed before it.
   ros::Subscriber tf_odom_sub_, odom_sub_, cloud_sub_;
   ros::Timer publish_timer_;
-  ros::WallTimer diagnostics_timer_;
+  // Its task uses the accumulator and the monitor: destroyed before them.
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
   // Last, so that it is destroyed first: its destructor stops the services' thread, then waits for
   // the ~load_map thread, before any member they use goes.
   std::unique_ptr<MapServices> services_;

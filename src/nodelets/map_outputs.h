@@ -1,12 +1,11 @@
 #pragma once
 // What the map accumulator nodelet reports of its MapAccumulator: the merged cloud (latched, only
-// while subscribed), the keyframe path (latched), the map's size on /diagnostics, and the log of
+// while subscribed), the keyframe path (latched), the map's size for /diagnostics, and the log of
 // its loop closures, relocalizations and rebuilds.
 #include <cmath>
 #include <string>
 #include <utility>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <nav_msgs/Path.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
@@ -17,19 +16,20 @@
 #include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
+#include "nodelet_diagnostics.h"
+
 namespace kinect_mapping
 {
 class MapOutputs
 {
 public:
-  /// Advertises map_cloud, path and /diagnostics through `nh`; logs as the nodelet `name`.
+  /// Advertises map_cloud and path through `nh`; logs as the nodelet `name`.
   MapOutputs(ros::NodeHandle& nh, std::string map_frame, std::string name)
     : map_frame_(std::move(map_frame)), name_(std::move(name))
   {
     path_.header.frame_id = map_frame_;
     map_pub_ = nh.advertise<Cloud>("map_cloud", 1, true);
     path_pub_ = nh.advertise<nav_msgs::Path>("path", 1, true);
-    diagnostics_pub_ = nh.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 1);
   }
 
   // path_ is only touched here: under the accumulator's lock (a clear and a keyframe's path are
@@ -93,21 +93,20 @@ public:
     path_pub_.publish(path_);
   }
 
-  void publishDiagnostics(const MapAccumulator& accumulator)
+  /// The map's state and size, after what the status says of the input: WARN while paused or
+  /// relocalizing (keyframes do not reach the map).
+  static void reportMap(const MapAccumulator& accumulator, DiagnosticStatus& status)
   {
     const MapAccumulatorStats stats = accumulator.stats();
     const bool paused = accumulator.paused();
-    diagnostic_msgs::DiagnosticStatus status;
-    status.name = getName() + ": map";
-    status.hardware_id = map_frame_;
-    status.level = paused ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK;
-    status.message = paused ? "paused" : "mapping";
-    const auto value = [&status](const std::string& key, const std::string& text) {
-      diagnostic_msgs::KeyValue pair;
-      pair.key = key;
-      pair.value = text;
-      status.values.push_back(pair);
-    };
+    if (paused)
+      status.mergeSummary(DiagnosticStatus::WARN, "paused");
+    else if (stats.relocalizing)
+      status.mergeSummary(DiagnosticStatus::WARN, "relocalizing: keyframes join only the pose graph until one "
+                                                  "closes a loop");
+    else if (status.level == DiagnosticStatus::OK)
+      status.message = "mapping; " + status.message;
+    const auto value = [&status](const std::string& key, const std::string& text) { status.add(key, text); };
     using Count = std::pair<const char*, size_t>;
     for (const auto& [key, count] :
          {Count{"points", stats.points}, Count{"bytes", stats.bytes}, Count{"voxels", stats.voxels},
@@ -120,10 +119,6 @@ public:
     value("paused", paused ? "true" : "false");
     value("relocalizing", stats.relocalizing ? "true" : "false");
     value("resident_bytes", std::to_string(residentBytes()));
-    auto array = boost::make_shared<diagnostic_msgs::DiagnosticArray>();
-    array->header.stamp = ros::Time::now();
-    array->status.push_back(status);
-    diagnostics_pub_.publish(array);
   }
 
 private:
@@ -132,7 +127,7 @@ private:
 
   const std::string map_frame_;
   const std::string name_;
-  ros::Publisher map_pub_, path_pub_, diagnostics_pub_;
+  ros::Publisher map_pub_, path_pub_;
   nav_msgs::Path path_;  // see accumulatorCallbacks()
 };
 }  // namespace kinect_mapping

@@ -3,7 +3,8 @@
 // odom -> base_link, the base moved by the camera's motion through the static base -> camera
 // transform), a status message and the registered clouds; ~reset restarts the odometry at the
 // identity. Frames stamped 0, repeated or out of order are dropped; the thresholds can change at
-// run time (cfg/Registration.cfg).
+// run time (cfg/Registration.cfg). /diagnostics tells whether it tracks, lost track or
+// restarted after a loss (relocalizing).
 #include <algorithm>
 #include <cctype>
 #include <memory>
@@ -25,6 +26,7 @@
 #include <kinect_mapping/shared_ptr_bridge.h>
 
 #include "feature_message.h"
+#include "nodelet_diagnostics.h"
 #include "odometry_messages.h"
 #include "reconfigure.h"
 #include "ros_parameters.h"
@@ -83,12 +85,27 @@ class RegistrationNodelet : public nodelet::Nodelet
       cloud_sub_ = nh.subscribe<CloudNormal>("cloud_downsampled", 2, [this](const RosConstPtr<CloudNormal>& cloud) {
         process(cloud, nullptr);
       });
+      startDiagnostics();
       return;
     }
     cloud_filter_.subscribe(nh, "cloud_downsampled", 2);
     features_filter_.subscribe(nh, "features", 2);
     sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(5), cloud_filter_, features_filter_);
     sync_->registerCallback(&RegistrationNodelet::process, this);
+    startDiagnostics();
+  }
+
+  void startDiagnostics()
+  {
+    std::string input = getNodeHandle().resolveName("cloud_downsampled");
+    if (settings_.method != RegistrationMethod::Icp) input += " + " + getNodeHandle().resolveName("features");
+    input_.setTopic(input);
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), getPrivateNodeHandle(), getName(), odom_frame_);
+    diagnostics_->add("odometry", [this, method = toString(settings_.method)](DiagnosticStatus& status) {
+      input_.report(status);
+      tracking_.report(status);
+      status.add("method", method);
+    });
   }
 
   bool resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
@@ -143,14 +160,24 @@ class RegistrationNodelet : public nodelet::Nodelet
 
   void process(const RosConstPtr<CloudNormal>& cloud, const kinect_mapping::FeaturesConstPtr& features_msg)
   {
+    input_.received();
     if (cloud->size() < 3)
     {
-      KM_WARN_THROTTLED(warnings_, "small cloud", "Skipping a cloud of " + std::to_string(cloud->size()) + " points");
+      const std::string reason = "Skipping a cloud of " + std::to_string(cloud->size()) + " points";
+      input_.rejected(reason);
+      tracking_.dropped();
+      KM_WARN_THROTTLED(warnings_, "small cloud", reason);
       return;
     }
     const ros::Time stamp = pcl_conversions::fromPCL(cloud->header.stamp);
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!checkStamp(stamp)) return;
+    if (!checkStamp(stamp))
+    {
+      input_.rejected("frame dropped for its stamp " + std::to_string(stamp.toSec()) + " s (see the log)");
+      tracking_.dropped();
+      return;
+    }
+    input_.accepted();
     Isometry T_base_camera;
     const bool mounted = cameraMount(cloud->header.frame_id, &T_base_camera);
     OdometryFrame frame;
@@ -164,6 +191,7 @@ class RegistrationNodelet : public nodelet::Nodelet
     }
 
     const OdometryUpdate update = odometry_->track(frame);
+    tracking_.update(update);
     if (update.restarted) NODELET_WARN("Time went backwards (%.3f s): odometry restarted at the identity", frame.stamp);
     // The odometry tracks the camera from its first pose; the odom frame is the base's first pose
     // (REP-105), fixed at a (re)start so that a mount found later does not move it.
@@ -203,6 +231,86 @@ class RegistrationNodelet : public nodelet::Nodelet
     if (update.keyframe) keyframe_pub_.publish(cloud);
   }
 
+  // What /diagnostics says of the odometry's frames: its own lock, as the frames hold mutex_ while
+  // they register.
+  class TrackingMonitor
+  {
+  public:
+    void dropped()
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++dropped_;
+    }
+    void update(const OdometryUpdate& update)
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++frames_;
+      last_tracked_ = update.tracked;
+      recovered_ += update.recovered;
+      time_restarts_ += update.restarted;
+      if (update.tracked)
+      {
+        consecutive_lost_ = 0;
+        return;
+      }
+      ++lost_;
+      ++consecutive_lost_;
+      last_reason_ = update.reason;
+      // An untracked keyframe: lost for max_lost_frames, the odometry restarts from this frame.
+      if (update.keyframe)
+      {
+        ++loss_restarts_;
+        last_loss_restart_ = ros::WallTime::now().toSec();
+      }
+    }
+    /// tracking: tracked | lost (the last frame was not tracked) | relocalizing (tracked again, within
+    /// kRelocalizing s of a restart after a loss: the map waits for a loop closure to place the new
+    /// track) | waiting (no frame yet); WARN unless tracked.
+    void report(DiagnosticStatus& status) const
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const double since_restart = ros::WallTime::now().toSec() - last_loss_restart_;
+      std::string state = "tracked";
+      if (frames_ == 0)
+        state = "waiting";
+      else if (!last_tracked_)
+      {
+        state = "lost";
+        status.mergeSummary(DiagnosticStatus::WARN, "lost: " + std::to_string(consecutive_lost_) +
+                                                        " frames not tracked: " + last_reason_);
+      }
+      else if (loss_restarts_ > 0 && since_restart < kRelocalizing)
+      {
+        state = "relocalizing";
+        status.mergeSummary(DiagnosticStatus::WARN, "relocalizing: lost track and restarted " +
+                                                        formatSeconds(since_restart) + " s ago");
+      }
+      else if (status.level == DiagnosticStatus::OK && status.message.rfind("idle", 0) != 0)
+        status.message = "tracked; " + status.message;
+      status.add("tracking", state);
+      status.add("frames", std::to_string(frames_));
+      status.add("frames_lost", std::to_string(lost_));
+      status.add("consecutive_lost", std::to_string(consecutive_lost_));
+      status.add("frames_dropped", std::to_string(dropped_));
+      status.add("frames_recovered", std::to_string(recovered_));
+      status.add("loss_restarts", std::to_string(loss_restarts_));
+      status.add("time_restarts", std::to_string(time_restarts_));
+      if (!last_reason_.empty()) status.add("last_lost_reason", last_reason_);
+    }
+
+  private:
+    static constexpr double kRelocalizing = 5.0;
+    mutable std::mutex mutex_;
+    size_t frames_ = 0, lost_ = 0, consecutive_lost_ = 0, dropped_ = 0, recovered_ = 0, loss_restarts_ = 0,
+           time_restarts_ = 0;
+    bool last_tracked_ = false;
+    double last_loss_restart_ = 0.0;
+    std::string last_reason_;
+  };
+
+  // Before the subscribers, whose callbacks use them.
+  RateMonitor input_{"input", "cloud"};
+  TrackingMonitor tracking_;
   std::mutex mutex_;  // the odometry, its settings and the stamps: frames, ~reset and reconfigure
   OdometrySettings settings_;
   std::unique_ptr<Odometry> odometry_;
@@ -226,6 +334,8 @@ class RegistrationNodelet : public nodelet::Nodelet
   message_filters::Subscriber<kinect_mapping::Features> features_filter_;
   std::unique_ptr<message_filters::Synchronizer<SyncPolicy>> sync_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
+  // Last, so that it stops first: its task uses the members above.
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping
 

@@ -1,5 +1,6 @@
 // A simulated Kinect v1 in a procedurally built room, publishing what openni2_launch publishes,
 // plus the ground-truth pose as tf: the data source when no camera is attached.
+#include <atomic>
 #include <memory>
 #include <mutex>
 
@@ -14,6 +15,7 @@
 #include <kinect_mapping/simulated_scene.h>
 
 #include "image_messages.h"
+#include "nodelet_diagnostics.h"
 #include "static_transforms.h"
 
 namespace kinect_mapping
@@ -68,6 +70,16 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
       });
     }
     timer_ = nh.createWallTimer(ros::WallDuration(1.0 / settings_.rate_hz), &SimulatedCameraNodelet::tick, this);
+
+    output_.setTopic(depth_pub_.getTopic());
+    output_.watch(false);
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(),
+                                                        "simulated Kinect v1, seed " + std::to_string(seed));
+    diagnostics_->add("camera", [this, rate = settings_.rate_hz](DiagnosticStatus& status) {
+      output_.report(status);
+      if (complete_) status.summary(DiagnosticStatus::OK, "the path is complete (loop is off): no more frames");
+      status.add("target_rate", formatSeconds(rate));
+    });
   }
 
   void tick(const ros::WallTimerEvent&)
@@ -76,6 +88,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     if (!loop_ && path_time > scriptedPathDuration())
     {
       NODELET_INFO_ONCE("The simulated path is complete (loop is off): no more frames");
+      complete_ = true;
       return;
     }
     const Isometry T_world_camera = scriptedCameraPose(path_time);
@@ -92,6 +105,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     tf_broadcaster_.sendTransform(truth);
 
     const bool wanted = depth_pub_.getNumSubscribers() + color_pub_.getNumSubscribers() > 0;
+    output_.watch(wanted);
     if (wanted)
     {
       const RenderedFrame frame = renderFrame(scene_, T_world_camera, settings_, frame_index_);
@@ -100,6 +114,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
       color_info_pub_.publish(info);
       if (color_pub_.getNumSubscribers() > 0) color_pub_.publish(toColorMessage(frame, header));
       depth_pub_.publish(toDepthMessage(frame, header));
+      output_.received();
     }
     ++frame_index_;
   }
@@ -112,10 +127,15 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
   ros::WallTimer align_timer_;
   unsigned frame_index_ = 0;
   ros::Time last_stamp_;
+  // Before the timer, whose callback uses them.
+  RateMonitor output_{"output", "depth image"};
+  std::atomic<bool> complete_{false};
   ros::Publisher depth_pub_, depth_info_pub_, color_pub_, color_info_pub_;
   ros::WallTimer timer_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+  // Last, so that it stops first: its task uses the members above.
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping
 
