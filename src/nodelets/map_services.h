@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <future>
 #include <memory>
@@ -116,10 +117,21 @@ private:
       NODELET_WARN_THROTTLE(60, "autosave failed: %s", result.message.c_str());
   }
 
+  // A relative path is relative to the manager's working directory, which the caller may not know:
+  // the file is written at (and the reply names) the absolute path.
+  static std::string absolutePath(const std::string& path)
+  {
+    if (path.empty()) return path;
+    std::error_code error;
+    const std::filesystem::path absolute = std::filesystem::absolute(path, error);
+    return error ? path : absolute.lexically_normal().string();
+  }
+
   bool saveMap(SaveMap::Request& request, SaveMap::Response& response)
   {
     bool refused = false;
-    const SaveResult result = accumulator_.saveMap(request.path, request.format, request.voxel_size, &refused);
+    const SaveResult result =
+        accumulator_.saveMap(absolutePath(request.path), request.format, request.voxel_size, &refused);
     response.success = result.success;
     response.message = result.message;
     response.points = result.success ? result.count : 0;
@@ -129,7 +141,7 @@ private:
 
   bool saveTrajectory(SaveTrajectory::Request& request, SaveTrajectory::Response& response)
   {
-    const SaveResult result = accumulator_.saveTrajectory(request.path);
+    const SaveResult result = accumulator_.saveTrajectory(absolutePath(request.path));
     response.success = result.success;
     response.message = result.message;
     response.poses = result.success ? static_cast<uint32_t>(result.count) : 0;

@@ -1,13 +1,16 @@
 // The map accumulator's services while simulation.launch maps: ~save_map writes PCD and PLY
 // files with the map's points, ~save_trajectory a TUM file; ~pause stops the map's growth but not
 // the odometry; ~reset empties the map and restarts the odometry; ~resume grows the map again; a
-// save that cannot be written fails with the reason and leaves the old file. /diagnostics reports
-// the map's points and bytes throughout.
+// save that cannot be written fails with the reason and leaves the old file; a relative path is
+// the manager's working directory's, and the reply names the absolute path written. /diagnostics
+// reports the map's points and bytes throughout.
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <sstream>
 #include <string>
+
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
@@ -163,6 +166,34 @@ TEST_F(MapServicesTest, SaveMapPauseResetResume)
   // Resumed: the map grows again.
   trigger("resume");
   EXPECT_TRUE(waitFor([&] { return points() > 10000; }, 20)) << points() << " points after resuming";
+}
+
+// The caller does not know the manager's working directory: the reply says where the file is.
+TEST_F(MapServicesTest, ARelativePathIsAnsweredWithTheAbsolutePathWritten)
+{
+  const std::string name = "test_map_services_relative_" + std::to_string(::getpid());
+  const auto written = [](const std::string& message) {
+    const size_t to = message.find(" to ");
+    return to == std::string::npos ? fs::path() : fs::path(message.substr(to + 4));
+  };
+
+  const SaveMap::Response map = saveMap(name + ".pcd");
+  ASSERT_TRUE(map.success) << map.message;
+  const fs::path map_path = written(map.message);
+  test::RemoveOnExit remove_map{map_path.string()};
+  EXPECT_TRUE(map_path.is_absolute()) << map.message;
+  EXPECT_EQ(map_path.filename(), name + ".pcd") << map.message;
+  EXPECT_TRUE(fs::is_regular_file(map_path)) << map.message;
+
+  SaveTrajectory trajectory;
+  trajectory.request.path = "./" + name + ".txt";
+  ASSERT_TRUE(ros::service::call(kServices + "save_trajectory", trajectory));
+  ASSERT_TRUE(trajectory.response.success) << trajectory.response.message;
+  const fs::path trajectory_path = written(trajectory.response.message);
+  test::RemoveOnExit remove_trajectory{trajectory_path.string()};
+  EXPECT_TRUE(trajectory_path.is_absolute()) << trajectory.response.message;
+  EXPECT_EQ(trajectory_path, map_path.parent_path() / (name + ".txt")) << trajectory.response.message;
+  EXPECT_TRUE(fs::is_regular_file(trajectory_path)) << trajectory.response.message;
 }
 
 TEST_F(MapServicesTest, AFailedSaveSaysWhyAndLeavesTheOldFile)
