@@ -3,7 +3,7 @@
 
 - Every launch file's `--ros-args` lists only the args a user must give as required, and no
   internal ones.
-- `make demo`'s bag (simulate_bag with its defaults, a few seconds of it), given to replay.launch
+- `make demo`'s bag (simulate_bag's default topics and encoding, at 10 frames/s), given to replay.launch
   by a path relative to the current directory and nothing else, is mapped.
 - Every command of the README's "Commands for the running chain" block runs against that chain.
 - A bag that does not exist ends the launch with a message that names the file.
@@ -79,7 +79,8 @@ class Launch(object):
                                         stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def output(self):
-        self.log.flush()
+        if not self.log.closed:
+            self.log.flush()
         with open(self.log_path) as handle:
             return handle.read()
 
@@ -156,7 +157,9 @@ class NewUser(unittest.TestCase):
 
     def test_demo_bag_replays_and_the_readme_commands_work(self):
         bag = os.path.join(self.directory, "simulated.bag")
-        subprocess.run(["rosrun", PACKAGE, "simulate_bag", "--output", bag, "--duration", "6"], check=True,
+        # One loop of the room at 10 frames/s: 30 s of playback, long enough for the commands to
+        # see the chain working (rostopic hz and tf_echo need a clock that moves).
+        subprocess.run(["rosrun", PACKAGE, "simulate_bag", "--output", bag, "--rate", "10"], check=True,
                        stdout=subprocess.DEVNULL, timeout=300)
         launch = Launch(self.directory, [PACKAGE, "replay.launch", "bag:=simulated.bag"])
         try:
@@ -164,7 +167,7 @@ class NewUser(unittest.TestCase):
             failures = []
             for command in readme_commands(os.path.join(self.package_dir, "README.md")):
                 streaming = next((pattern for key, pattern in STREAMING.items() if key in command), None)
-                status, output = launch.run(command, self.directory, 20 if streaming else 60)
+                status, output = launch.run(command, self.directory, 6 if streaming else 60)
                 if streaming:
                     # tf_echo says the frames do not exist until their first transform arrives.
                     ok = bool(streaming.search(output))
