@@ -45,6 +45,10 @@
   <exec_depend>rviz</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <!-- test_new_user runs the README's commands: rostopic, rosservice, tf_echo, dynparam. -->
+  <test_depend>rostopic</test_depend>
+  <test_depend>rosservice</test_depend>
+  <test_depend>tf</test_depend>
   <test_depend>gtest</test_depend>
 
   <export>
