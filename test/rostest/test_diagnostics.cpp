@@ -2,7 +2,8 @@
 // OK with the rate of what they receive (send), the registration that it tracks, a lazily
 // subscribed nodelet that nobody listens to is idle; a depth_to_cloud waiting on a topic that
 // nobody publishes goes WARN naming the topic, and logs the image topics that do exist; one whose
-// every depth image is unusable goes ERROR saying why.
+// every depth image is unusable goes ERROR saying why; a registration that loses track says lost,
+// then relocalizing; a capture without a device is an ERROR.
 #include <map>
 #include <mutex>
 #include <string>
@@ -11,11 +12,15 @@
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <kinect_mapping/Features.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <pcl_ros/point_cloud.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
+
+#include <kinect_mapping/types.h>
 
 #include "ros_test_support.h"
 
@@ -213,6 +218,88 @@ TEST_F(DiagnosticsTest, DepthImagesThatCannotBeConvertedAreAnError)
   ASSERT_TRUE(error()) << describe(lonely);
   EXPECT_NE(lonely.message.find("Unsupported depth encoding 'mono8'"), std::string::npos) << describe(lonely);
   EXPECT_GT(std::stod(value(lonely, "input_rate")), 0.0) << describe(lonely);
+}
+
+namespace
+{
+// Three faces of a box's corner, `offset` along x: enough geometry for ICP to lock on.
+boost::shared_ptr<kinect_mapping::CloudNormal> corner(double offset, const ros::Time& stamp)
+{
+  auto cloud = boost::make_shared<kinect_mapping::CloudNormal>();
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 30; ++j)
+    {
+      const float u = 0.02f * i, v = 0.02f * j;
+      for (int face = 0; face < 3; ++face)
+      {
+        kinect_mapping::PointNormal p;
+        const float xyz[3][3] = {{u, v, 0.0f}, {u, 0.0f, v}, {0.0f, u, v}};
+        p.x = xyz[face][0] + static_cast<float>(offset);
+        p.y = xyz[face][1];
+        p.z = xyz[face][2] + 1.5f;
+        p.normal_x = face == 2;
+        p.normal_y = face == 1;
+        p.normal_z = face == 0;
+        cloud->push_back(p);
+      }
+    }
+  cloud->header.frame_id = "lost_camera";
+  pcl_conversions::toPCL(stamp, cloud->header.stamp);
+  return cloud;
+}
+}  // namespace
+
+// The registration /lost/registration is fed a corner, then the corner 1.5 m away: it loses
+// track; a third frame there restarts the odometry (max_lost_frames 3), and one more is tracked
+// from the restart: relocalizing.
+TEST_F(DiagnosticsTest, ALostRegistrationSaysSoAndThenRelocalizes)
+{
+  const std::string name = "/lost/registration: odometry";
+  ros::Publisher cloud_pub = nh_.advertise<kinect_mapping::CloudNormal>("/lost/cloud_downsampled", 10);
+  ASSERT_TRUE(waitFor([&] { return cloud_pub.getNumSubscribers() > 0; }, 10));
+  const auto publish = [&](double offset) {
+    cloud_pub.publish(corner(offset, ros::Time::now()));
+    ros::WallDuration(0.2).sleep();
+  };
+  diagnostic_msgs::DiagnosticStatus status;
+  const auto tracking = [&](const std::string& state) {
+    return latest(name, &status) && value(status, "tracking") == state;
+  };
+
+  publish(0.0);
+  publish(0.0);
+  EXPECT_TRUE(waitFor([&] { return tracking("tracked"); }, 4)) << describe(status);
+  EXPECT_EQ(status.level, diagnostic_msgs::DiagnosticStatus::OK) << describe(status);
+
+  publish(1.5);
+  publish(1.5);
+  EXPECT_TRUE(waitFor([&] { return tracking("lost"); }, 4)) << describe(status);
+  EXPECT_EQ(status.level, diagnostic_msgs::DiagnosticStatus::WARN) << describe(status);
+  EXPECT_NE(status.message.find("lost: 2 frames not tracked"), std::string::npos) << describe(status);
+  EXPECT_EQ(value(status, "frames_lost"), "2") << describe(status);
+
+  publish(1.5);
+  publish(1.5);
+  EXPECT_TRUE(waitFor([&] { return tracking("relocalizing"); }, 4)) << describe(status);
+  EXPECT_EQ(status.level, diagnostic_msgs::DiagnosticStatus::WARN) << describe(status);
+  EXPECT_EQ(value(status, "loss_restarts"), "1") << describe(status);
+
+  // A frame stamped like the one before is dropped, and counted.
+  const ros::Time stamp = ros::Time::now();
+  cloud_pub.publish(corner(1.5, stamp));
+  cloud_pub.publish(corner(1.5, stamp));
+  EXPECT_TRUE(waitFor([&] { return latest(name, &status) && value(status, "frames_dropped") == "1"; }, 4))
+      << describe(status);
+}
+
+TEST_F(DiagnosticsTest, ACaptureWithoutADeviceIsAnError)
+{
+  diagnostic_msgs::DiagnosticStatus capture;
+  EXPECT_TRUE(waitFor([&] { return latest("/nodevice/capture: device", &capture); }, 10)) << describeAll();
+  EXPECT_EQ(capture.level, diagnostic_msgs::DiagnosticStatus::ERROR) << describe(capture);
+  EXPECT_NE(capture.message.find("no device: unknown backend 'no_such_backend'"), std::string::npos)
+      << describe(capture);
+  EXPECT_EQ(value(capture, "device"), "none") << describe(capture);
 }
 
 int main(int argc, char** argv)
