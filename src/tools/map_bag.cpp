@@ -3,8 +3,8 @@
 //
 // Input: depth images (16UC1 mm or 32FC1 m), camera_info from the depth or the rgb camera (the
 // latest one seen is used; the camera drivers publish them side by side), and optionally color
-// (depth_to_cloud/use_color in --config). Defaults fit both the TUM RGB-D bags and the output of
-// tum_to_bag and simulate_bag.
+// (--use-color, or depth_to_cloud/use_color in --config). Defaults fit both the TUM RGB-D bags and
+// the output of tum_to_bag and simulate_bag.
 //
 // Output, each written as NAME.tmp and renamed, so a reader never sees half a file:
 //   DIR/map.pcd         the voxel map, binary PCD, PointXYZRGB in the map frame
@@ -13,7 +13,16 @@
 //   DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points for every frame
 //   DIR/summary.json    counts, timing statistics, per-stage medians, loops closed, and the ATE
 //                       when the bag carries ground truth (simulate_bag, tum_to_bag) or --groundtruth
-// The map frame is the first tracked frame's camera frame (evaluate_trajectory aligns anyway).
+// Frames, as the live chain's map accumulator writes them (map_cloud, ~save_map, ~save_trajectory):
+// the map frame is REP-105 `map` (x forward, y left, z up), the base_link's pose at the first frame;
+// the trajectory holds the poses of the depth images' optical frame (z forward, x right, y down) in
+// it, so its first pose is the mount base_link -> optical frame, not the identity. The mount is the
+// bag's /tf_static chain from base_link to the depth images' frame when it has one, else
+// --base-to-camera "x y z yaw pitch roll" (camera_link in base_link, default 0 0 0 0 0 0: the
+// camera is the base) composed with camera_link -> optical frame as camera_frames.launch.xml
+// publishes it (the optical rotation; 0 -0.045 0 m for camera_rgb_optical_frame, 0 -0.02 0 m for
+// camera_depth_optical_frame). The pipeline maps in the first camera frame; its map and poses are
+// moved by the mount on writing, a rigid motion that leaves the ATE as it is.
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -39,6 +48,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <pcl/common/transforms.h>
 #include <pcl/io/pcd_io.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -65,12 +75,17 @@ const char* const kUsage =
     "Usage: map_bag --bag IN.bag --output DIR [options]\n"
     "\n"
     "Runs the mapping pipeline of the nodelets over a bag as fast as possible and writes\n"
-    "  DIR/map.pcd         voxel map (binary PCD, map frame = first tracked camera frame)\n"
-    "  DIR/trajectory.txt  TUM trajectory: depth stamp and camera pose of every tracked frame,\n"
-    "                      corrected by loop closure\n"
+    "  DIR/map.pcd         voxel map (binary PCD, PointXYZRGB in the map frame; white without color)\n"
+    "  DIR/trajectory.txt  TUM trajectory: depth stamp and camera (optical frame) pose in the map\n"
+    "                      frame of every tracked frame, corrected by loop closure\n"
     "  DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points per frame\n"
     "  DIR/summary.json    frames, tracked, failures, fps, ms/frame and per-stage medians, map size,\n"
     "                      loops closed, ATE against the ground truth when there is one\n"
+    "Frames as the live chain's ~save_map and ~save_trajectory write them: the map frame is REP-105\n"
+    "`map` (z up), the base's pose at the first frame; poses are of the depth images' optical frame\n"
+    "(z forward, x right, y down), so the first pose is the camera mount base_link -> optical frame:\n"
+    "the bag's /tf_static when it has that chain, else --base-to-camera with camera_link -> optical\n"
+    "frame as camera_frames.launch.xml publishes it.\n"
     "\n"
     "Options:\n"
     "  --bag IN.bag           bag to read (required)\n"
@@ -82,16 +97,23 @@ const char* const kUsage =
     "  --depth-topic T        depth image (default /camera/depth/image_raw if the bag has it,\n"
     "                         else /camera/depth/image)\n"
     "  --depth-info-topic T   default /camera/depth/camera_info\n"
-    "  --rgb-topic T          color image, used when depth_to_cloud/use_color is true\n"
-    "                         (default /camera/rgb/image_color)\n"
+    "  --use-color            color the map from the color images (default: white points, or\n"
+    "                         depth_to_cloud/use_color of the config)\n"
+    "  --rgb-topic T          color image, used with --use-color (default /camera/rgb/image_color)\n"
     "  --rgb-info-topic T     default /camera/rgb/camera_info\n"
     "  --no-loop-closure      map with the odometry alone (loop_closure/enabled: false)\n"
+    "  --base-to-camera \"X Y Z YAW PITCH ROLL\"\n"
+    "                         camera_link in base_link (m, rad; as mapping.launch's base_to_camera),\n"
+    "                         used when the bag's /tf_static has no base_link -> optical frame\n"
+    "                         (default \"0 0 0 0 0 0\": the camera is the base); given, it wins\n"
     "  --groundtruth FILE     TUM trajectory to compute the ATE against (default: the bag's /tf\n"
     "                         world -> camera_groundtruth, as simulate_bag and tum_to_bag write it)\n"
     "  -h, --help             this help\n"
     "\n"
     "Ctrl-C stops after the current frame and still writes the results so far (exit status 130).\n"
-    "Exit status: 0 success, 1 bad input (bag, topics, config), 2 bad command line, 130 interrupted.\n";
+    "Exit status: 0 success, 1 bad input (bag, topics, config), 2 bad command line, 3 fewer than half\n"
+    "of the frames tracked (the outputs are written all the same; stderr says what may help),\n"
+    "130 interrupted.\n";
 
 // Names of config/mapping.yaml that only the nodelets use; reading a file that sets them is fine.
 const std::set<std::string> kNodeletOnlyNames = {
@@ -111,7 +133,10 @@ struct Options
   std::string rgb_topic = "/camera/rgb/image_color";
   std::string rgb_info_topic = "/camera/rgb/camera_info";
   bool no_loop_closure = false;
+  bool use_color = false;
   std::string groundtruth;  // empty: from the bag's /tf, if any
+  bool base_to_camera_given = false;
+  std::vector<double> base_to_camera = {0, 0, 0, 0, 0, 0};  // x y z yaw pitch roll
 };
 
 
@@ -149,6 +174,21 @@ Options parseOptions(int argc, char** argv)
       options.rgb_info_topic = value();
     else if (arg == "--no-loop-closure")
       options.no_loop_closure = true;
+    else if (arg == "--use-color")
+      options.use_color = true;
+    else if (arg == "--base-to-camera")
+    {
+      const std::string text = value();
+      std::istringstream in(text);
+      std::vector<double> numbers;
+      double number;
+      while (in >> number) numbers.push_back(number);
+      if (!in.eof() || numbers.size() != 6 ||
+          !std::all_of(numbers.begin(), numbers.end(), [](double v) { return std::isfinite(v); }))
+        throw UsageError("--base-to-camera expects \"x y z yaw pitch roll\" (6 numbers), got '" + text + "'");
+      options.base_to_camera = numbers;
+      options.base_to_camera_given = true;
+    }
     else if (arg == "--groundtruth")
       options.groundtruth = value();
     else
@@ -199,6 +239,7 @@ Settings loadSettings(const Options& options)
   }
   if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
   if (options.no_loop_closure) settings.pipeline.loop_closure.enabled = false;
+  if (options.use_color) settings.use_color = true;
   return settings;
 }
 
@@ -330,6 +371,10 @@ struct MemorySample
 struct RunResult
 {
   std::string depth_topic;
+  std::string camera_frame;  // the depth images' frame_id
+  // The map frame's pose of the first camera frame, in which the pipeline maps: the mount.
+  Isometry T_map_first_camera = Isometry::Identity();
+  std::string mount_source;
   // Every 15 s of bag time and at the end.
   std::vector<MemorySample> memory;
   size_t total = 0;  // depth images in the selected time range
@@ -342,6 +387,37 @@ struct RunResult
   double wall_seconds = 0.0;
   bool interrupted = false;
 };
+
+// static_transform_publisher's convention, as camera_frames: rotation = Rz(yaw) * Ry(pitch) * Rx(roll).
+Isometry fromXyzYpr(const std::vector<double>& v)
+{
+  Isometry T = Isometry::Identity();
+  T.linear() = (Eigen::AngleAxisd(v[3], Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(v[4], Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(v[5], Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  return T;
+}
+
+std::string withoutLeadingSlash(const std::string& frame)
+{
+  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
+}
+
+// camera_link -> the optical frame as camera_frames.launch.xml publishes it by default: openni2's
+// optical rotation, offset by the Kinect's lens positions. Another frame gets the rotation alone.
+Isometry cameraLinkToOptical(const std::string& optical_frame, bool* known)
+{
+  std::vector<double> xyz_ypr = {0.0, 0.0, 0.0, -M_PI / 2, 0.0, -M_PI / 2};
+  *known = true;
+  if (optical_frame == "camera_rgb_optical_frame")
+    xyz_ypr[1] = -0.045;
+  else if (optical_frame == "camera_depth_optical_frame")
+    xyz_ypr[1] = -0.02;
+  else
+    *known = false;
+  return fromXyzYpr(xyz_ypr);
+}
 
 bool fileExists(const std::string& path)
 {
@@ -383,6 +459,7 @@ public:
     if (everything.size() == 0) throw std::runtime_error(options_.bag + ": the bag holds no messages");
 
     result_.depth_topic = chooseDepthTopic(types);
+    chooseMount(types);
     const bool has_depth_info = types.count(options_.depth_info_topic) > 0;
     const bool has_rgb_info = types.count(options_.rgb_info_topic) > 0;
     if (!has_depth_info && !has_rgb_info)
@@ -390,7 +467,8 @@ public:
                                options_.rgb_info_topic + " (see --depth-info-topic)");
     use_color_ = settings_.use_color && types.count(options_.rgb_topic) > 0;
     if (settings_.use_color && !use_color_)
-      std::fprintf(stderr, "map_bag: warning: depth_to_cloud/use_color is set but the bag has no %s: no color\n",
+      std::fprintf(stderr, "map_bag: warning: color asked for (--use-color or depth_to_cloud/use_color) but the bag "
+                           "has no %s: no color\n",
                    options_.rgb_topic.c_str());
 
     begin_ = everything.getBeginTime() + ros::Duration(options_.start);
@@ -449,8 +527,8 @@ public:
     }
     if (pending && !g_interrupted) processFrame(*pending, pending_time);
     result_.interrupted = g_interrupted != 0;
-    result_.trajectory = pipeline_.trajectory();
-    result_.odometry_trajectory = pipeline_.odometryTrajectory();
+    result_.trajectory = inMapFrame(pipeline_.trajectory());
+    result_.odometry_trajectory = inMapFrame(pipeline_.odometryTrajectory());
     result_.loops.loops_closed = pipeline_.loopsClosed();
     result_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result_.frames.empty()) recordMemory(result_.frames.back().stamp);
@@ -464,7 +542,71 @@ public:
 
   const MappingPipeline& pipeline() const { return pipeline_; }
 
+  /// Poses of the pipeline (in the first camera frame) in the map frame.
+  Trajectory inMapFrame(Trajectory poses) const
+  {
+    for (StampedPose& pose : poses) pose.pose = result_.T_map_first_camera * pose.pose;
+    return poses;
+  }
+
 private:
+  // The map frame's pose of the first camera frame (see the file's comment): the bag's /tf_static
+  // base_link -> depth frame, else --base-to-camera with camera_link -> optical frame.
+  void chooseMount(const std::map<std::string, std::string>& types)
+  {
+    for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery(result_.depth_topic)))
+      if (const sensor_msgs::ImageConstPtr depth = message.instantiate<sensor_msgs::Image>())
+      {
+        result_.camera_frame = withoutLeadingSlash(depth->header.frame_id);
+        break;
+      }
+    const std::string base = "base_link";
+    Isometry T_base_camera;
+    if (!options_.base_to_camera_given && bagStaticTransform(types, base, result_.camera_frame, &T_base_camera))
+    {
+      result_.T_map_first_camera = T_base_camera;
+      result_.mount_source = "bag /tf_static";
+    }
+    else
+    {
+      bool known = false;
+      result_.T_map_first_camera = fromXyzYpr(options_.base_to_camera) * cameraLinkToOptical(result_.camera_frame, &known);
+      result_.mount_source = options_.base_to_camera_given ? "--base-to-camera" : "default --base-to-camera";
+      if (!known)
+        std::fprintf(stderr, "map_bag: warning: depth frame '%s' is neither camera_rgb_optical_frame nor "
+                             "camera_depth_optical_frame: placed at camera_link with the optical rotation\n",
+                     result_.camera_frame.c_str());
+    }
+    const Eigen::Vector3d t = result_.T_map_first_camera.translation();
+    std::fprintf(stderr, "map_bag: map frame: base_link at the first frame (z up); mount base_link -> %s from %s: "
+                         "%.3f %.3f %.3f m\n",
+                 result_.camera_frame.c_str(), result_.mount_source.c_str(), t.x(), t.y(), t.z());
+  }
+
+  // parent -> child composed from the bag's /tf_static, walking up from the child.
+  bool bagStaticTransform(const std::map<std::string, std::string>& types, const std::string& parent,
+                          const std::string& child, Isometry* T_parent_child)
+  {
+    const auto tf_static = types.find("/tf_static");
+    if (tf_static == types.end() || tf_static->second != "tf2_msgs/TFMessage") return false;
+    std::map<std::string, geometry_msgs::TransformStamped> up;  // child -> its transform from its parent
+    for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery("/tf_static")))
+      if (const tf2_msgs::TFMessageConstPtr transforms = message.instantiate<tf2_msgs::TFMessage>())
+        for (const geometry_msgs::TransformStamped& transform : transforms->transforms)
+          up[withoutLeadingSlash(transform.child_frame_id)] = transform;
+    Isometry T = Isometry::Identity();
+    std::string frame = child;
+    for (size_t depth = 0; frame != parent; ++depth)
+    {
+      const auto link = up.find(frame);
+      if (link == up.end() || depth > up.size()) return false;
+      T = tf2::transformToEigen(link->second) * T;
+      frame = withoutLeadingSlash(link->second.header.frame_id);
+    }
+    *T_parent_child = T;
+    return true;
+  }
+
   // The ground truth for the ATE: --groundtruth, else the bag's world -> camera_groundtruth.
   void readGroundTruth(const std::map<std::string, std::string>& types)
   {
@@ -709,9 +851,10 @@ void writeText(const std::string& path, const std::string& text)
   if (!out) throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
 }
 
-void writeMap(const std::string& path, const VoxelMap& map)
+void writeMap(const std::string& path, const VoxelMap& map, const Isometry& T_map_first_camera)
 {
   const Cloud::Ptr cloud = map.toCloud();
+  pcl::transformPointCloud(*cloud, *cloud, T_map_first_camera.matrix().cast<float>());
   if (cloud->empty())
   {
     // PCL refuses to write an empty cloud; a header with zero points is still a valid PCD.
@@ -796,6 +939,28 @@ struct Summary
   double ms_max = 0.0;
 };
 
+constexpr int kExitLostTrack = 3;
+
+// What to try when most frames were lost: the motion between frames is beyond the odometry's reach
+// (hand-held data, a low frame rate), or the frames hold nothing it can track (depth in other units).
+std::string lostTrackAdvice(const Options& options, const Settings& settings, const Summary& summary)
+{
+  std::string advice = "map_bag: only " + std::to_string(summary.tracked) + " of " + std::to_string(summary.frames) +
+                       " frames tracked (method " + toString(settings.pipeline.odometry.method) + ")";
+  if (summary.skipped > 0)
+    advice += ", " + std::to_string(summary.skipped) + " skipped before registration";
+  advice += ". What helps:\n";
+  if (settings.pipeline.odometry.method != RegistrationMethod::FbrIcp)
+    advice += "  --method fbr_icp    feature matching gives ICP its start when the camera moves far between frames\n";
+  if (options.config.find("handheld.yaml") == std::string::npos)
+    advice += "  --config $(rospack find kinect_mapping)/config/handheld.yaml\n"
+              "                      the settings for hand-held data with steps of decimetres and tens of degrees\n";
+  if (summary.skipped > 0 || summary.tracked == 0)
+    advice += "  check the depth's units: frames skipped or never tracked often mean a wrong depth scale\n"
+              "  (tum_to_bag --depth-scale: 1000 for millimetres, 5000 for TUM's unit)\n";
+  return advice;
+}
+
 Summary summarize(const RunResult& run)
 {
   Summary summary;
@@ -836,6 +1001,9 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
   json << "{\n"
        << "  \"bag\": " << jsonString(options.bag) << ",\n"
        << "  \"depth_topic\": " << jsonString(run.depth_topic) << ",\n"
+       << "  \"camera_frame\": " << jsonString(run.camera_frame) << ",\n"
+       << "  \"mount_source\": " << jsonString(run.mount_source) << ",\n"
+       << "  \"use_color\": " << (settings.use_color ? "true" : "false") << ",\n"
        << "  \"method\": " << jsonString(toString(settings.pipeline.odometry.method)) << ",\n"
        << "  \"frames\": " << summary.frames << ",\n"
        << "  \"frames_in_bag\": " << run.total << ",\n"
@@ -919,7 +1087,7 @@ int main(int argc, char** argv)
     const VoxelMap& map = mapper.pipeline().map();
 
     const std::string dir = options.output + "/";
-    writeAtomically(dir + "map.pcd", [&](const std::string& path) { writeMap(path, map); });
+    writeAtomically(dir + "map.pcd", [&](const std::string& path) { writeMap(path, map, run.T_map_first_camera); });
     writeAtomically(dir + "trajectory.txt",
                     [&](const std::string& path) { writeTumTrajectory(path, run.trajectory); });
     writeAtomically(dir + "stats.csv", [&](const std::string& path) { writeText(path, statsCsv(run.frames)); });
@@ -941,7 +1109,14 @@ int main(int argc, char** argv)
     if (accuracy.available)
       std::printf("map_bag: ATE rmse %.4f m, max %.4f m over %zu frames (odometry alone: rmse %.4f m)\n",
                   accuracy.ate_rmse, accuracy.ate_max, accuracy.matches, accuracy.odometry_ate_rmse);
-    return run.interrupted ? 130 : 0;
+    if (run.interrupted) return 130;
+    if (2 * summary.tracked < summary.frames)
+    {
+      std::fflush(stdout);
+      std::fputs(lostTrackAdvice(options, settings, summary).c_str(), stderr);
+      return kExitLostTrack;
+    }
+    return 0;
   }
   catch (const std::exception& error)
   {

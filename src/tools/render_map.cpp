@@ -31,10 +31,10 @@ struct Options
 {
   std::string map_path;
   std::string output_path;
-  std::string up = "-y";
+  std::string up = "z";
   int size = 1000;
-  size_t up_axis = 1;  // of "xyz"
-  bool negative = true;
+  size_t up_axis = 2;  // of "xyz"
+  bool negative = false;
 };
 
 Options parseOptions(int argc, char** argv)
@@ -44,8 +44,9 @@ Options parseOptions(int argc, char** argv)
               {Flag::text("--map", "MAP.pcd", "the map cloud, .pcd or .ply as ~save_map writes it (required)", &options.map_path),
                Flag::text("--output", "MAP.png", "the image to write (required)", &options.output_path),
                Flag::text("--up", "AXIS",
-                          "the map's up direction: x, y, z, -x, -y or -z (default -y: the\n"
-                          "optical frame of a level camera, as map_bag's maps are)",
+                          "the map's up direction: x, y, z, -x, -y or -z (default z: REP-105\n"
+                          "`map`, as map_bag and ~save_map write maps; -y for a cloud in a\n"
+                          "level camera's optical frame)",
                           &options.up),
                Flag::integer("--size", "PIXELS", "longer side of the image (default 1000)", &options.size, 16)},
               kEpilogue, 20)

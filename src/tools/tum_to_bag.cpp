@@ -19,6 +19,10 @@
 // convention as TUM's groundtruth.txt) rather than to `camera_rgb_optical_frame`, so a mapping node
 // that publishes its estimate as world -> camera_rgb_optical_frame does not conflict with it and
 // rviz can show both. The bag is written to OUT.bag.tmp and renamed to OUT.bag only on success.
+// Depth scale: a wrong one converts without a complaint and maps a scene scaled by the ratio, so
+// the median depth of the first frames is checked before anything is written (checkDepthScale).
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -63,8 +67,14 @@ const char* const kUsage =
     "Options:\n";
 const char* const kEpilogue =
     "\n"
-    "Exit status: 0 success, 1 bad input (the message names the file and line), 2 bad command line,\n"
-    "130 interrupted. On failure no OUT.bag is written (an existing one is left as it was).\n";
+    "Depth scale check: the median valid depth of the first 5 depth images must lie within a depth\n"
+    "camera's 0.3-10 m; with the default --depth-scale (5000, not given on the command line nor in\n"
+    "--camera-file) also within 0.8-6 m when another common scale (1000, 5000, 1) puts it there.\n"
+    "Otherwise the conversion is refused, naming the scale that fits; --force converts anyway.\n"
+    "\n"
+    "Exit status: 0 success, 1 bad input (the message names the file and line) or a depth scale that\n"
+    "does not fit the depth images, 2 bad command line, 130 interrupted. On failure no OUT.bag is\n"
+    "written (an existing one is left as it was).\n";
 
 struct Options
 {
@@ -78,6 +88,7 @@ struct Options
   double max_difference = 0.02;
   long max_frames = -1;
   std::string compression = "none";
+  bool force = false;
   // Set from the command line; NaN = not given.
   double depth_scale = std::numeric_limits<double>::quiet_NaN();
   double fx = std::numeric_limits<double>::quiet_NaN();
@@ -90,6 +101,7 @@ struct Camera
 {
   double fx = 517.3, fy = 516.5, cx = 318.6, cy = 255.3;
   double depth_scale = 5000.0;
+  bool depth_scale_given = false;  // on the command line or in the camera file
   int width = 0, height = 0;  // 0 = taken from the images
 };
 
@@ -137,7 +149,10 @@ Options parseOptions(int argc, char** argv)
                         throw UsageError("--max-frames expects a positive integer");
                       options.max_frames = static_cast<long>(frames);
                     }),
-       Flag::text("--compression", "C", "none (default), lz4 or bz2", &options.compression)},
+       Flag::text("--compression", "C", "none (default), lz4 or bz2", &options.compression),
+       Flag::toggle("--force", "convert even when the depth scale does not fit the depth images\n"
+                    "(see 'Depth scale check' below)",
+                    &options.force)},
       kEpilogue, 25)
       .parse(argc, argv);
   if (options.dataset.empty())
@@ -208,7 +223,10 @@ Camera readCameraFile(const std::string& path, Camera camera)
     else if (key == "cy")
       camera.cy = value;
     else if (key == "depth_scale")
+    {
       camera.depth_scale = value;
+      camera.depth_scale_given = true;
+    }
     else if (key == "width")
       camera.width = static_cast<int>(value);
     else if (key == "height")
@@ -376,6 +394,110 @@ geometry_msgs::TransformStamped makeTransform(const StampedPose& pose, const std
   return transform;
 }
 
+Image16 readDepthEntry(const ListEntry& entry)
+{
+  try
+  {
+    return readDepthImage(entry.path);
+  }
+  catch (const std::exception& error)
+  {
+    throw std::runtime_error(entry.where() + ": " + error.what());
+  }
+}
+
+// The common depth scales, raw units per metre.
+struct DepthUnit
+{
+  double scale;
+  const char* name;
+};
+constexpr std::array<DepthUnit, 3> kDepthUnits = {{{1000.0, "millimetres"},
+                                                    {5000.0, "TUM's unit, 0.2 mm"},
+                                                    {1.0, "metres"}}};
+// What depth cameras measure at all, and what a room seen by one usually gives as the median.
+constexpr double kCameraMinDepth = 0.3, kCameraMaxDepth = 10.0;
+constexpr double kRoomMinDepth = 0.8, kRoomMaxDepth = 6.0;
+constexpr size_t kScaleCheckFrames = 5;
+
+std::string metres(double value)
+{
+  char text[32];
+  std::snprintf(text, sizeof(text), value < 10.0 ? "%.3f m" : "%.0f m", value);
+  return text;
+}
+
+std::string scaleText(double scale)
+{
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g", scale);
+  return text;
+}
+
+// Of the common scales other than `scale`, the one that puts `median_raw` within [low, high] and
+// nearest a room's 2 m; nullptr when none does.
+const DepthUnit* fittingUnit(double median_raw, double scale, double low, double high)
+{
+  const DepthUnit* best = nullptr;
+  double best_distance = 0.0;
+  for (const DepthUnit& unit : kDepthUnits)
+  {
+    const double depth = median_raw / unit.scale;
+    const double distance = std::abs(std::log(depth / 2.0));
+    if (unit.scale != scale && depth >= low && depth <= high && (!best || distance < best_distance))
+      best = &unit, best_distance = distance;
+  }
+  return best;
+}
+
+// A wrong depth scale scales the whole scene: millimetres read as TUM's unit give a room a fifth
+// of its size, the odometry tracks it and the trajectory is as far off. The median of the first
+// frames tells the likely units before anything is written: a median a depth camera cannot
+// measure is refused whatever the scale, and an unusual one when the scale is only the default
+// and another common scale puts the median where a room's is.
+void checkDepthScale(const std::vector<ListEntry>& depth_list, const std::vector<Match>& pairs, const Camera& camera)
+{
+  std::vector<size_t> histogram(65536, 0);
+  size_t valid = 0;
+  const size_t frames = std::min(pairs.size(), kScaleCheckFrames);
+  for (size_t k = 0; k < frames; ++k)
+    for (const uint16_t raw : readDepthEntry(depth_list[pairs[k].first]).data)
+      if (raw != 0 && raw != 65535)
+      {
+        ++histogram[raw];
+        ++valid;
+      }
+  // Images without a reading say nothing of the units; map_bag reports them.
+  if (valid == 0)
+    return;
+  size_t below = 0, raw = 0;
+  while (below + histogram[raw] <= valid / 2)
+    below += histogram[raw++];
+  const double median_raw = raw;
+  const double median = median_raw / camera.depth_scale;
+  const std::string given = camera.depth_scale_given ? "--depth-scale " + scaleText(camera.depth_scale)
+                                                     : "the default --depth-scale " + scaleText(camera.depth_scale);
+  const std::string where = "median depth " + metres(median) + " of the first " + std::to_string(frames) +
+                            " depth images (" + depth_list[pairs.front().first].list_file + ") with " + given;
+  const auto suggestion = [&](const DepthUnit& unit) {
+    return "this looks like --depth-scale " + scaleText(unit.scale) + " (" + unit.name + "): median " +
+           metres(median_raw / unit.scale);
+  };
+  const std::string escape = ". Give the right --depth-scale, or --force to convert anyway";
+  if (median < kCameraMinDepth || median > kCameraMaxDepth)
+  {
+    const DepthUnit* unit = fittingUnit(median_raw, camera.depth_scale, kCameraMinDepth, kCameraMaxDepth);
+    throw std::runtime_error(where + ": outside a depth camera's 0.3-10 m" +
+                             (unit ? "; " + suggestion(*unit) : std::string("; no common scale fits it")) + escape);
+  }
+  if (camera.depth_scale_given || (median >= kRoomMinDepth && median <= kRoomMaxDepth))
+    return;
+  if (const DepthUnit* unit = fittingUnit(median_raw, camera.depth_scale, kRoomMinDepth, kRoomMaxDepth))
+    throw std::runtime_error(where + ": outside the 0.8-6 m of a room seen by a depth camera; " + suggestion(*unit) +
+                             ". Give the scale explicitly (--depth-scale " + scaleText(unit->scale) + ", or --depth-scale " +
+                             scaleText(camera.depth_scale) + " if the images are in TUM's unit), or --force");
+}
+
 volatile std::sig_atomic_t g_interrupted = 0;
 
 struct Interrupted : std::runtime_error
@@ -411,7 +533,10 @@ Summary convert(const Options& options, const std::string& bag_path)
   if (!options.camera_file.empty())
     camera = readCameraFile(options.camera_file, camera);
   if (!std::isnan(options.depth_scale))
+  {
     camera.depth_scale = options.depth_scale;
+    camera.depth_scale_given = true;
+  }
   if (!std::isnan(options.fx))
     camera.fx = options.fx;
   if (!std::isnan(options.fy))
@@ -434,6 +559,9 @@ Summary convert(const Options& options, const std::string& bag_path)
                              std::to_string(options.max_difference) + " s");
   if (options.max_frames > 0 && pairs.size() > static_cast<size_t>(options.max_frames))
     pairs.resize(static_cast<size_t>(options.max_frames));
+
+  if (!options.force)
+    checkDepthScale(depth_list, pairs, camera);
 
   Trajectory groundtruth;
   if (!options.no_groundtruth)
@@ -497,16 +625,8 @@ Summary convert(const Options& options, const std::string& bag_path)
       throw Interrupted();
     const ListEntry& depth_entry = depth_list[pair.first];
     const ListEntry& rgb_entry = rgb_list[pair.second];
-    Image16 depth;
+    const Image16 depth = readDepthEntry(depth_entry);
     Image8 rgb;
-    try
-    {
-      depth = readDepthImage(depth_entry.path);
-    }
-    catch (const std::exception& error)
-    {
-      throw std::runtime_error(depth_entry.where() + ": " + error.what());
-    }
     try
     {
       rgb = readPng8(rgb_entry.path, 3);

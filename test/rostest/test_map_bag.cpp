@@ -22,6 +22,7 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <kinect_mapping/image_io.h>
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/types.h>
 
@@ -42,6 +43,23 @@ std::string readFile(const fs::path& path)
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
+// static_transform_publisher's "x y z yaw pitch roll".
+Isometry fromXyzYpr(double x, double y, double z, double yaw, double pitch, double roll)
+{
+  Isometry T = Isometry::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+// camera_link -> camera_rgb_optical_frame as camera_frames.launch.xml publishes it by default.
+Isometry cameraLinkToRgbOptical()
+{
+  return fromXyzYpr(0.0, -0.045, 0.0, -M_PI / 2, 0.0, -M_PI / 2);
+}
+
 // A number of summary.json, which the tool writes one key per line; NaN when it is missing.
 double jsonNumber(const std::string& json, const std::string& key)
 {
@@ -58,9 +76,9 @@ protected:
     char pattern[] = "/tmp/test_map_bag.XXXXXX";
     ASSERT_NE(::mkdtemp(pattern), nullptr);
     dir_ = pattern;
-    for (const char* tool : {"simulate_bag", "map_bag"})
+    for (const char* tool : {"simulate_bag", "map_bag", "render_map", "map_to_mesh"})
       ASSERT_TRUE(fs::exists(toolPath(tool))) << toolPath(tool) << " is missing: build the tools first "
-                                              << "(make simulate_bag map_bag)";
+                                              << "(make simulate_bag map_bag render_map map_to_mesh)";
   }
 
   void TearDown() override
@@ -144,15 +162,130 @@ TEST_F(MapBagTest, MapsSimulatedLoopWithIcp)
   const Trajectory estimate = readTumTrajectory((out / "trajectory.txt").string());
   EXPECT_EQ(ground_truth.size(), 180u);
   EXPECT_EQ(static_cast<double>(estimate.size()), tracked);
-  // The first tracked frame defines the map frame.
+  // The map frame is REP-105 map, the base's first pose: the first pose is the mount, by
+  // default the camera as the base and its color optical frame.
   ASSERT_FALSE(estimate.empty());
-  EXPECT_TRUE(estimate.front().pose.isApprox(Isometry::Identity(), 1e-6));
+  EXPECT_TRUE(estimate.front().pose.isApprox(cameraLinkToRgbOptical(), 1e-6)) << estimate.front().pose.matrix();
   const AteResult ate = computeAte(ground_truth, estimate);
   // Whole-microsecond stamps on both sides: every tracked frame matches its ground truth.
   EXPECT_EQ(ate.matches.size(), estimate.size());
   std::printf("ATE over %zu frames: rmse %.4f m, max %.4f m\n", ate.matches.size(), ate.rmse, ate.max);
   // The target; the whole loop measured 6.6 mm (README).
   EXPECT_LE(ate.rmse, 0.02);
+
+  // z up: the room's vertical (world z) in the map frame is the map's z, but for the camera's
+  // pitch at the start (the camera is the base). The world's pose of the map frame is the first
+  // camera's through both trajectories.
+  const Isometry T_world_map = ground_truth.front().pose * estimate.front().pose.inverse();
+  const Eigen::Vector3d up = T_world_map.linear().transpose() * Eigen::Vector3d::UnitZ();
+  std::printf("world up in the map frame: %.3f %.3f %.3f\n", up.x(), up.y(), up.z());
+  EXPECT_GT(up.z(), std::cos(35.0 * M_PI / 180.0));
+  EXPECT_LT(std::abs(up.y()), 0.05);
+
+  // render_map's default view is from above (--up z): the image spans the map's x and y.
+  const fs::path png = dir_ / "map.png";
+  ASSERT_EQ(run("render_map", "--map " + (out / "map.pcd").string() + " --output " + png.string()), 0);
+  const Image8 image = readPng8(png.string());
+  Eigen::Vector3f low_corner = Eigen::Vector3f::Constant(1e9f), high_corner = -low_corner;
+  for (const Point& point : map.points)
+  {
+    low_corner = low_corner.cwiseMin(point.getVector3fMap());
+    high_corner = high_corner.cwiseMax(point.getVector3fMap());
+  }
+  const Eigen::Vector3f extent = high_corner - low_corner;
+  // render_map leaves a 10-pixel border around the points.
+  EXPECT_NEAR((image.width - 20.0) / (image.height - 20.0), extent.x() / extent.y(), 0.02 * extent.x() / extent.y())
+      << image.width << "x" << image.height << " for a map of " << extent.transpose() << " m";
+
+  // map_to_mesh meshes it in the same frame.
+  const fs::path mesh = dir_ / "map.ply";
+  ASSERT_EQ(run("map_to_mesh", "--map " + (out / "map.pcd").string() + " --output " + mesh.string()), 0);
+  const std::string ply = readFile(mesh);
+  std::smatch faces;
+  ASSERT_TRUE(std::regex_search(ply, faces, std::regex("element face ([0-9]+)\n"))) << ply.substr(0, 300);
+  EXPECT_GT(std::stod(faces[1]), 0.5 * map.size());
+  EXPECT_FALSE(fs::exists(mesh.string() + ".tmp"));
+  EXPECT_EQ(run("map_to_mesh", "--map " + (dir_ / "missing.pcd").string() + " --output " + mesh.string(), 1), 1);
+  EXPECT_EQ(run("map_to_mesh", "--map " + (out / "map.pcd").string() + " --output " + mesh.string() + " --radius 0", 2),
+            2);
+}
+
+// The mount comes from the bag's /tf_static when it has base_link -> the depth images' frame, else
+// from --base-to-camera; it moves the map and the trajectory rigidly, so the ATE stays as it was.
+TEST_F(MapBagTest, MountFromTheBagsTfStaticOrTheFlag)
+{
+  const fs::path bag = dir_ / "short.bag", truth = dir_ / "groundtruth.txt";
+  ASSERT_EQ(run("simulate_bag", "--output " + bag.string() + " --duration 0.5 --rate 30 --groundtruth " + truth.string()),
+            0);
+  const auto firstPose = [](const fs::path& out) {
+    const Trajectory trajectory = readTumTrajectory((out / "trajectory.txt").string());
+    return trajectory.empty() ? Isometry(Eigen::Matrix4d::Zero()) : trajectory.front().pose;
+  };
+
+  const fs::path plain = dir_ / "plain", flag = dir_ / "flag", tf_static = dir_ / "tf_static";
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + plain.string() + " --method icp"), 0);
+  EXPECT_TRUE(firstPose(plain).isApprox(cameraLinkToRgbOptical(), 1e-6));
+  const std::string plain_summary = readFile(plain / "summary.json");
+  EXPECT_NE(plain_summary.find("\"mount_source\": \"default --base-to-camera\""), std::string::npos) << plain_summary;
+
+  // A camera 1.2 m up a robot, 0.1 m ahead of its centre, pitched 0.3 rad down, turned 0.2 rad left.
+  const Isometry T_base_camera_link = fromXyzYpr(0.1, 0.0, 1.2, 0.2, 0.3, 0.0);
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + flag.string() +
+                               " --method icp --base-to-camera \"0.1 0 1.2 0.2 0.3 0\""),
+            0);
+  EXPECT_TRUE(firstPose(flag).isApprox(T_base_camera_link * cameraLinkToRgbOptical(), 1e-6))
+      << firstPose(flag).matrix();
+  const std::string flag_summary = readFile(flag / "summary.json");
+  EXPECT_NEAR(jsonNumber(flag_summary, "ate_rmse"), jsonNumber(plain_summary, "ate_rmse"), 1e-6);
+
+  // The same robot's /tf_static in the bag, with an optical frame of its own placement.
+  const Isometry T_link_optical = fromXyzYpr(0.01, -0.03, 0.02, -M_PI / 2, 0.0, -M_PI / 2);
+  {
+    rosbag::Bag output(bag.string(), rosbag::bagmode::Append);
+    tf2_msgs::TFMessage message;
+    geometry_msgs::TransformStamped mount = tf2::eigenToTransform(T_base_camera_link);
+    mount.header.frame_id = "base_link";
+    mount.child_frame_id = "camera_link";
+    geometry_msgs::TransformStamped optical = tf2::eigenToTransform(T_link_optical);
+    optical.header.frame_id = "camera_link";
+    optical.child_frame_id = "camera_rgb_optical_frame";
+    message.transforms = {mount, optical};
+    output.write("/tf_static", ros::Time(1.0), message);
+  }
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + tf_static.string() + " --method icp"), 0);
+  EXPECT_TRUE(firstPose(tf_static).isApprox(T_base_camera_link * T_link_optical, 1e-6)) << firstPose(tf_static).matrix();
+  const std::string tf_summary = readFile(tf_static / "summary.json");
+  EXPECT_NE(tf_summary.find("\"mount_source\": \"bag /tf_static\""), std::string::npos) << tf_summary;
+  EXPECT_NEAR(jsonNumber(tf_summary, "ate_rmse"), jsonNumber(plain_summary, "ate_rmse"), 1e-6);
+
+  // A base on the floor under the camera, level, as the simulated camera starts (1.35 m up,
+  // pitched down): the map is level with the floor at z = 0, its lowest points.
+  const Isometry first_camera = readTumTrajectory(truth.string()).front().pose;
+  const Eigen::Vector3d forward = first_camera.linear().col(2);
+  const double height = first_camera.translation().z(), pitch = std::asin(-forward.z());
+  const fs::path level = dir_ / "level";
+  char mount_text[96];
+  std::snprintf(mount_text, sizeof(mount_text), "\"0 0.045 %.6f 0 %.6f 0\"", height, pitch);
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + level.string() + " --method icp --base-to-camera " +
+                               mount_text),
+            0);
+  pcl::PointCloud<Point> map;
+  ASSERT_EQ(pcl::io::loadPCDFile((level / "map.pcd").string(), map), 0);
+  ASSERT_GT(map.size(), 1000u);
+  std::vector<float> heights;
+  for (const Point& point : map.points) heights.push_back(point.z);
+  std::sort(heights.begin(), heights.end());
+  const float lowest = heights[heights.size() / 200];
+  size_t floor_points = 0;
+  for (const float z : heights) floor_points += std::abs(z) < 0.03f;
+  std::printf("level mount (%.3f m up, pitch %.3f rad): lowest 0.5 %% of the map at z = %.3f m, %zu of %zu points "
+              "within 3 cm of z = 0\n",
+              height, pitch, lowest, floor_points, map.size());
+  EXPECT_NEAR(lowest, 0.0, 0.03);
+  EXPECT_GT(floor_points, map.size() / 200);
+
+  EXPECT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + flag.string() + " --base-to-camera \"1 2 3\"", 2),
+            2);
 }
 
 // The whole loop at every 5th frame (180 frames, about a minute under load): the camera comes back

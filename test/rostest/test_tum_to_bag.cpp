@@ -222,10 +222,20 @@ TEST_F(TumToBagTest, ConvertsOneTumFrameAndMapsIt)
   const Trajectory trajectory = readTumTrajectory((out / "trajectory.txt").string());
   ASSERT_EQ(trajectory.size(), 1u);
   EXPECT_NEAR(trajectory[0].timestamp, 1305031102.160407, 1e-5);
-  EXPECT_TRUE(trajectory[0].pose.isApprox(Isometry::Identity(), 1e-9));
+  // The map frame is the base's first pose; the bag has no /tf_static, so the mount is the
+  // default one: camera_link = base_link, camera_rgb_optical_frame 4.5 cm to its right, rotated
+  // z forward, x right, y down.
+  Isometry mount = Isometry::Identity();
+  mount.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  mount.translation() = Eigen::Vector3d(0, -0.045, 0);
+  EXPECT_TRUE(trajectory[0].pose.isApprox(mount, 1e-6)) << trajectory[0].pose.matrix();
   pcl::PointCloud<Point> map;
   ASSERT_EQ(pcl::io::loadPCDFile((out / "map.pcd").string(), map), 0);
   EXPECT_GT(map.size(), 10000u);
+  // Without --use-color every point is white.
+  size_t colored = 0;
+  for (const Point& point : map.points) colored += point.r != 255 || point.g != 255 || point.b != 255;
+  EXPECT_EQ(colored, 0u);
 
   // The same frame in millimetres on openni2_launch's raw topic, which map_bag prefers.
   const fs::path raw_bag = dir_ / "tum_single_mm.bag", raw_out = dir_ / "out_mm";
@@ -288,7 +298,7 @@ TEST_F(TumToBagTest, InvalidReadingsPgmDepthAndCameraFile)
 }
 
 // slambook2's ch5 sequence (five frames 0.2-0.7 m and up to 25 deg apart, approximate poses),
-// mapped by map_bag with test/rostest/ch5_mapping.yaml (see there for why it differs from the
+// mapped by map_bag with config/handheld.yaml (see there for why it differs from the
 // default configuration).
 TEST_F(TumToBagTest, ConvertsAndMapsSlambookSequence)
 {
@@ -336,16 +346,37 @@ TEST_F(TumToBagTest, ConvertsAndMapsSlambookSequence)
   }
   EXPECT_EQ(mismatched, 0u);
 
-  const std::string config = ros::package::getPath("kinect_mapping") + "/test/rostest/ch5_mapping.yaml";
-  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --config " + config), 0);
+  // The defaults lose track on steps this large; map_bag says so and what helps.
+  const fs::path defaults_out = dir_ / "out_defaults";
+  EXPECT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + defaults_out.string()), 3);
+  EXPECT_NE(output_.find("of 5 frames tracked"), std::string::npos);
+  EXPECT_NE(output_.find("--method fbr_icp"), std::string::npos);
+  EXPECT_NE(output_.find("--config $(rospack find kinect_mapping)/config/handheld.yaml"), std::string::npos);
+  EXPECT_TRUE(fs::exists(defaults_out / "map.pcd"));
+
+  const std::string config = ros::package::getPath("kinect_mapping") + "/config/handheld.yaml";
+  ASSERT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --config " + config +
+                               " --use-color"),
+            0);
   for (const char* name : {"map.pcd", "trajectory.txt", "stats.csv", "summary.json"})
     EXPECT_TRUE(fs::exists(out / name)) << name;
   const std::string summary = readText(out / "summary.json");
   EXPECT_EQ(jsonNumber(summary, "frames"), 5) << summary;
   EXPECT_EQ(jsonNumber(summary, "tracked"), 5) << summary;
+  EXPECT_NE(summary.find("\"use_color\": true"), std::string::npos) << summary;
   pcl::PointCloud<Point> map;
   ASSERT_EQ(pcl::io::loadPCDFile((out / "map.pcd").string(), map), 0);
   EXPECT_GT(map.size(), 50000u);
+  // --use-color: the points carry the room's colors, neither white nor black.
+  std::set<uint32_t> colors;
+  size_t white_or_black = 0;
+  for (const Point& point : map.points)
+  {
+    colors.insert(point.rgba & 0xffffffu);
+    white_or_black += (point.r == 255 && point.g == 255 && point.b == 255) || (point.r == 0 && point.g == 0 && point.b == 0);
+  }
+  EXPECT_GT(colors.size(), 100u);
+  EXPECT_LT(white_or_black, map.size() / 10);
 
   // Both trajectories relative to the first frame: the map frame is the first camera frame.
   const Trajectory estimate = readTumTrajectory((out / "trajectory.txt").string());
@@ -364,6 +395,42 @@ TEST_F(TumToBagTest, ConvertsAndMapsSlambookSequence)
     EXPECT_LE(translation, 0.15) << "frame " << k + 1;
     EXPECT_LE(rotation, 5.0) << "frame " << k + 1;
   }
+}
+
+// ch5's depth is in millimetres (median 2.9 m). Read as TUM's unit (the default 5000) it is a scene a
+// fifth of its size, which the odometry tracks with a trajectory as far off; read as metres it is
+// beyond any depth camera. Both are refused with the scale that fits named; --force converts, and
+// map_bag then loses track and says so with its own exit status.
+TEST_F(TumToBagTest, RefusesADepthScaleThatDoesNotFitTheImages)
+{
+  const fs::path dataset = dir_ / "ch5";
+  writeCh5Dataset(dataset);
+  const std::string intrinsics = " --fx 518 --fy 519 --cx 325.5 --cy 253.5";
+  expectFailure(dataset, {"median depth 0.", "the default --depth-scale 5000", "--depth-scale 1000 (millimetres)",
+                          "median 2.", "--force"},
+                intrinsics);
+  expectFailure(dataset, {"median depth 2", "with --depth-scale 1:", "outside a depth camera's 0.3-10 m",
+                          "this looks like --depth-scale 1000 (millimetres)", "--force"},
+                intrinsics + " --depth-scale 1");
+  // A scale given explicitly is taken when the median is one a depth camera can measure.
+  const fs::path explicit_bag = dir_ / "explicit.bag";
+  EXPECT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + explicit_bag.string() + intrinsics +
+                                  " --depth-scale 5000"),
+            0);
+
+  const fs::path bag = dir_ / "metres.bag", out = dir_ / "out";
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() + intrinsics +
+                                  " --depth-scale 1 --force"),
+            0);
+  ASSERT_TRUE(fs::exists(bag));
+  const std::string config = ros::package::getPath("kinect_mapping") + "/config/handheld.yaml";
+  EXPECT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --config " + config), 3);
+  EXPECT_NE(output_.find("only 0 of 5 frames tracked"), std::string::npos);
+  EXPECT_NE(output_.find("depth scale"), std::string::npos);
+  // The outputs are written all the same.
+  for (const char* name : {"map.pcd", "trajectory.txt", "stats.csv", "summary.json"})
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+  EXPECT_EQ(jsonNumber(readText(out / "summary.json"), "tracked"), 0);
 }
 
 TEST_F(TumToBagTest, BadDatasetsFailNamingFileAndLine)
