@@ -17,12 +17,13 @@ namespace kinect_mapping
 {
 namespace test
 {
-/// Waits for the chain to subscribe to the bag's depth images and for base_link -> `camera` in
-/// `buffer` (returned in `T_base_camera`), then resumes the paused player.
+/// Waits for the chain to subscribe to its depth topic (the player plays the bag's depth images
+/// there) and for base_link -> `camera` in `buffer` (returned in `T_base_camera`), then resumes
+/// the paused player.
 inline ::testing::AssertionResult resumePausedReplay(const tf2_ros::Buffer& buffer, const std::string& camera,
                                                      Isometry* T_base_camera)
 {
-  if (!waitFor([] { return hasSubscriber("/camera/depth/image"); }, 40))
+  if (!waitFor([] { return hasSubscriber("/camera/depth/image_raw"); }, 40))
     return ::testing::AssertionFailure() << "the chain of replay.launch did not subscribe to the bag's depth images";
   std::string error;
   if (!waitFor([&] { return buffer.canTransform("base_link", camera, ros::Time(0), &error); }, 10))

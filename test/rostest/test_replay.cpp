@@ -88,7 +88,7 @@ TEST(Replay, Ch5OdometryFollowsGroundTruthAndTheMapFills)
   tf2_ros::TransformListener listener(buffer);
 
   // The player starts paused: resume it once the chain (with fbr_icp's features) listens.
-  ASSERT_TRUE(waitFor([] { return hasSubscriber("/camera/depth/image") && hasSubscriber("/mapping/features"); }, 60))
+  ASSERT_TRUE(waitFor([] { return hasSubscriber("/camera/depth/image_raw") && hasSubscriber("/mapping/features"); }, 60))
       << "the chain of replay.launch did not subscribe to the bag's depth images";
   ros::WallDuration(1.0).sleep();
   ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", 10000));
