@@ -37,6 +37,8 @@ find_package(OpenMP REQUIRED)
 find_package(PNG REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(PkgConfig REQUIRED)
+# The tools read their flags with it (src/tools/command_line.h).
+find_package(Boost REQUIRED COMPONENTS program_options)
 pkg_check_modules(OPENNI2 libopenni2)
 
 add_message_files(FILES Features.msg RegistrationStatus.msg)
@@ -108,7 +110,7 @@ foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   add_executable(${tool} ${tool_source})
   list(APPEND TOOL_TARGETS ${tool})
-  target_link_libraries(${tool} kinect_mapping_core ${catkin_LIBRARIES})
+  target_link_libraries(${tool} kinect_mapping_core ${catkin_LIBRARIES} Boost::program_options)
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)
     target_link_libraries(${tool} Open3D::Open3D)
@@ -128,7 +130,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # Python nodes, run with the interpreter catkin was configured with.
-catkin_install_python(PROGRAMS nodes/play_bag DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS nodes/play_bag nodes/plot_trajectory nodes/plot_soak DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # Real captures live beside the checkout, never inside it.

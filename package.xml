@@ -43,6 +43,8 @@
 
   <exec_depend>topic_tools</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <!-- The plots of evaluate_trajectory and plot_soak (nodes/plot_*). -->
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>rostest</test_depend>
   <!-- test_new_user runs the README's commands: rostopic, rosservice, tf_echo, dynparam. -->

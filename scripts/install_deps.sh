@@ -19,6 +19,7 @@ packages=(
   python3-sensor-msgs python3-geometry-msgs python3-nav-msgs python3-tf2-msgs python3-tf2-ros
   python3-diagnostic-msgs tf-tools tf2-tools
   rviz xvfb xauth imagemagick
+  python3-matplotlib
 )
 
 if [ -f /etc/os-release ] && grep -q '^ID=ubuntu' /etc/os-release; then

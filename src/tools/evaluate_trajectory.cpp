@@ -1,15 +1,19 @@
 // Evaluates an estimated camera trajectory against ground truth, both in the TUM RGB-D format,
 // with the definitions of the TUM benchmark's evaluate_ate.py and evaluate_rpe.py, and can plot
-// a top view of both.
-#include <algorithm>
-#include <cmath>
+// a top view of both (nodes/plot_trajectory).
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
+#include <filesystem>
 #include <string>
 #include <vector>
 
-#include <kinect_mapping/image_io.h>
 #include <kinect_mapping/trajectory.h>
 
 #include "command_line.h"
@@ -88,176 +92,76 @@ std::string formatNumber(const char* format, double value)
   return buffer;
 }
 
-// Smallest 1, 2 or 5 times a power of ten that splits `range` into at most `max_ticks` steps.
-double tickStep(double range, int max_ticks)
+// The plot is drawn by nodes/plot_trajectory (matplotlib), installed beside this executable in
+// devel and install space alike.
+std::string plotScriptPath()
 {
-  const double raw = range / std::max(max_ticks, 1);
-  const double power = std::pow(10.0, std::floor(std::log10(raw)));
-  for (const double factor : {1.0, 2.0, 5.0, 10.0})
-    if (factor * power >= raw)
-      return factor * power;
-  return 10.0 * power;
+  std::error_code error;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
+  const std::filesystem::path script = (error ? std::filesystem::path(".") : self.parent_path()) / "plot_trajectory";
+  if (access(script.c_str(), X_OK) != 0)
+    throw std::runtime_error("cannot plot: " + script.string() + " is missing (it is installed with the package)");
+  return script.string();
 }
 
-void plotTopView(const std::string& path, const std::string& axes_option, const Trajectory& ground_truth,
-                 const Trajectory& estimate, const AteResult& ate, const std::string& title)
+// Runs the script on the trajectory files with the alignment and the matched positions (through a
+// temporary file), without a shell, so that any path is passed as it is.
+void plotTrajectories(const Options& options, const Trajectory& ground_truth, const Trajectory& estimate,
+                      const AteResult& ate, const std::string& title)
 {
-  // Axes of the plot: the two along which the ground truth spreads most, unless asked.
-  int axis_a = 0, axis_b = 1;
-  if (!axes_option.empty())
+  const std::string script = plotScriptPath();
+  const char* tmpdir = std::getenv("TMPDIR");
+  std::string pairs_path = std::string(tmpdir && *tmpdir ? tmpdir : "/tmp") + "/evaluate_trajectory_pairs_XXXXXX";
+  const int fd = mkstemp(pairs_path.data());
+  if (fd < 0)
+    throw std::runtime_error("cannot create a temporary file " + pairs_path + ": " + std::strerror(errno));
+  FILE* pairs = fdopen(fd, "w");
+  if (!pairs)
   {
-    axis_a = axes_option[0] - 'x';
-    axis_b = axes_option[1] - 'x';
+    close(fd);
+    std::remove(pairs_path.c_str());
+    throw std::runtime_error("cannot write the temporary file " + pairs_path);
   }
-  else
-  {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero(), variance = Eigen::Vector3d::Zero();
-    for (const StampedPose& pose : ground_truth)
-      mean += pose.pose.translation();
-    mean /= static_cast<double>(ground_truth.size());
-    for (const StampedPose& pose : ground_truth)
-      variance += (pose.pose.translation() - mean).cwiseAbs2();
-    int smallest = 0;
-    variance.minCoeff(&smallest);
-    axis_a = smallest == 0 ? 1 : 0;
-    axis_b = smallest == 2 ? 1 : 2;
-  }
-
-  std::vector<Eigen::Vector2d> gt_points, est_points;
-  auto project = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(p[axis_a], p[axis_b]); };
-  Trajectory gt_sorted = ground_truth, est_sorted = estimate;
-  auto by_time = [](const StampedPose& a, const StampedPose& b) { return a.timestamp < b.timestamp; };
-  std::stable_sort(gt_sorted.begin(), gt_sorted.end(), by_time);
-  std::stable_sort(est_sorted.begin(), est_sorted.end(), by_time);
-  for (const StampedPose& pose : gt_sorted)
-    gt_points.push_back(project(pose.pose.translation()));
-  for (const StampedPose& pose : est_sorted)
-    est_points.push_back(project(ate.T_gt_est * pose.pose.translation()));
-
-  Eigen::Vector2d low = gt_points.front(), high = gt_points.front();
-  for (const auto* points : {&gt_points, &est_points})
-    for (const Eigen::Vector2d& p : *points)
-    {
-      low = low.cwiseMin(p);
-      high = high.cwiseMax(p);
-    }
-  // Keep a diverged estimate from shrinking the ground truth to a dot.
-  const Eigen::Vector2d gt_low = [&] {
-    Eigen::Vector2d l = gt_points.front();
-    for (const auto& p : gt_points)
-      l = l.cwiseMin(p);
-    return l;
-  }();
-  const Eigen::Vector2d gt_high = [&] {
-    Eigen::Vector2d h = gt_points.front();
-    for (const auto& p : gt_points)
-      h = h.cwiseMax(p);
-    return h;
-  }();
-  const double gt_extent = std::max((gt_high - gt_low).maxCoeff(), 0.1);
-  low = low.cwiseMax((gt_low.array() - 2.0 * gt_extent).matrix());
-  high = high.cwiseMin((gt_high.array() + 2.0 * gt_extent).matrix());
-  const Eigen::Vector2d center = 0.5 * (low + high);
-  const double extent = std::max((high - low).maxCoeff(), 0.1) * 1.08;
-
-  const int width = 900, height = 760;
-  const int left = 84, right = width - 20, top = 40, bottom = height - 50;
-  const double scale = std::min((right - left) / extent, (bottom - top) / extent);
-  const Eigen::Vector2d view_low = center - 0.5 * Eigen::Vector2d((right - left) / scale, (bottom - top) / scale);
-  const Eigen::Vector2d view_high = center + 0.5 * Eigen::Vector2d((right - left) / scale, (bottom - top) / scale);
-  auto pixel = [&](const Eigen::Vector2d& p) {
-    const double x = left + (p.x() - view_low.x()) * scale;
-    const double y = bottom - (p.y() - view_low.y()) * scale;
-    return std::make_pair(static_cast<int>(std::clamp(x, -1e6, 1e6)), static_cast<int>(std::clamp(y, -1e6, 1e6)));
-  };
-
-  const Rgb black{0, 0, 0}, grid{225, 225, 225}, gt_color{30, 30, 30}, est_color{220, 40, 40},
-      error_color{255, 170, 170};
-  Canvas canvas(width, height);
-  const double step = tickStep(std::max(view_high.x() - view_low.x(), view_high.y() - view_low.y()), 8);
-  const char axis_names[] = "xyz";
-  // Grid lines under the data, tick marks and labels in the margins afterwards.
-  auto drawTicks = [&](bool grid_lines) {
-    for (int dimension = 0; dimension < 2; ++dimension)
-    {
-      const double first = std::ceil(view_low[dimension] / step) * step;
-      for (double value = first; value <= view_high[dimension] + 1e-9; value += step)
-      {
-        const std::string label = formatNumber("%g", std::abs(value) < 1e-9 ? 0.0 : value);
-        if (dimension == 0)
-        {
-          const int x = pixel(Eigen::Vector2d(value, 0)).first;
-          if (grid_lines)
-            canvas.line(x, top, x, bottom, grid);
-          else
-          {
-            canvas.line(x, bottom, x, bottom + 5, black);
-            canvas.text(x - Canvas::textWidth(label) / 2, bottom + 9, label, black);
-          }
-        }
-        else
-        {
-          const int y = pixel(Eigen::Vector2d(0, value)).second;
-          if (grid_lines)
-            canvas.line(left, y, right, y, grid);
-          else
-          {
-            canvas.line(left - 5, y, left, y, black);
-            canvas.text(left - 8 - Canvas::textWidth(label), y - 3, label, black);
-          }
-        }
-      }
-    }
-  };
-  drawTicks(true);
-
   for (const Match& match : ate.matches)
   {
-    const auto a = pixel(project(ground_truth[match.first].pose.translation()));
-    const auto b = pixel(project(ate.T_gt_est * estimate[match.second].pose.translation()));
-    canvas.line(a.first, a.second, b.first, b.second, error_color);
+    const Eigen::Vector3d g = ground_truth[match.first].pose.translation();
+    const Eigen::Vector3d e = ate.T_gt_est * estimate[match.second].pose.translation();
+    std::fprintf(pairs, "%.9g %.9g %.9g %.9g %.9g %.9g\n", g.x(), g.y(), g.z(), e.x(), e.y(), e.z());
   }
-  auto polyline = [&](const std::vector<Eigen::Vector2d>& points, Rgb color) {
-    for (size_t k = 1; k < points.size(); ++k)
-    {
-      const auto a = pixel(points[k - 1]), b = pixel(points[k]);
-      canvas.line(a.first, a.second, b.first, b.second, color, 2);
-    }
-  };
-  polyline(gt_points, gt_color);
-  polyline(est_points, est_color);
-  const auto start = pixel(gt_points.front());
-  canvas.rectOutline(start.first - 5, start.second - 5, start.first + 5, start.second + 5, gt_color);
-
-  // Lines leaving the plot area are cut at its frame by clearing the margins.
-  const Rgb white{255, 255, 255};
-  canvas.fillRect(0, 0, width - 1, top - 1, white);
-  canvas.fillRect(right + 1, 0, width - 1, height - 1, white);
-  canvas.fillRect(0, top, left - 1, bottom, white);
-  canvas.fillRect(0, bottom + 1, width - 1, height - 1, white);
-  drawTicks(false);
-  canvas.text((left + right) / 2 - 20, bottom + 26, std::string(1, axis_names[axis_a]) + " [m]", black, 2);
-  canvas.text(6, (top + bottom) / 2 - 7, std::string(1, axis_names[axis_b]), black, 2);
-  canvas.text(6, (top + bottom) / 2 + 12, "[m]", black, 2);
-  canvas.rectOutline(left, top, right, bottom, black);
-  canvas.text(left, 12, title, black, 2);
-
-  const std::pair<Rgb, const char*> entries[] = {
-    {gt_color, "ground truth"}, {est_color, "estimate (aligned)"}, {error_color, "position error"}};
-  int legend_text_width = 0;
-  for (const auto& entry : entries)
-    legend_text_width = std::max(legend_text_width, Canvas::textWidth(entry.second, 2));
-  const int legend_x = left + 12, legend_y = top + 12;
-  const int legend_right = legend_x + 20 + legend_text_width + 6, legend_bottom = legend_y + 22 * 3 - 4;
-  canvas.fillRect(legend_x - 6, legend_y - 6, legend_right, legend_bottom, white);
-  canvas.rectOutline(legend_x - 6, legend_y - 6, legend_right, legend_bottom, black);
-  for (int k = 0; k < 3; ++k)
+  const bool written = std::fflush(pairs) == 0 && !std::ferror(pairs);
+  std::fclose(pairs);
+  struct RemoveFile
   {
-    const int y = legend_y + 22 * k;
-    canvas.fillRect(legend_x, y, legend_x + 12, y + 12, entries[k].first);
-    canvas.text(legend_x + 20, y, entries[k].second, black, 2);
-  }
-  canvas.writePng(path);
+    std::string path;
+    ~RemoveFile() { std::remove(path.c_str()); }
+  } remove_pairs{pairs_path};
+  if (!written)
+    throw std::runtime_error("cannot write the temporary file " + pairs_path);
+
+  std::vector<std::string> arguments = {script, options.ground_truth_path, options.estimate_path,
+                                        "--output", options.plot_path, "--pairs", pairs_path, "--title", title,
+                                        "--transform"};
+  const Eigen::Matrix4d transform = ate.T_gt_est.matrix();
+  for (int row = 0; row < 4; ++row)
+    for (int column = 0; column < 4; ++column)
+      arguments.push_back(formatNumber("%.17g", transform(row, column)));
+  if (!options.plot_axes.empty())
+    arguments.insert(arguments.end(), {"--axes", options.plot_axes});
+  std::vector<char*> argv;
+  for (std::string& argument : arguments)
+    argv.push_back(argument.data());
+  argv.push_back(nullptr);
+
+  pid_t pid = 0;
+  const int spawn_error = posix_spawn(&pid, script.c_str(), nullptr, nullptr, argv.data(), environ);
+  if (spawn_error != 0)
+    throw std::runtime_error("cannot run " + script + ": " + std::strerror(spawn_error));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR)
+      throw std::runtime_error("waiting for " + script + ": " + std::strerror(errno));
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error("the plot was not written: " + script + " failed");
 }
 
 void printReport(const Options& options, size_t gt_poses, size_t est_poses, const AteResult& ate,
@@ -353,7 +257,7 @@ int main(int argc, char** argv)
         title += "   RPE " + formatNumber("%.4f", rpe.translation_rmse) + " m, " +
                  formatNumber("%.3f", rpe.rotation_rmse_deg) + " deg / " + formatNumber("%g", options.delta) +
                  " s";
-      plotTopView(options.plot_path, options.plot_axes, ground_truth, estimate, ate, title);
+      plotTrajectories(options, ground_truth, estimate, ate, title);
       if (!options.json)
         std::printf("plot               %s\n", options.plot_path.c_str());
     }
