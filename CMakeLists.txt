@@ -34,7 +34,7 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints r
   kdtree sample_consensus)
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)
-find_package(PNG REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
 find_package(yaml-cpp REQUIRED)
 find_package(PkgConfig REQUIRED)
 # The tools read their flags with it (src/tools/command_line.h).
@@ -53,13 +53,14 @@ catkin_package(
   CATKIN_DEPENDS ${CATKIN_DEPS} message_runtime
   DEPENDS PCL EIGEN3)
 
-# The ROS-free core: PCL, Eigen and OpenMP only.
+# The ROS-free core: PCL, Eigen, OpenMP, and OpenCV behind image_io (its headers stay out of ours).
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(kinect_mapping_core ${CORE_SOURCES})
 target_include_directories(kinect_mapping_core PUBLIC include ${EIGEN3_INCLUDE_DIRS})
 target_include_directories(kinect_mapping_core SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_compile_definitions(kinect_mapping_core PUBLIC ${PCL_DEFINITIONS})
-target_link_libraries(kinect_mapping_core PUBLIC ${PCL_LIBRARIES} OpenMP::OpenMP_CXX PNG::PNG)
+target_link_libraries(kinect_mapping_core PUBLIC ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
+target_link_libraries(kinect_mapping_core PRIVATE ${OpenCV_LIBS})
 
 include_directories(include ${catkin_INCLUDE_DIRS})
 
@@ -122,6 +123,8 @@ endforeach()
 # map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
 target_link_libraries(map_bag yaml-cpp)
 target_link_libraries(register_pair yaml-cpp)
+# render_map draws with OpenCV.
+target_link_libraries(render_map ${OpenCV_LIBS})
 
 install(TARGETS kinect_mapping_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -189,6 +192,9 @@ if(CATKIN_ENABLE_TESTING)
     # Rostests start the nodelets and run the tools.
     add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
   endforeach()
+
+  # test_tum_to_bag writes its datasets' images with OpenCV.
+  target_link_libraries(test_tum_to_bag ${OpenCV_LIBS})
 
   # Rostests whose test is a Python script beside them.
   add_rostest(test/rostest/test_new_user.test)

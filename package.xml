@@ -38,7 +38,7 @@
   <depend>eigen</depend>
   <depend>libopenni2-dev</depend>
   <depend>libfreenect-dev</depend>
-  <depend>libpng-dev</depend>
+  <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
 
   <exec_depend>topic_tools</exec_depend>

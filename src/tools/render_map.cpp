@@ -1,12 +1,17 @@
 // Draws a top view of a map cloud into a PNG: every point seen from above, colored by height, the
-// highest drawn last.
+// highest drawn last. Drawn and written with OpenCV.
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <vector>
 
-#include <kinect_mapping/image_io.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/types.h>
 
@@ -20,12 +25,13 @@ const char* const kUsage =
     "Usage: render_map --map MAP.pcd --output MAP.png [--up AXIS] [--size PIXELS]\n"
     "\n"
     "Draws a top view of a map cloud into a PNG: every point seen from above, colored by height,\n"
-    "the highest drawn last.\n"
+    "the highest drawn last. The output's extension names its format (.png; .jpg, .tif, .bmp too).\n"
     "\n"
     "Options:\n";
 const char* const kEpilogue =
     "\n"
-    "Exit status: 0 success, 1 unreadable or empty map, 2 bad command line.\n";
+    "Exit status: 0 success, 1 unreadable or empty map or an image that cannot be written, 2 bad\n"
+    "command line.\n";
 
 struct Options
 {
@@ -62,12 +68,12 @@ Options parseOptions(int argc, char** argv)
   return options;
 }
 
-// Height ramp from blue (low) through green to red (high).
-Rgb heightColor(float t)
+// Height ramp from blue (low) through green to red (high), in OpenCV's BGR order.
+cv::Vec3b heightColor(float t)
 {
   t = std::min(1.0f, std::max(0.0f, t));
   const auto channel = [](float v) { return static_cast<uint8_t>(255.0f * std::min(1.0f, std::max(0.0f, v))); };
-  return Rgb{channel(2.0f * t - 0.5f), channel(1.5f - std::abs(2.0f * t - 1.0f) * 1.5f), channel(1.5f - 2.0f * t)};
+  return cv::Vec3b(channel(1.5f - 2.0f * t), channel(1.5f - std::abs(2.0f * t - 1.0f) * 1.5f), channel(2.0f * t - 0.5f));
 }
 }  // namespace
 
@@ -123,13 +129,45 @@ int main(int argc, char** argv)
   const int height = static_cast<int>((v_max - v_min) * scale) + 20;
 
   std::sort(points.begin(), points.end(), [](const Projected& x, const Projected& y) { return x.height < y.height; });
-  Canvas canvas(width, height, Rgb{20, 20, 20});
+  if (!cv::haveImageWriter(output_path))
+  {
+    std::fprintf(stderr, "render_map: %s: no image format has this extension (use .png, .jpg, .tif or .bmp)\n",
+                 output_path.c_str());
+    return 1;
+  }
+  cv::Mat image(height, width, CV_8UC3, cv::Scalar(20, 20, 20));
   for (const auto& p : points)
-    canvas.point(10 + static_cast<int>((p.u - u_min) * scale), height - 10 - static_cast<int>((p.v - v_min) * scale),
-                 heightColor((p.height - h_min) / std::max(1e-3f, h_max - h_min)));
-  canvas.text(12, 12, std::to_string(points.size()) + " points, " + std::to_string(extent).substr(0, 4) + " m across",
-              Rgb{255, 255, 255}, 2);
-  canvas.writePng(output_path);
+  {
+    const int x = 10 + static_cast<int>((p.u - u_min) * scale);
+    const int y = height - 10 - static_cast<int>((p.v - v_min) * scale);
+    if (x >= 0 && y >= 0 && x < width && y < height)
+      image.at<cv::Vec3b>(y, x) = heightColor((p.height - h_min) / std::max(1e-3f, h_max - h_min));
+  }
+  cv::putText(image, std::to_string(points.size()) + " points, " + std::to_string(extent).substr(0, 4) + " m across",
+              cv::Point(12, 28), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  // Encoded here and written by hand, so that a failed write says why.
+  std::vector<uint8_t> bytes;
+  std::string why;
+  try
+  {
+    if (!cv::imencode(output_path.substr(output_path.find_last_of('.')), image, bytes)) why = "cannot encode the image";
+  }
+  catch (const cv::Exception& exception)
+  {
+    why = exception.msg;
+  }
+  if (why.empty())
+  {
+    std::ofstream out(output_path, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) why = std::string("cannot write: ") + std::strerror(errno);
+  }
+  if (!why.empty())
+  {
+    std::fprintf(stderr, "render_map: %s: %s\n", output_path.c_str(), why.c_str());
+    return 1;
+  }
   std::printf("render_map: wrote %s (%dx%d, %zu points)\n", output_path.c_str(), width, height, points.size());
   return 0;
 }

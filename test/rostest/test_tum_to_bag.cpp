@@ -131,8 +131,8 @@ protected:
     for (int k = 0; k < frames; ++k)
     {
       const std::string n = std::to_string(k + 1);
-      writePng((dataset / "rgb" / (n + ".png")).string(), Image8(4, 2, 3, 100));
-      writePng((dataset / "depth" / (n + ".png")).string(), Image16(4, 2, 1, 5000));
+      writeImage((dataset / "rgb" / (n + ".png")).string(), Image8(4, 2, 3, 100));
+      writeImage((dataset / "depth" / (n + ".png")).string(), Image16(4, 2, 1, 5000));
       rgb += std::to_string(10 + k) + ".000 rgb/" + n + ".png\n";
       depth += std::to_string(10 + k) + ".001 depth/" + n + ".png\n";
       truth += std::to_string(10 + k) + ".001 0 0 " + std::to_string(0.01 * k) + " 0 0 0 1\n";
@@ -199,7 +199,7 @@ TEST_F(TumToBagTest, ConvertsOneTumFrameAndMapsIt)
   }
 
   // Depth factor 5000; 0 is no reading.
-  const Image16 raw = readPng16(kinect_mapping::test::dataPath("tum_single/TUM_depth.png"));
+  const Image16 raw = readDepthImage(kinect_mapping::test::dataPath("tum_single/TUM_depth.png"));
   size_t valid = 0, mismatched = 0;
   for (size_t i = 0; i < raw.data.size(); ++i)
   {
@@ -265,8 +265,8 @@ TEST_F(TumToBagTest, InvalidReadingsPgmDepthAndCameraFile)
   fs::create_directories(dataset);
   Image16 depth(4, 1, 1, 0);
   depth.data = {0, 65535, 5000, 1234};
-  writePgm16((dataset / "d.pgm").string(), depth);
-  writePng((dataset / "c.png").string(), Image8(4, 1, 3, 7));
+  writeImage((dataset / "d.pgm").string(), depth);
+  writeImage((dataset / "c.png").string(), Image8(4, 1, 3, 7));
   writeText(dataset / "rgb.txt", "5.0 c.png\n");
   writeText(dataset / "depth.txt", "5.0 d.pgm\n");
   writeText(dataset / "camera.yaml", "# test camera\nfx: 400\nfy: 401\ncx: 2.0\ncy: 0.5\ndepth_scale: 1000\n"
@@ -335,7 +335,7 @@ TEST_F(TumToBagTest, ConvertsAndMapsSlambookSequence)
     EXPECT_TRUE(toIsometry(transform.transform).isApprox(truth[k].pose, 1e-6));
   }
   // Depth scale 1000: millimetres.
-  const Image16 raw = readPgm16(kinect_mapping::test::dataPath("slambook2/ch5_rgbd/depth/3.pgm"));
+  const Image16 raw = readDepthImage(kinect_mapping::test::dataPath("slambook2/ch5_rgbd/depth/3.pgm"));
   const sensor_msgs::Image& depth = *contents.images.at("/camera/depth/image")[2];
   size_t mismatched = 0;
   for (size_t i = 0; i < raw.data.size(); ++i)
@@ -448,7 +448,7 @@ TEST_F(TumToBagTest, BadDatasetsFailNamingFileAndLine)
   {
     const fs::path dataset = writeSmallDataset("unreadable_png");
     writeText(dataset / "rgb" / "2.png", "this is not a PNG\n");
-    expectFailure(dataset, {(dataset / "rgb.txt").string() + ":3", "rgb/2.png", "not a PNG"});
+    expectFailure(dataset, {(dataset / "rgb.txt").string() + ":3", "rgb/2.png", "not an image file"});
   }
   {
     const fs::path dataset = writeSmallDataset("truncated_png");
@@ -458,13 +458,13 @@ TEST_F(TumToBagTest, BadDatasetsFailNamingFileAndLine)
   }
   {
     const fs::path dataset = writeSmallDataset("color_depth_size");
-    writePng((dataset / "depth" / "2.png").string(), Image16(8, 4, 1, 5000));
+    writeImage((dataset / "depth" / "2.png").string(), Image16(8, 4, 1, 5000));
     expectFailure(dataset, {(dataset / "depth.txt").string() + ":3", "8x4", "4x2"});
   }
   {
     const fs::path dataset = writeSmallDataset("frame_size_changes");
-    writePng((dataset / "depth" / "3.png").string(), Image16(8, 4, 1, 5000));
-    writePng((dataset / "rgb" / "3.png").string(), Image8(8, 4, 3, 100));
+    writeImage((dataset / "depth" / "3.png").string(), Image16(8, 4, 1, 5000));
+    writeImage((dataset / "rgb" / "3.png").string(), Image8(8, 4, 3, 100));
     expectFailure(dataset, {(dataset / "depth.txt").string() + ":4", "8x4", "earlier frames are 4x2"});
   }
   {
@@ -508,7 +508,7 @@ TEST_F(TumToBagTest, BadDatasetsFailNamingFileAndLine)
   }
   {
     const fs::path dataset = writeSmallDataset("depth_8_bit");
-    writePng((dataset / "depth" / "1.png").string(), Image8(4, 2, 1, 50));
+    writeImage((dataset / "depth" / "1.png").string(), Image8(4, 2, 1, 50));
     expectFailure(dataset, {(dataset / "depth.txt").string() + ":2", "depth/1.png"});
   }
 
