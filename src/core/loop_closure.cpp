@@ -183,7 +183,8 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     update.checks.push_back(verify(query, candidate));
     const LoopCheck& check = update.checks.back();
     if (!check.accepted) continue;
-    if (!graph_.addEdge(candidate, query, check.T_candidate_query, loop_information, &update.checks.back().reason))
+    if (!graph_.addEdge(candidate, query, check.T_candidate_query, loop_information, EdgeKind::Loop,
+                        &update.checks.back().reason))
     {
       update.checks.back().accepted = false;
       continue;

@@ -5,7 +5,9 @@
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/Sparse>
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
 
 #include <kinect_mapping/skew.h>
 
@@ -64,11 +66,13 @@ struct Relative
   size_t neighbour = 0;
   Isometry T_neighbour_node = Isometry::Identity();
   Matrix6d covariance = Matrix6d::Identity();
+  EdgeKind kind = EdgeKind::Odometry;
 };
 
 Relative relativeTo(const PoseGraphEdge& edge, size_t node)
 {
   Relative relative;
+  relative.kind = edge.kind;
   const Matrix6d covariance = symmetric(edge.information.inverse());
   if (edge.to == node)
   {
@@ -95,13 +99,63 @@ double logDeterminant(const Matrix6d& spd)
 
 // Two measurements of the same relative pose as one: the information-weighted mean (linearized at
 // the first) and the summed information.
-void fuse(PoseGraphEdge* edge, const Isometry& T_from_to, const Matrix6d& information)
+void fuse(PoseGraphEdge* edge, const Isometry& T_from_to, const Matrix6d& information, EdgeKind kind)
 {
+  if (kind == EdgeKind::Loop) edge->kind = EdgeKind::Loop;
   const Matrix6d total = symmetric(edge->information + information);
   const Vector6d difference = error(edge->T_from_to, Isometry::Identity(), T_from_to);
   edge->T_from_to = retract(edge->T_from_to, total.ldlt().solve(information * difference));
   edge->information = total;
 }
+
+// A node's pose as Ceres' parameter blocks: position, and rotation as an Eigen quaternion
+// (x, y, z, w) on its manifold.
+struct Node
+{
+  double position[3];
+  double rotation[4];
+};
+
+// The residual of PoseGraph::residual, whitened by the information's square root: its squared
+// norm is the edge's term of PoseGraph::cost.
+struct RelativePoseError
+{
+  Eigen::Vector3d t_from_to;
+  Eigen::Quaterniond q_to_from;  // the measured rotation, inverted
+  Matrix6d sqrt_information;  // upper triangular
+
+  template <typename T>
+  bool operator()(const T* p_from, const T* q_from, const T* p_to, const T* q_to, T* residual) const
+  {
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> position_from(p_from), position_to(p_to);
+    const Eigen::Map<const Eigen::Quaternion<T>> rotation_from(q_from), rotation_to(q_to);
+    const Eigen::Quaternion<T> measured_inverse = q_to_from.template cast<T>();
+    // E = T_from_to^-1 * T_world_from^-1 * T_world_to
+    const Eigen::Quaternion<T> inverse_from = rotation_from.conjugate();
+    const Eigen::Matrix<T, 3, 1> t_relative = inverse_from * (position_to - position_from);
+    const Eigen::Quaternion<T> q_relative = inverse_from * rotation_to;
+    Eigen::Matrix<T, 6, 1> e;
+    e.template head<3>() = measured_inverse * (t_relative - t_from_to.template cast<T>());
+    const Eigen::Quaternion<T> q_error = measured_inverse * q_relative;
+    const T wxyz[4] = {q_error.w(), q_error.x(), q_error.y(), q_error.z()};
+    T rotation_vector[3];
+    ceres::QuaternionToAngleAxis(wxyz, rotation_vector);
+    e.template tail<3>() = Eigen::Map<const Eigen::Matrix<T, 3, 1>>(rotation_vector);
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> whitened(residual);
+    whitened = sqrt_information.template cast<T>() * e;
+    return true;
+  }
+
+  static ceres::CostFunction* create(const PoseGraphEdge& edge)
+  {
+    RelativePoseError* error = new RelativePoseError;
+    error->t_from_to = edge.T_from_to.translation();
+    error->q_to_from = Eigen::Quaterniond(edge.T_from_to.linear()).normalized().conjugate();
+    // information = L L^T, so |L^T e|^2 = e^T information e.
+    error->sqrt_information = Eigen::LLT<Matrix6d>(edge.information).matrixU();
+    return new ceres::AutoDiffCostFunction<RelativePoseError, 6, 3, 4, 3, 4>(error);
+  }
+};
 
 double milliseconds(std::chrono::steady_clock::time_point since)
 {
@@ -134,6 +188,12 @@ long PoseGraph::addNode(const Isometry& T_world_node, std::string* error)
 bool PoseGraph::addEdge(size_t from, size_t to, const Isometry& T_from_to, const Matrix6d& information,
                         std::string* error)
 {
+  return addEdge(from, to, T_from_to, information, EdgeKind::Odometry, error);
+}
+
+bool PoseGraph::addEdge(size_t from, size_t to, const Isometry& T_from_to, const Matrix6d& information,
+                        EdgeKind kind, std::string* error)
+{
   const auto fail = [error](const std::string& reason) {
     if (error) *error = reason;
     return false;
@@ -149,7 +209,7 @@ bool PoseGraph::addEdge(size_t from, size_t to, const Isometry& T_from_to, const
   if (!information.isApprox(information.transpose(), 1e-9)) return fail("edge information is not symmetric");
   const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(information, Eigen::EigenvaluesOnly);
   if (!(eigen.eigenvalues().minCoeff() > 0.0)) return fail("edge information is not positive definite");
-  edges_.push_back({from, to, orthonormalized(T_from_to), information});
+  edges_.push_back({from, to, orthonormalized(T_from_to), information, kind});
   return true;
 }
 
@@ -188,19 +248,21 @@ bool PoseGraph::cull(size_t node, std::string* error)
     const Matrix6d A = adjoint(T_neighbour_node);
     const Isometry T_anchor_neighbour = orthonormalized(anchor.T_neighbour_node * T_neighbour_node.inverse());
     const Matrix6d covariance = symmetric(A * (anchor.covariance + other.covariance) * A.transpose());
+    const EdgeKind kind =
+        anchor.kind == EdgeKind::Loop || other.kind == EdgeKind::Loop ? EdgeKind::Loop : EdgeKind::Odometry;
     auto existing = std::find_if(edges_.begin(), edges_.end(), [&](const PoseGraphEdge& edge) {
       return (edge.from == anchor.neighbour && edge.to == other.neighbour) ||
              (edge.from == other.neighbour && edge.to == anchor.neighbour);
     });
     if (existing == edges_.end())
-      edges_.push_back({anchor.neighbour, other.neighbour, T_anchor_neighbour, symmetric(covariance.inverse())});
+      edges_.push_back({anchor.neighbour, other.neighbour, T_anchor_neighbour, symmetric(covariance.inverse()), kind});
     else if (existing->from == anchor.neighbour)
-      fuse(&*existing, T_anchor_neighbour, symmetric(covariance.inverse()));
+      fuse(&*existing, T_anchor_neighbour, symmetric(covariance.inverse()), kind);
     else
     {
       const Matrix6d B = adjoint(T_anchor_neighbour);
       fuse(&*existing, orthonormalized(T_anchor_neighbour.inverse()),
-           symmetric(symmetric(B * covariance * B.transpose()).inverse()));
+           symmetric(symmetric(B * covariance * B.transpose()).inverse()), kind);
     }
   }
   edges_.erase(std::remove_if(edges_.begin(), edges_.end(),
@@ -257,10 +319,9 @@ PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
   const auto start = std::chrono::steady_clock::now();
   PoseGraphResult result;
   result.initial_cost = result.final_cost = cost();
-  std::vector<long> variable(poses_.size(), -1);  // first column of a free node's block
-  long columns = 0;
+  size_t free_nodes = 0;
   for (size_t i = 0; i < poses_.size(); ++i)
-    if (!fixed_[i] && !culled(i)) variable[i] = columns, columns += 6;
+    if (!fixed_[i] && !culled(i)) ++free_nodes;
   const auto stop = [&](const std::string& reason, bool converged) {
     placeCulledNodes();
     result.reason = reason;
@@ -270,96 +331,67 @@ PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
     return result;
   };
   if (edges_.empty()) return stop("no edges", false);
-  if (columns == 0) return stop("every node is fixed or culled", false);
+  if (free_nodes == 0) return stop("every node is fixed or culled", false);
   if (!std::isfinite(result.initial_cost)) return stop("the cost at the initial poses is not finite", false);
+  if (settings.max_iterations < 1) return stop("max_iterations is below 1", false);
+  if (!(settings.loop_huber_scale >= 0.0)) return stop("loop_huber_scale is negative", false);
+  if (!(settings.initial_lambda > 0.0)) return stop("initial_lambda is not positive", false);
 
-  double current = result.initial_cost;
-  double lambda = settings.initial_lambda;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
-  bool analyzed = false;
-  // Central differences: 24 residuals per edge and iteration, microseconds each, exact to the
-  // solver's needs; analytic SE(3) Jacobians would save little at a few hundred keyframes.
-  constexpr double kStep = 1e-6;
-  for (result.iterations = 0; result.iterations < settings.max_iterations;)
+  std::vector<Node> nodes(poses_.size());
+  for (size_t i = 0; i < poses_.size(); ++i)
   {
-    if (current < 1e-20) return stop("", true);
-    std::vector<Eigen::Triplet<double>> triplets;
-    triplets.reserve(edges_.size() * 4 * 36);
-    Eigen::VectorXd gradient = Eigen::VectorXd::Zero(columns);
-    for (const PoseGraphEdge& edge : edges_)
+    Eigen::Map<Eigen::Vector3d>(nodes[i].position) = poses_[i].translation();
+    Eigen::Map<Eigen::Quaterniond>(nodes[i].rotation) = Eigen::Quaterniond(poses_[i].linear()).normalized();
+  }
+  ceres::Problem problem;
+  // The problem owns both and deletes each once, however many blocks share it.
+  ceres::Manifold* quaternion = new ceres::EigenQuaternionManifold;
+  const bool loops = std::any_of(edges_.begin(), edges_.end(),
+                                 [](const PoseGraphEdge& edge) { return edge.kind == EdgeKind::Loop; });
+  ceres::LossFunction* loop_loss =
+      loops && settings.loop_huber_scale > 0.0 ? new ceres::HuberLoss(settings.loop_huber_scale) : nullptr;
+  for (const PoseGraphEdge& edge : edges_)
+  {
+    Node& from = nodes[edge.from];
+    Node& to = nodes[edge.to];
+    problem.AddResidualBlock(RelativePoseError::create(edge), edge.kind == EdgeKind::Loop ? loop_loss : nullptr,
+                             from.position, from.rotation, to.position, to.rotation);
+  }
+  for (size_t i = 0; i < poses_.size(); ++i)
+  {
+    if (!problem.HasParameterBlock(nodes[i].rotation)) continue;
+    problem.SetManifold(nodes[i].rotation, quaternion);
+    if (fixed_[i])
     {
-      const Vector6d e = residual(edge);
-      Matrix6d J[2];
-      const size_t nodes[2] = {edge.from, edge.to};
-      for (int side = 0; side < 2; ++side)
-      {
-        if (variable[nodes[side]] < 0) continue;
-        for (int k = 0; k < 6; ++k)
-        {
-          Vector6d delta = Vector6d::Zero();
-          delta[k] = kStep;
-          Isometry plus[2] = {poses_[edge.from], poses_[edge.to]};
-          Isometry minus[2] = {poses_[edge.from], poses_[edge.to]};
-          plus[side] = retract(plus[side], delta);
-          minus[side] = retract(minus[side], -delta);
-          J[side].col(k) = (error(edge.T_from_to, plus[0], plus[1]) - error(edge.T_from_to, minus[0], minus[1])) /
-                           (2.0 * kStep);
-        }
-      }
-      for (int a = 0; a < 2; ++a)
-      {
-        const long row = variable[nodes[a]];
-        if (row < 0) continue;
-        gradient.segment<6>(row) += J[a].transpose() * edge.information * e;
-        for (int b = 0; b < 2; ++b)
-        {
-          const long column = variable[nodes[b]];
-          if (column < 0) continue;
-          const Matrix6d block = J[a].transpose() * edge.information * J[b];
-          for (int r = 0; r < 6; ++r)
-            for (int c = 0; c < 6; ++c) triplets.emplace_back(row + r, column + c, block(r, c));
-        }
-      }
-    }
-    Eigen::SparseMatrix<double> H(columns, columns);
-    H.setFromTriplets(triplets.begin(), triplets.end());
-    const Eigen::VectorXd diagonal = H.diagonal();
-
-    bool accepted = false;
-    while (!accepted)
-    {
-      Eigen::SparseMatrix<double> damped = H;
-      for (long i = 0; i < columns; ++i) damped.coeffRef(i, i) += lambda * diagonal[i] + 1e-12;
-      if (!analyzed)
-      {
-        solver.analyzePattern(damped);
-        analyzed = true;
-      }
-      solver.factorize(damped);
-      if (solver.info() == Eigen::Success)
-      {
-        const Eigen::VectorXd step = solver.solve(-gradient);
-        std::vector<Isometry> before = poses_;
-        for (size_t i = 0; i < poses_.size(); ++i)
-          if (variable[i] >= 0) poses_[i] = retract(poses_[i], step.segment<6>(variable[i]));
-        const double candidate = cost();
-        if (std::isfinite(candidate) && candidate < current)
-        {
-          accepted = true;
-          ++result.iterations;
-          lambda = std::max(lambda / 3.0, 1e-12);
-          const bool small = current - candidate < settings.relative_tolerance * current;
-          current = candidate;
-          if (small) return stop("", true);
-          continue;
-        }
-        poses_.swap(before);
-      }
-      lambda *= 4.0;
-      // No step lowers the cost any more: at the minimum, up to rounding.
-      if (lambda > 1e12) return stop("", true);
+      problem.SetParameterBlockConstant(nodes[i].position);
+      problem.SetParameterBlockConstant(nodes[i].rotation);
     }
   }
-  return stop("stopped after " + std::to_string(settings.max_iterations) + " iterations", false);
+
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  options.max_num_iterations = settings.max_iterations;
+  options.function_tolerance = settings.relative_tolerance;
+  options.initial_trust_region_radius = 1.0 / settings.initial_lambda;
+  options.num_threads = std::max(settings.threads, 1);
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+
+  result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+  if (summary.termination_type == ceres::FAILURE || summary.termination_type == ceres::USER_FAILURE ||
+      !summary.IsSolutionUsable())
+    return stop("the solver failed: " + summary.message, false);
+  for (size_t i = 0; i < poses_.size(); ++i)
+  {
+    if (fixed_[i] || culled(i)) continue;
+    Isometry T = Isometry::Identity();
+    T.linear() = Eigen::Map<const Eigen::Quaterniond>(nodes[i].rotation).normalized().toRotationMatrix();
+    T.translation() = Eigen::Map<const Eigen::Vector3d>(nodes[i].position);
+    poses_[i] = orthonormalized(T);
+  }
+  if (summary.termination_type == ceres::CONVERGENCE) return stop("", true);
+  return stop("stopped after " + std::to_string(result.iterations) + " iterations: " + summary.message, false);
 }
 }  // namespace kinect_mapping

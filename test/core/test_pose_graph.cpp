@@ -1,5 +1,6 @@
-// The pose graph's Levenberg-Marquardt over SE(3): a square loop whose odometry drifts is pulled
-// back onto the truth by one loop edge; bad input is refused with a reason.
+// The pose graph over SE(3) on Ceres: a square loop whose odometry drifts is pulled back onto the
+// truth by one loop edge, a wrong loop edge is kept from bending it by the robust loss; bad input
+// is refused with a reason.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -126,6 +127,14 @@ TEST(PoseGraph, OptimizesHundredsOfNodesQuickly)
   const std::vector<Isometry> truth = squareLoop(20.0, 75);  // 300 nodes
   PoseGraph graph = driftedGraph(truth, pose(0.002, 0.0, 0.0, 0.2 * kDeg), 3);
   const double before = maxPositionError(graph.poses(), truth);
+  for (int threads = 1; threads <= 2; ++threads)
+  {
+    PoseGraph copy = graph;
+    PoseGraphSettings settings;
+    settings.threads = threads;
+    const PoseGraphResult result = copy.optimize(settings);
+    std::printf("%d threads: %d iterations in %.1f ms\n", threads, result.iterations, result.time_ms);
+  }
   const PoseGraphResult result = graph.optimize();
   const double after = maxPositionError(graph.poses(), truth);
   std::printf("%zu nodes, %zu edges: %d iterations in %.1f ms, max error %.3f -> %.3f m\n", graph.size(),
@@ -133,6 +142,50 @@ TEST(PoseGraph, OptimizesHundredsOfNodesQuickly)
   EXPECT_TRUE(result.converged) << result.reason;
   EXPECT_LT(after, 0.3 * before);
   EXPECT_LT(result.time_ms, 5000.0);
+}
+
+// One wrong loop edge among correct ones: plain least squares bends the square towards it the
+// more, the farther off it is; the Huber loss of loop edges lets it pull with a bounded force, about
+// the same 1 m or 3 m off.
+TEST(PoseGraph, TheRobustLossKeepsAWrongLoopEdgeFromBendingTheGraph)
+{
+  const std::vector<Isometry> truth = squareLoop(4.0, 8);
+  const Matrix6d information = informationFromSigmas(0.01, 0.5 * kDeg);
+  PoseGraph graph = driftedGraph(truth, pose(0.002, 0.0, 0.0, 0.2 * kDeg), 0);
+  for (int k = 0; k < 2; ++k)
+  {
+    const size_t from = k, to = truth.size() - 1 - k;
+    ASSERT_TRUE(graph.addEdge(from, to, truth[from].inverse() * truth[to], information, EdgeKind::Loop));
+  }
+  EXPECT_EQ(graph.edges().front().kind, EdgeKind::Odometry);
+  EXPECT_EQ(graph.edges().back().kind, EdgeKind::Loop);
+
+  // Node 8 (a corner) seen from node 24 (the opposite one) `offset` from where it is.
+  const auto solve = [&](double offset, double huber_scale) {
+    PoseGraph copy = graph;
+    const Isometry wrong = truth[24].inverse() * truth[8] * pose(offset, 0.0, 0.0, 0.0);
+    EXPECT_TRUE(copy.addEdge(24, 8, wrong, information, EdgeKind::Loop));
+    PoseGraphSettings settings;
+    settings.loop_huber_scale = huber_scale;
+    const PoseGraphResult result = copy.optimize(settings);
+    EXPECT_TRUE(result.converged) << result.reason;
+    const double error = maxPositionError(copy.poses(), truth);
+    std::printf("wrong edge %.0f m off, Huber scale %.1f: max position error %.3f m, the wrong edge's residual "
+                "%.3f m, %d iterations, %.2f ms\n",
+                offset, huber_scale, error, copy.residual(copy.edges().back()).head<3>().norm(), result.iterations,
+                result.time_ms);
+    return error;
+  };
+  const double huber_scale = PoseGraphSettings().loop_huber_scale;
+  ASSERT_GT(huber_scale, 0.0);
+  const double plain_1m = solve(1.0, 0.0), plain_3m = solve(3.0, 0.0);
+  const double robust_1m = solve(1.0, huber_scale), robust_3m = solve(3.0, huber_scale);
+  // Measured: plain 0.42 and 1.19 m, robust 0.22 and 0.27 m.
+  EXPECT_GT(plain_1m, 0.3);
+  EXPECT_GT(plain_3m, 2.5 * plain_1m);
+  EXPECT_LT(robust_1m, 0.6 * plain_1m);
+  EXPECT_LT(robust_3m, 0.25 * plain_3m);
+  EXPECT_LT(robust_3m, 1.3 * robust_1m);
 }
 
 TEST(PoseGraph, RejectsBadInputWithAReason)
