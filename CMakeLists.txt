@@ -33,6 +33,8 @@ find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search surface
   kdtree sample_consensus)
 find_package(Eigen3 REQUIRED)
+# The pose graph's solver, behind pose_graph.cpp.
+find_package(Ceres REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
 find_package(yaml-cpp REQUIRED)
@@ -61,6 +63,7 @@ target_include_directories(kinect_mapping_core SYSTEM PUBLIC ${PCL_INCLUDE_DIRS}
 target_compile_definitions(kinect_mapping_core PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(kinect_mapping_core PUBLIC ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 target_link_libraries(kinect_mapping_core PRIVATE ${OpenCV_LIBS})
+target_link_libraries(kinect_mapping_core PRIVATE Ceres::ceres)
 
 include_directories(include ${catkin_INCLUDE_DIRS})
 

@@ -36,6 +36,7 @@
   <depend>dynamic_reconfigure</depend>
   <depend>libpcl-all-dev</depend>
   <depend>eigen</depend>
+  <depend>libceres-dev</depend>
   <depend>libopenni2-dev</depend>
   <depend>libfreenect-dev</depend>
   <depend>libopencv-dev</depend>

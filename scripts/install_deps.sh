@@ -7,6 +7,7 @@ packages=(
   ros-base-dev catkin python3-catkin-pkg python3-rospkg python3-rosdep2
   libroscpp-dev libnodelet-dev libnodeletlib-dev libnodeletlib-tools pluginlib-dev
   libpcl-ros-dev libpcl-conversions-dev libpcl-dev libeigen3-dev libnanoflann-dev
+  libceres-dev
   libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libtf2-dev libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev libtf2-msgs-dev
   librosbag-dev libmessage-filters-dev ros-message-generation ros-message-runtime
