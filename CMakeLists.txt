@@ -76,6 +76,15 @@ if(NODELET_SOURCES)
   install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 endif()
 
+# sensor_msgs/CompressedImage to and from Image on OpenCV (image_transport's compressed and
+# compressedDepth), for the nodelets, map_bag and their tests.
+add_library(kinect_mapping_compressed_images src/ros/compressed_images.cpp)
+target_include_directories(kinect_mapping_compressed_images PUBLIC src/ros)
+target_include_directories(kinect_mapping_compressed_images SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(kinect_mapping_compressed_images PRIVATE ${OpenCV_LIBS} PUBLIC ${catkin_LIBRARIES})
+target_link_libraries(kinect_mapping_nodelets kinect_mapping_compressed_images)
+install(TARGETS kinect_mapping_compressed_images LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
 # ---- Live capture (kinect_mapping/Capture) ----------------------------------------------------
 # The ROS-free device layer: modes, calibration files and the factory always; the OpenNI2 backend
 # (expected) and the libfreenect backend (optional, for a Kinect v1) when their libraries are found.
@@ -124,7 +133,7 @@ foreach(tool_source ${TOOL_SOURCES})
 endforeach()
 
 # map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
-target_link_libraries(map_bag yaml-cpp)
+target_link_libraries(map_bag yaml-cpp kinect_mapping_compressed_images)
 target_link_libraries(register_pair yaml-cpp)
 # render_map draws with OpenCV.
 target_link_libraries(render_map ${OpenCV_LIBS})
@@ -198,6 +207,13 @@ if(CATKIN_ENABLE_TESTING)
 
   # test_tum_to_bag writes its datasets' images with OpenCV.
   target_link_libraries(test_tum_to_bag ${OpenCV_LIBS})
+
+  # The codec's round trip, and the compressed bags of map_bag and replay.launch.
+  foreach(test_name test_compressed_images test_compressed_bag)
+    if(TARGET ${test_name})
+      target_link_libraries(${test_name} kinect_mapping_compressed_images)
+    endif()
+  endforeach()
 
   # Rostests whose test is a Python script beside them.
   add_rostest(test/rostest/test_new_user.test)
