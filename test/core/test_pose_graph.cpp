@@ -291,6 +291,7 @@ TEST(PoseGraph, CullingRevisitsBoundsTheGraphAndKeepsTheSolution)
   struct Run
   {
     double max_error = 0.0, optimize_ms = 0.0;
+    int iterations = 0;
     size_t active = 0, edges_after_lap2 = 0, edges = 0;
     std::vector<Isometry> map_poses;
   };
@@ -309,7 +310,9 @@ TEST(PoseGraph, CullingRevisitsBoundsTheGraphAndKeepsTheSolution)
         EXPECT_TRUE(graph.addEdge(previous, static_cast<size_t>(node), measured, information));
         if (cull && previous >= truth.size()) EXPECT_TRUE(graph.cull(previous));
         EXPECT_TRUE(graph.addEdge(i, static_cast<size_t>(node), beside, information));
-        result.optimize_ms += graph.optimize().time_ms;
+        const PoseGraphResult optimized = graph.optimize();
+        result.optimize_ms += optimized.time_ms;
+        result.iterations += optimized.iterations;
         previous_truth = revisit_truth;
       }
       if (lap == 1) result.edges_after_lap2 = graph.edges().size();
@@ -323,10 +326,10 @@ TEST(PoseGraph, CullingRevisitsBoundsTheGraphAndKeepsTheSolution)
   const Run culled = run(true);
   const Run full = run(false);
   std::printf("%d laps of %zu: culled %zu active nodes, %zu edges (%zu after the first revisiting lap), %.0f ms of "
-              "optimization, max error %.4f m; full graph %zu nodes, %zu edges, %.0f ms, max error %.4f m; map nodes "
-              "%.4f m apart\n",
+              "optimization (%d iterations), max error %.4f m; full graph %zu nodes, %zu edges, %.0f ms (%d iterations), "
+              "max error %.4f m; map nodes %.4f m apart\n",
               kLaps, truth.size(), culled.active, culled.edges, culled.edges_after_lap2, culled.optimize_ms,
-              culled.max_error, full.active, full.edges, full.optimize_ms, full.max_error,
+              culled.iterations, culled.max_error, full.active, full.edges, full.optimize_ms, full.iterations, full.max_error,
               maxPositionError(culled.map_poses, full.map_poses));
   EXPECT_EQ(culled.active, truth.size() + 1);
   EXPECT_EQ(full.active, truth.size() * kLaps);
