@@ -277,6 +277,36 @@ TEST(PoseGraph, ACulledNodesEdgesLiveOnThroughItsAnchor)
   EXPECT_LT(maxPositionError(culled.poses(), truth), maxPositionError(full.poses(), truth) + 0.01);
 }
 
+// An edge composed or fused from a loop edge is a loop edge (the robust loss weighs it); from
+// odometry edges alone it stays an odometry edge.
+TEST(PoseGraph, CullingKeepsTheKindOfTheEdgesItComposes)
+{
+  const Matrix6d information = informationFromSigmas(0.01, 0.5 * kDeg);
+  const auto chain = [&](EdgeKind last) {
+    PoseGraph graph;
+    for (int i = 0; i < 4; ++i) graph.addNode(pose(i, 0, 0, 0));
+    EXPECT_TRUE(graph.addEdge(0, 1, pose(1, 0, 0, 0), information));
+    EXPECT_TRUE(graph.addEdge(1, 2, pose(1, 0, 0, 0), information));
+    EXPECT_TRUE(graph.addEdge(2, 3, pose(1, 0, 0, 0), information, last));
+    return graph;
+  };
+  for (EdgeKind kind : {EdgeKind::Odometry, EdgeKind::Loop})
+  {
+    PoseGraph graph = chain(kind);
+    std::string error;
+    ASSERT_TRUE(graph.cull(2, &error)) << error;
+    ASSERT_EQ(graph.edges().size(), 2u);
+    EXPECT_EQ(graph.edges()[0].kind, EdgeKind::Odometry) << "0 -> 1 has nothing of 2 -> 3";
+    EXPECT_EQ(graph.edges()[1].kind, kind) << "composed through 2 from 1 -> 2 and 2 -> 3";
+  }
+  // Fused: a loop edge 1 -> 3 beside the odometry through 2.
+  PoseGraph graph = chain(EdgeKind::Odometry);
+  ASSERT_TRUE(graph.addEdge(1, 3, pose(2, 0, 0, 0), information, EdgeKind::Loop));
+  ASSERT_TRUE(graph.cull(2));
+  ASSERT_EQ(graph.edges().size(), 2u);
+  EXPECT_EQ(graph.edges()[1].kind, EdgeKind::Loop);
+}
+
 // Revisits culled as they come, as loop closure does: laps around a mapped square, every revisit
 // seen from the map node it revisits. The graph keeps the map nodes and the newest revisit, its
 // edges stop growing after the first revisiting lap, and the map nodes end as near the truth as
