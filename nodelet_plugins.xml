@@ -20,4 +20,10 @@
   <class name="kinect_mapping/Capture" type="kinect_mapping::CaptureNodelet" base_class_type="nodelet::Nodelet">
     <description>An RGB-D camera through OpenNI2 (Xtion / PrimeSense, .oni recordings) or libfreenect (Kinect v1), on the topics of openni2_launch; streams only while subscribed, reopens a device that was unplugged.</description>
   </class>
+  <class name="kinect_mapping/DecompressImages" type="kinect_mapping::DecompressImagesNodelet" base_class_type="nodelet::Nodelet">
+    <description>Decodes image_transport's compressed color (JPEG / PNG) and compressedDepth images onto the raw topics the chain subscribes to, while those have subscribers.</description>
+  </class>
+  <class name="kinect_mapping/CompressImages" type="kinect_mapping::CompressImagesNodelet" base_class_type="nodelet::Nodelet">
+    <description>Encodes the camera's raw depth (compressedDepth PNG) and color (JPEG) images as image_transport's compressed topics, while those have subscribers.</description>
+  </class>
 </library>

@@ -1,5 +1,6 @@
 <!-- Mapping from a recorded bag: make demo's, simulate_bag's or record.launch's bag, a TUM RGB-D
-     benchmark bag, one written by tum_to_bag, or any recording of a depth camera's topics. Plays
+     benchmark bag, one written by tum_to_bag, or any recording of a depth camera's topics, raw or
+     compressed by image_transport (compressedDepth, and JPEG or PNG color). Plays
      on the simulated clock. The bag's depth image is found in it (see launch/includes/player.launch.xml):
      roslaunch kinect_mapping replay.launch bag:=output/simulated.bag -->
 <launch>
@@ -14,9 +15,9 @@
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="leaf_size" default="config" doc="Voxel size (m) for downsampling, features and registration; config = the config file's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet (config/handheld.yaml: far-apart hand-held frames)"/>
-  <arg name="depth_image" default="auto" doc="Depth image topic in the bag (16UC1 mm or 32FC1 m); auto = found in the bag: /camera/depth/image_raw, /camera/depth/image (TUM), /camera/depth_registered/..."/>
+  <arg name="depth_image" default="auto" doc="Depth image topic in the bag (16UC1 mm or 32FC1 m, or its .../compressedDepth); auto = found in the bag: /camera/depth/image_raw, /camera/depth/image (TUM), /camera/depth_registered/..., else the same with /compressedDepth"/>
   <arg name="depth_camera_info" default="auto" doc="camera_info of the depth image in the bag; auto = the one beside it"/>
-  <arg name="rgb_image" default="auto" doc="Color image topic in the bag; auto = found in the bag: /camera/rgb/image_raw, /camera/rgb/image_color (TUM), ..."/>
+  <arg name="rgb_image" default="auto" doc="Color image topic in the bag (or its .../compressed); auto = found in the bag: /camera/rgb/image_raw, /camera/rgb/image_color (TUM), ..., else the same with /compressed"/>
   <arg name="rgb_camera_info" default="auto" doc="camera_info of the color image in the bag; auto = the one beside it"/>
   <arg name="use_color" default="false" doc="Color the map from the bag's color image (white without it)"/>
   <arg name="load_map" default="none" doc="Map file (.pcd / .ply) to continue mapping on; none = an empty map"/>
@@ -38,6 +39,7 @@
     <arg name="chain_depth_camera_info" value="/camera/depth/camera_info"/>
     <arg name="chain_rgb_image" value="/camera/rgb/image_raw"/>
     <arg name="chain_rgb_camera_info" value="/camera/rgb/camera_info"/>
+    <arg name="manager" value="/$(arg namespace)/mapping_manager"/>
   </include>
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="$(arg namespace)"/>

@@ -1,6 +1,9 @@
 <!-- Plays a bag into the chain on the simulated clock (nodes/play_bag around rosbag play): the
      bag's depth image, color image and their camera_info, found in the bag unless named, are
-     played on the chain's topics. The player is required: a bag that cannot be played ends the
+     played on the chain's topics. A compressed bag (image_transport's compressedDepth and
+     compressed topics, as record.launch compressed:=true writes) is played onto the chain's topics
+     with those suffixes and decoded by kinect_mapping/DecompressImages in the chain's manager,
+     which subscribes to them only while the chain subscribes to its raw images. The player is required: a bag that cannot be played ends the
      launch with the reason; once the bag has played to its end the player waits, so the chain
      keeps its map until Ctrl-C. -->
 <launch>
@@ -17,6 +20,7 @@
   <arg name="chain_depth_camera_info" doc="Depth camera_info topic the chain subscribes to"/>
   <arg name="chain_rgb_image" doc="Color image topic the chain subscribes to"/>
   <arg name="chain_rgb_camera_info" doc="Color camera_info topic beside chain_rgb_image"/>
+  <arg name="manager" doc="The chain's nodelet manager (running), into which the decoder of compressed images loads"/>
 
   <arg name="loop_flag" value="$(eval '--loop' if loop else '')"/>
   <arg name="pause_flag" value="$(eval '--pause' if pause else '')"/>
@@ -27,4 +31,8 @@
               --chain-depth-image $(arg chain_depth_image) --chain-depth-camera-info $(arg chain_depth_camera_info)
               --chain-rgb-image $(arg chain_rgb_image) --chain-rgb-camera-info $(arg chain_rgb_camera_info)
               -- --clock --quiet -r $(arg rate) -s $(arg start) $(arg loop_flag) $(arg pause_flag)"/>
+  <node pkg="nodelet" type="nodelet" name="decompress_images" args="load kinect_mapping/DecompressImages $(arg manager)">
+    <param name="depth_image" value="$(arg chain_depth_image)"/>
+    <param name="rgb_image" value="$(arg chain_rgb_image)"/>
+  </node>
 </launch>

@@ -53,6 +53,7 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 #include <tf2_eigen/tf2_eigen.h>
@@ -65,6 +66,7 @@
 #include "yaml_parameters.h"
 
 #include "command_line.h"
+#include "compressed_images.h"
 #include "json_text.h"
 
 using namespace kinect_mapping;
@@ -94,12 +96,15 @@ const char* const kUsage =
     "  --config FILE.yaml     parameters, the sections of config/mapping.yaml (default: its values)\n"
     "  --start S              skip the first S seconds of the bag (default 0)\n"
     "  --duration D           map only D seconds from the start (default: to the end)\n"
-    "  --depth-topic T        depth image (default /camera/depth/image_raw if the bag has it,\n"
-    "                         else /camera/depth/image)\n"
+    "  --depth-topic T        depth image, sensor_msgs/Image or image_transport's compressedDepth\n"
+    "                         (default: the first the bag has of /camera/depth/image_raw,\n"
+    "                         /camera/depth/image, and the two with /compressedDepth)\n"
     "  --depth-info-topic T   default /camera/depth/camera_info\n"
     "  --use-color            color the map from the color images (default: white points, or\n"
     "                         depth_to_cloud/use_color of the config)\n"
-    "  --rgb-topic T          color image, used with --use-color (default /camera/rgb/image_color)\n"
+    "  --rgb-topic T          color image, used with --use-color (default /camera/rgb/image_color;\n"
+    "                         T/compressed when the bag has only that, JPEG or PNG; by default\n"
+    "                         /camera/rgb/image_raw/compressed too)\n"
     "  --rgb-info-topic T     default /camera/rgb/camera_info\n"
     "  --no-loop-closure      map with the odometry alone (loop_closure/enabled: false)\n"
     "  --base-to-camera \"X Y Z YAW PITCH ROLL\"\n"
@@ -131,6 +136,7 @@ struct Options
   std::string depth_topic;  // empty: auto-detected
   std::string depth_info_topic = "/camera/depth/camera_info";
   std::string rgb_topic = "/camera/rgb/image_color";
+  bool rgb_topic_given = false;
   std::string rgb_info_topic = "/camera/rgb/camera_info";
   bool no_loop_closure = false;
   bool use_color = false;
@@ -169,7 +175,7 @@ Options parseOptions(int argc, char** argv)
     else if (arg == "--depth-info-topic")
       options.depth_info_topic = value();
     else if (arg == "--rgb-topic")
-      options.rgb_topic = value();
+      options.rgb_topic = value(), options.rgb_topic_given = true;
     else if (arg == "--rgb-info-topic")
       options.rgb_info_topic = value();
     else if (arg == "--no-loop-closure")
@@ -465,11 +471,12 @@ public:
     if (!has_depth_info && !has_rgb_info)
       throw std::runtime_error(options_.bag + ": no camera_info on " + options_.depth_info_topic + " or " +
                                options_.rgb_info_topic + " (see --depth-info-topic)");
-    use_color_ = settings_.use_color && types.count(options_.rgb_topic) > 0;
+    rgb_topic_ = chooseColorTopic(types);
+    use_color_ = settings_.use_color && !rgb_topic_.empty();
     if (settings_.use_color && !use_color_)
       std::fprintf(stderr, "map_bag: warning: color asked for (--use-color or depth_to_cloud/use_color) but the bag "
-                           "has no %s: no color\n",
-                   options_.rgb_topic.c_str());
+                           "has no %s (nor %s/compressed): no color\n",
+                   options_.rgb_topic.c_str(), options_.rgb_topic.c_str());
 
     begin_ = everything.getBeginTime() + ros::Duration(options_.start);
     end_ = options_.duration > 0.0 ? begin_ + ros::Duration(options_.duration) : ros::TIME_MAX;
@@ -487,7 +494,7 @@ public:
     topics_ = {result_.depth_topic};
     for (const std::string& topic : {options_.depth_info_topic, options_.rgb_info_topic})
       if (types.count(topic)) topics_.push_back(topic);
-    if (use_color_) topics_.push_back(options_.rgb_topic);
+    if (use_color_) topics_.push_back(rgb_topic_);
   }
 
   /// Maps the bag opened by open(), until its end or an interruption.
@@ -503,29 +510,40 @@ public:
     // image of the same instant are often written just after it (tum_to_bag does).
     sensor_msgs::ImageConstPtr pending;
     ros::Time pending_time;
+    std::string pending_problem;  // why `pending` could not be decoded
     for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery(topics_), begin_, end_))
     {
       if (g_interrupted) break;
       const std::string& topic = message.getTopic();
       if (topic == result_.depth_topic)
       {
-        sensor_msgs::ImageConstPtr depth = message.instantiate<sensor_msgs::Image>();
-        if (!depth) throw std::runtime_error(options_.bag + ": " + topic + " does not hold sensor_msgs/Image");
-        if (pending) processFrame(*pending, pending_time);
+        std::string problem;
+        sensor_msgs::ImageConstPtr depth = imageOf(message, &problem);
+        if (!depth)
+          throw std::runtime_error(options_.bag + ": " + topic + " does not hold sensor_msgs/Image or CompressedImage");
+        if (pending) processFrame(*pending, pending_time, pending_problem);
         pending = depth;
         pending_time = message.getTime();
+        pending_problem = problem;
       }
       else if (topic == options_.depth_info_topic || topic == options_.rgb_info_topic)
       {
         if (sensor_msgs::CameraInfoConstPtr info = message.instantiate<sensor_msgs::CameraInfo>()) info_ = info;
       }
-      else if (sensor_msgs::ImageConstPtr color = message.instantiate<sensor_msgs::Image>())
+      else
       {
-        colors_.push_back(color);
-        while (colors_.size() > 10) colors_.pop_front();
+        std::string problem;
+        sensor_msgs::ImageConstPtr color = imageOf(message, &problem);
+        if (!problem.empty())
+          warn("color image " + std::to_string(message.getTime().toSec()) + " dropped: " + problem);
+        else if (color)
+        {
+          colors_.push_back(color);
+          while (colors_.size() > 10) colors_.pop_front();
+        }
       }
     }
-    if (pending && !g_interrupted) processFrame(*pending, pending_time);
+    if (pending && !g_interrupted) processFrame(*pending, pending_time, pending_problem);
     result_.interrupted = g_interrupted != 0;
     result_.trajectory = inMapFrame(pipeline_.trajectory());
     result_.odometry_trajectory = inMapFrame(pipeline_.odometryTrajectory());
@@ -555,11 +573,15 @@ private:
   void chooseMount(const std::map<std::string, std::string>& types)
   {
     for (const rosbag::MessageInstance& message : rosbag::View(bag_, rosbag::TopicQuery(result_.depth_topic)))
+    {
       if (const sensor_msgs::ImageConstPtr depth = message.instantiate<sensor_msgs::Image>())
-      {
         result_.camera_frame = withoutLeadingSlash(depth->header.frame_id);
-        break;
-      }
+      else if (const sensor_msgs::CompressedImageConstPtr depth = message.instantiate<sensor_msgs::CompressedImage>())
+        result_.camera_frame = withoutLeadingSlash(depth->header.frame_id);
+      else
+        continue;
+      break;
+    }
     const std::string base = "base_link";
     Isometry T_base_camera;
     if (!options_.base_to_camera_given && bagStaticTransform(types, base, result_.camera_frame, &T_base_camera))
@@ -682,30 +704,65 @@ private:
     if (!keyframe.reason.empty()) warn("keyframe " + std::to_string(stamp) + ": " + keyframe.reason);
   }
 
+  // Raw sensor_msgs/Image, or CompressedImage as image_transport's plugins record it.
+  static bool isImage(const std::map<std::string, std::string>& types, const std::string& topic)
+  {
+    const auto found = types.find(topic);
+    return found != types.end() && (found->second == "sensor_msgs/Image" || found->second == "sensor_msgs/CompressedImage");
+  }
+
   std::string chooseDepthTopic(const std::map<std::string, std::string>& types) const
   {
-    const auto isImage = [&](const std::string& topic) {
-      const auto found = types.find(topic);
-      return found != types.end() && found->second == "sensor_msgs/Image";
-    };
     if (!options_.depth_topic.empty())
     {
-      if (!isImage(options_.depth_topic))
-        throw std::runtime_error(options_.bag + ": no sensor_msgs/Image topic " + options_.depth_topic +
-                                 imageTopics(types));
+      if (!isImage(types, options_.depth_topic))
+        throw std::runtime_error(options_.bag + ": no sensor_msgs/Image or CompressedImage topic " +
+                                 options_.depth_topic + imageTopics(types));
       return options_.depth_topic;
     }
-    for (const char* topic : {"/camera/depth/image_raw", "/camera/depth/image"})
-      if (isImage(topic)) return topic;
-    throw std::runtime_error(options_.bag + ": no depth topic (/camera/depth/image_raw or /camera/depth/image); "
-                             "choose one with --depth-topic" + imageTopics(types));
+    for (const char* topic : {"/camera/depth/image_raw", "/camera/depth/image", "/camera/depth/image_raw/compressedDepth",
+                              "/camera/depth/image/compressedDepth"})
+      if (isImage(types, topic)) return topic;
+    throw std::runtime_error(options_.bag + ": no depth topic (/camera/depth/image_raw or /camera/depth/image, raw "
+                             "or /compressedDepth); choose one with --depth-topic" + imageTopics(types));
+  }
+
+  // --rgb-topic, else its compressed one; by default also the driver's image_raw compressed.
+  std::string chooseColorTopic(const std::map<std::string, std::string>& types) const
+  {
+    std::vector<std::string> candidates = {options_.rgb_topic, options_.rgb_topic + "/compressed"};
+    if (!options_.rgb_topic_given) candidates.push_back("/camera/rgb/image_raw/compressed");
+    for (const std::string& topic : candidates)
+      if (isImage(types, topic)) return topic;
+    return "";
+  }
+
+  // The message as a raw image, decoded when compressed; nullptr when it is neither. A
+  // compressed image that cannot be decoded gives an image with its header alone and `problem`.
+  static sensor_msgs::ImageConstPtr imageOf(const rosbag::MessageInstance& message, std::string* problem)
+  {
+    if (sensor_msgs::ImageConstPtr image = message.instantiate<sensor_msgs::Image>()) return image;
+    const sensor_msgs::CompressedImageConstPtr compressed = message.instantiate<sensor_msgs::CompressedImage>();
+    if (!compressed) return nullptr;
+    try
+    {
+      return decodeCompressedImage(*compressed);
+    }
+    catch (const CompressedImageError& error)
+    {
+      *problem = error.what();
+      auto header_only = boost::make_shared<sensor_msgs::Image>();
+      header_only->header = compressed->header;
+      return header_only;
+    }
   }
 
   static std::string imageTopics(const std::map<std::string, std::string>& types)
   {
     std::string list;
     for (const auto& entry : types)
-      if (entry.second == "sensor_msgs/Image") list += (list.empty() ? "" : ", ") + entry.first;
+      if (entry.second == "sensor_msgs/Image" || entry.second == "sensor_msgs/CompressedImage")
+        list += (list.empty() ? "" : ", ") + entry.first;
     return list.empty() ? " (the bag has no image topic)" : " (image topics: " + list + ")";
   }
 
@@ -729,7 +786,7 @@ private:
     return best;
   }
 
-  void processFrame(const sensor_msgs::Image& depth, const ros::Time& bag_time)
+  void processFrame(const sensor_msgs::Image& depth, const ros::Time& bag_time, const std::string& decode_problem)
   {
     namespace enc = sensor_msgs::image_encodings;
     FrameStats stats;
@@ -738,14 +795,14 @@ private:
     stats.stamp = stamp.toSec();
     stats.map_points = pipeline_.map().size();
 
-    std::string problem;
+    std::string problem = decode_problem;
     DepthImageView view{depth.data.data(), static_cast<int>(depth.width), static_cast<int>(depth.height),
                         static_cast<int>(depth.step)};
-    if (depth.encoding == enc::TYPE_16UC1 || depth.encoding == enc::MONO16)
+    if (problem.empty() && (depth.encoding == enc::TYPE_16UC1 || depth.encoding == enc::MONO16))
       view.encoding = DepthEncoding::Millimetres16;
-    else if (depth.encoding == enc::TYPE_32FC1)
+    else if (problem.empty() && depth.encoding == enc::TYPE_32FC1)
       view.encoding = DepthEncoding::Metres32;
-    else
+    else if (problem.empty())
       problem = "unsupported depth encoding '" + depth.encoding + "' (expected 16UC1 or 32FC1)";
     if (problem.empty() && depth.is_bigendian) problem = "big-endian depth images are not supported";
     if (problem.empty() && depth.data.size() < static_cast<size_t>(depth.step) * depth.height)
@@ -800,6 +857,7 @@ private:
   ros::Time begin_, end_;
   std::vector<std::string> topics_;
   bool use_color_ = false;
+  std::string rgb_topic_;  // the bag's color topic, raw or compressed; empty: none
   RunResult result_;
   double first_stamp_ = 0.0;  // of the first frame, for the memory lines
   std::unique_ptr<Progress> progress_;

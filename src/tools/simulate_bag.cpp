@@ -44,7 +44,8 @@ const char* const kUsage =
     "  /camera/depth/image_raw (16UC1 mm)  or  /camera/depth/image (32FC1 m, --depth-encoding 32FC1)\n"
     "  /camera/rgb/image_color (rgb8), /camera/rgb/camera_info, /camera/depth/camera_info\n"
     "  /tf: ground truth as world -> camera_groundtruth\n"
-    "all images in frame camera_rgb_optical_frame, stamps in whole microseconds from t = 1 s.\n"
+    "all images in frame camera_rgb_optical_frame, stamps in whole microseconds from t = 1 s;\n"
+    "chunks lz4-compressed unless --compression says otherwise.\n"
     "\n"
     "Options:\n";
 const char* const kEpilogue =
@@ -59,6 +60,7 @@ struct Options
   std::string output;
   std::string groundtruth;
   std::string depth_encoding = "16UC1";
+  std::string compression = "lz4";
   double duration = scriptedPathDuration();
   double rate = 30.0;
   long seed = 1;
@@ -100,6 +102,10 @@ Options parseOptions(int argc, char** argv)
                             "jumps ahead; the others keep their stamps (a gap), --groundtruth too",
                             [&options](const char* value) { parseSkip(value, &options); }),
                Flag::text("--depth-encoding", "E", "16UC1 (default) or 32FC1", &options.depth_encoding),
+               Flag::text("--compression", "C",
+                          "rosbag chunk compression: lz4 (default; a third of none's size), bz2 (smaller, "
+                          "slow) or none",
+                          &options.compression),
                Flag::text("--groundtruth", "FILE", "also write the ground truth as a TUM trajectory",
                           &options.groundtruth)},
               kEpilogue, 25)
@@ -107,6 +113,8 @@ Options parseOptions(int argc, char** argv)
   if (options.output.empty()) throw UsageError("--output OUT.bag is required");
   if (options.depth_encoding != "16UC1" && options.depth_encoding != "32FC1")
     throw UsageError("--depth-encoding must be 16UC1 or 32FC1");
+  if (options.compression != "none" && options.compression != "lz4" && options.compression != "bz2")
+    throw UsageError("--compression must be none, lz4 or bz2");
   if (!(options.duration > 0.0)) throw UsageError("--duration must be positive");
   if (!(options.rate > 0.0 && options.rate <= 1000.0)) throw UsageError("--rate must be in (0, 1000] Hz");
   return options;
@@ -139,6 +147,10 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
 
   rosbag::Bag bag;
   bag.open(bag_path, rosbag::bagmode::Write);
+  if (options.compression == "lz4")
+    bag.setCompression(rosbag::compression::LZ4);
+  else if (options.compression == "bz2")
+    bag.setCompression(rosbag::compression::BZ2);
 
   // Frames at t = i / rate, i < duration * rate; the small slack keeps "3 s at 30 Hz" at 90.
   const long total = static_cast<long>(std::ceil(options.duration * options.rate - 1e-6));
@@ -216,9 +228,10 @@ int main(int argc, char** argv)
     if (summary.skipped > 0)
       std::snprintf(skipped, sizeof(skipped), " (%zu frames skipped from %g s for %g s)", summary.skipped,
                     options.skip_start, options.skip_seconds);
-    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path%s, depth %s%s%s\n",
+    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path%s, depth %s, compression %s%s%s\n",
                 options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
-                options.duration, skipped, options.depth_encoding.c_str(), options.noise ? "" : ", no noise",
+                options.duration, skipped, options.depth_encoding.c_str(), options.compression.c_str(),
+                options.noise ? "" : ", no noise",
                 options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());
   }
   catch (const std::exception& error)
