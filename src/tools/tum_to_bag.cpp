@@ -1,9 +1,15 @@
-// Converts a dataset in the TUM RGB-D layout into a rosbag with the topics of the TUM benchmark
-// bags and openni2_launch, so the mapping pipeline can replay it.
+// Converts an RGB-D dataset into a rosbag with the topics of the TUM benchmark bags and
+// openni2_launch, so the mapping pipeline can replay it.
 //
-// Layout read: DIR/rgb.txt and DIR/depth.txt ("timestamp filename" lines, '#' comments, file
-// names relative to DIR), optional DIR/groundtruth.txt ("timestamp tx ty tz qx qy qz qw").
-// Depth files are 16-bit PNG or binary PGM; raw values 0 and 65535 mean "no reading".
+// Layouts read:
+//   tum     DIR/rgb.txt and DIR/depth.txt ("timestamp filename" lines, '#' comments, file names
+//           relative to DIR), optional DIR/groundtruth.txt ("timestamp tx ty tz qx qy qz qw").
+//   frames  7-Scenes / 3DMatch: DIR/frame-NNNNNN.color.{png,jpg}, frame-NNNNNN.depth.png (mm),
+//           optional frame-NNNNNN.pose.txt (4x4 camera-to-world) and camera-intrinsics.txt (3x3 K,
+//           in DIR or its parent); no stamps, frame N is at N / --rate.
+// Images are read by OpenCV: color in any format it decodes (PNG, JPEG, TIFF, ...), depth as
+// 16-bit PNG, TIFF or PGM; raw depth values 0 and 65535 mean "no reading". Stamps below 1 s
+// (rosbag cannot store 0, and ROS reads time 0 as "latest") are shifted by whole seconds.
 //
 // Bag written (each depth image is paired with the color image closest in time, within
 // --max-difference; both messages of a pair carry the depth image's stamp so that exact-time
@@ -31,11 +37,14 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <dirent.h>
 #include <sys/stat.h>
 
 #include <geometry_msgs/TransformStamped.h>
@@ -56,9 +65,17 @@ namespace
 const char* const kUsage =
     "Usage: tum_to_bag --dataset DIR --output OUT.bag [options]\n"
     "\n"
-    "Reads a TUM RGB-D layout: DIR/rgb.txt and DIR/depth.txt ('timestamp filename' per line, '#'\n"
-    "comments, timestamps increasing, names relative to DIR; depth as 16-bit PNG or binary PGM)\n"
-    "and, when present, DIR/groundtruth.txt (TUM trajectory). Writes a rosbag with\n"
+    "Reads an RGB-D dataset in one of two layouts (--layout; found from the files when not given):\n"
+    "  tum     DIR/rgb.txt and DIR/depth.txt ('timestamp filename' per line, '#' comments,\n"
+    "          timestamps increasing, names relative to DIR) and, when present,\n"
+    "          DIR/groundtruth.txt (TUM trajectory)\n"
+    "  frames  7-Scenes / 3DMatch: DIR/frame-NNNNNN.color.png or .color.jpg,\n"
+    "          frame-NNNNNN.depth.png (16-bit millimetres, 65535 = no reading), when present\n"
+    "          frame-NNNNNN.pose.txt (4x4 camera-to-world, the ground truth) and\n"
+    "          camera-intrinsics.txt (3x3 K, in DIR or its parent; else --fx.. or 7-Scenes'\n"
+    "          585 585 320 240); no stamps: frame N at 1 s + N / --rate\n"
+    "Color in any format OpenCV reads (PNG, JPEG, TIFF, PGM/PPM, BMP), depth as 16-bit PNG, TIFF\n"
+    "or PGM. Stamps below 1 s are shifted by whole seconds (said on stderr). Writes a rosbag with\n"
     "  /camera/depth/image (32FC1 m)  or  /camera/depth/image_raw (16UC1 mm, --depth-encoding 16UC1)\n"
     "  /camera/rgb/image_color (rgb8), /camera/rgb/camera_info, /camera/depth/camera_info\n"
     "  /tf: ground truth as world -> camera_groundtruth\n"
@@ -68,8 +85,9 @@ const char* const kUsage =
 const char* const kEpilogue =
     "\n"
     "Depth scale check: the median valid depth of the first 5 depth images must lie within a depth\n"
-    "camera's 0.3-10 m; with the default --depth-scale (5000, not given on the command line nor in\n"
-    "--camera-file) also within 0.8-6 m when another common scale (1000, 5000, 1) puts it there.\n"
+    "camera's 0.3-10 m; with the default --depth-scale (5000, or 1000 for frames; not given on the\n"
+    "command line nor in --camera-file) also within 0.8-6 m when another common scale (1000, 5000,\n"
+    "1) puts it there.\n"
     "Otherwise the conversion is refused, naming the scale that fits; --force converts anyway.\n"
     "\n"
     "Exit status: 0 success, 1 bad input (the message names the file and line) or a depth scale that\n"
@@ -89,6 +107,8 @@ struct Options
   long max_frames = -1;
   std::string compression = "none";
   bool force = false;
+  std::string layout;  // empty: found from the files
+  double rate = std::numeric_limits<double>::quiet_NaN();
   // Set from the command line; NaN = not given.
   double depth_scale = std::numeric_limits<double>::quiet_NaN();
   double fx = std::numeric_limits<double>::quiet_NaN();
@@ -119,11 +139,21 @@ Options parseOptions(int argc, char** argv)
   CommandLine(
       kUsage,
       {Flag::text("--dataset", "DIR", "dataset directory (required)", &options.dataset),
+       Flag::text("--layout", "L",
+                  "tum or frames (default: tum when DIR has rgb.txt or depth.txt,\n"
+                  "frames when it has frame-NNNNNN.depth.* files)",
+                  &options.layout),
+       Flag::number("--rate", "HZ", "frames layout: frames per second of its stamps (default 30)", &options.rate),
        Flag::text("--output", "OUT.bag", "bag to write (required); written as OUT.bag.tmp, renamed on success",
                   &options.output),
-       Flag::number("--depth-scale", "S", "raw depth units per metre (default 5000, TUM; 1000 for millimetres)",
+       Flag::number("--depth-scale", "S",
+                    "raw depth units per metre (default 5000, TUM's; 1000, millimetres,\n"
+                    "for the frames layout)",
                     &options.depth_scale),
-       Flag::number("--fx", "F", "intrinsics (default TUM freiburg1: 517.3 516.5 318.6 255.3)", &options.fx)
+       Flag::number("--fx", "F",
+                    "intrinsics (default TUM freiburg1: 517.3 516.5 318.6 255.3; frames\n"
+                    "layout: camera-intrinsics.txt, else 7-Scenes' 585 585 320 240)",
+                    &options.fx)
            .shownAs("--fx F --fy F --cx C --cy C"),
        Flag::number("--fy", "F", "", &options.fy), Flag::number("--cx", "C", "", &options.cx),
        Flag::number("--cy", "C", "", &options.cy),
@@ -165,6 +195,10 @@ Options parseOptions(int argc, char** argv)
     throw UsageError("--compression must be none, lz4 or bz2");
   if (options.max_difference <= 0.0)
     throw UsageError("--max-difference must be positive");
+  if (!options.layout.empty() && options.layout != "tum" && options.layout != "frames")
+    throw UsageError("--layout must be tum or frames, got '" + options.layout + "'");
+  if (!std::isnan(options.rate) && options.rate <= 0.0)
+    throw UsageError("--rate must be positive");
   if (!std::isnan(options.depth_scale) && options.depth_scale <= 0.0)
     throw UsageError("--depth-scale must be positive");
   for (const double focal : {options.fx, options.fy})
@@ -245,10 +279,13 @@ struct ListEntry
 {
   double timestamp = 0.0;
   std::string path;  // resolved against the dataset directory
-  std::string list_file;
+  std::string list_file;  // empty for a file found by its name (frames layout)
   size_t line = 0;
 
-  std::string where() const { return list_file + ":" + std::to_string(line); }
+  std::string where() const { return list_file.empty() ? path : list_file + ":" + std::to_string(line); }
+  // What goes before a message that names the file: its list line, if it has one.
+  std::string prefix() const { return list_file.empty() ? "" : where() + ": "; }
+  std::string failure(const std::exception& error) const { return prefix() + error.what(); }
 };
 
 std::vector<ListEntry> readFileList(const std::string& dataset, const std::string& name)
@@ -274,8 +311,6 @@ std::vector<ListEntry> readFileList(const std::string& dataset, const std::strin
     ListEntry entry;
     if (!parseDouble(stamp_text, &entry.timestamp))
       failAt(list_path, line_number, "timestamp is not a number: '" + stamp_text + "'");
-    if (entry.timestamp <= 0.0)
-      failAt(list_path, line_number, "timestamp must be positive (rosbag cannot store time 0)");
     if (!entries.empty() && entry.timestamp <= entries.back().timestamp)
       failAt(list_path, line_number,
              "timestamps out of order: " + stamp_text + " does not follow line " + std::to_string(entries.back().line));
@@ -306,6 +341,252 @@ bool fileExists(const std::string& path)
 {
   struct stat info;
   return ::stat(path.c_str(), &info) == 0;
+}
+
+// One depth image and its color image; the pair is written at the depth image's stamp.
+struct Frame
+{
+  ListEntry depth;
+  ListEntry color;
+};
+
+struct Dataset
+{
+  std::vector<Frame> frames;
+  size_t depth_entries = 0;
+  size_t color_entries = 0;
+  Trajectory groundtruth;  // on the images' clock
+  std::string depth_source;  // what the depth scale check names: depth.txt or the directory
+};
+
+Dataset readTumDataset(const Options& options)
+{
+  const std::vector<ListEntry> rgb_list = readFileList(options.dataset, "rgb.txt");
+  const std::vector<ListEntry> depth_list = readFileList(options.dataset, "depth.txt");
+  std::vector<double> rgb_stamps, depth_stamps;
+  for (const ListEntry& entry : rgb_list)
+    rgb_stamps.push_back(entry.timestamp);
+  for (const ListEntry& entry : depth_list)
+    depth_stamps.push_back(entry.timestamp);
+  std::vector<Match> pairs = associateTimestamps(depth_stamps, rgb_stamps, options.max_difference);
+  if (pairs.empty())
+    throw std::runtime_error(options.dataset + ": no depth image has a color image within " +
+                             std::to_string(options.max_difference) + " s");
+  if (options.max_frames > 0 && pairs.size() > static_cast<size_t>(options.max_frames))
+    pairs.resize(static_cast<size_t>(options.max_frames));
+
+  Dataset dataset;
+  dataset.depth_entries = depth_list.size();
+  dataset.color_entries = rgb_list.size();
+  dataset.depth_source = depth_list.front().list_file;
+  for (const Match& pair : pairs)
+    dataset.frames.push_back({depth_list[pair.first], rgb_list[pair.second]});
+  if (options.no_groundtruth)
+    return dataset;
+  const std::string path = options.groundtruth.empty() ? options.dataset + "/groundtruth.txt" : options.groundtruth;
+  if (options.groundtruth.empty() && !fileExists(path))
+    return dataset;
+  dataset.groundtruth = readTumTrajectory(path);
+  const std::vector<size_t> lines = poseLineNumbers(path);
+  auto lineOf = [&](size_t k) { return k < lines.size() ? lines[k] : 0; };
+  for (size_t k = 1; k < dataset.groundtruth.size(); ++k)
+    if (dataset.groundtruth[k].timestamp <= dataset.groundtruth[k - 1].timestamp)
+      failAt(path, lineOf(k),
+             "timestamps out of order: " + std::to_string(dataset.groundtruth[k].timestamp) + " does not follow line " +
+                 std::to_string(lineOf(k - 1)));
+  return dataset;
+}
+
+// All numbers of a whitespace-separated text file (7-Scenes' pose and intrinsics files); a word
+// that is not a number is an error naming the file.
+std::vector<double> readNumbers(const std::string& path)
+{
+  std::ifstream in(path);
+  if (!in)
+    throw std::runtime_error(path + ": cannot open for reading: " + std::strerror(errno));
+  std::vector<double> numbers;
+  std::string word;
+  while (in >> word)
+  {
+    char* end = nullptr;
+    const double value = std::strtod(word.c_str(), &end);
+    if (*end != '\0')
+      throw std::runtime_error(path + ": '" + word + "' is not a number");
+    numbers.push_back(value);
+  }
+  return numbers;
+}
+
+const char* const kFramesIntrinsicsFile = "camera-intrinsics.txt";
+
+// 3DMatch keeps camera-intrinsics.txt beside the sequence folders, 7-Scenes has none.
+std::string findIntrinsicsFile(const std::string& dataset)
+{
+  for (const std::string& path : {dataset + "/" + kFramesIntrinsicsFile, dataset + "/../" + kFramesIntrinsicsFile})
+    if (fileExists(path))
+      return path;
+  return "";
+}
+
+void readIntrinsicsMatrix(const std::string& path, Camera* camera)
+{
+  const std::vector<double> k = readNumbers(path);
+  if (k.size() != 9)
+    throw std::runtime_error(path + ": expected a 3x3 camera matrix (9 numbers), found " + std::to_string(k.size()));
+  if (!(k[0] > 0.0 && k[4] > 0.0) || k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0)
+    throw std::runtime_error(path + ": not a camera matrix 'fx 0 cx / 0 fy cy / 0 0 1'");
+  camera->fx = k[0];
+  camera->cx = k[2];
+  camera->fy = k[4];
+  camera->cy = k[5];
+}
+
+// A 4x4 camera-to-world matrix; false when it holds a non-finite value (3DMatch marks frames
+// without a pose so), an error when it is not a rigid transform.
+bool readPoseMatrix(const std::string& path, Isometry* pose)
+{
+  const std::vector<double> m = readNumbers(path);
+  if (m.size() != 16)
+    throw std::runtime_error(path + ": expected a 4x4 matrix (16 numbers), found " + std::to_string(m.size()));
+  for (const double value : m)
+    if (!std::isfinite(value))
+      return false;
+  Eigen::Matrix4d matrix;
+  for (int row = 0; row < 4; ++row)
+    for (int column = 0; column < 4; ++column)
+      matrix(row, column) = m[4 * row + column];
+  const Eigen::Matrix3d rotation = matrix.topLeftCorner<3, 3>();
+  if ((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() > 1e-2 || rotation.determinant() < 0.0 ||
+      !matrix.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9))
+    throw std::runtime_error(path + ": not a rigid transform (rotation, translation; last row 0 0 0 1)");
+  // The files carry a few digits: the nearest rotation, through its quaternion.
+  *pose = Isometry::Identity();
+  pose->linear() = Eigen::Quaterniond(rotation).normalized().toRotationMatrix();
+  pose->translation() = matrix.topRightCorner<3, 1>();
+  return true;
+}
+
+const std::regex kFrameFile(R"(frame-([0-9]+)\.(color|depth|pose)\.([A-Za-z]+))");
+
+bool isDepthExtension(const std::string& extension)
+{
+  return extension == "png" || extension == "tif" || extension == "tiff" || extension == "pgm";
+}
+
+bool isColorExtension(const std::string& extension)
+{
+  return extension == "png" || extension == "jpg" || extension == "jpeg" || extension == "tif" ||
+         extension == "tiff" || extension == "ppm" || extension == "bmp";
+}
+
+// The frame files of a directory by frame number: what 7-Scenes and 3DMatch hold.
+struct FrameFiles
+{
+  std::string color, depth, pose;
+};
+
+std::map<long, FrameFiles> listFrameFiles(const std::string& directory)
+{
+  DIR* dir = ::opendir(directory.c_str());
+  if (!dir)
+    throw std::runtime_error(directory + ": cannot open directory: " + std::strerror(errno));
+  std::map<long, FrameFiles> files;
+  std::string duplicate;
+  while (const dirent* entry = ::readdir(dir))
+  {
+    const std::string name = entry->d_name;
+    std::smatch match;
+    if (!std::regex_match(name, match, kFrameFile))
+      continue;
+    const long number = std::stol(match[1]);
+    const std::string kind = match[2], extension = match[3];
+    FrameFiles& frame = files[number];
+    std::string* slot = nullptr;
+    if (kind == "color" && isColorExtension(extension))
+      slot = &frame.color;
+    else if (kind == "depth" && isDepthExtension(extension))
+      slot = &frame.depth;
+    else if (kind == "pose" && extension == "txt")
+      slot = &frame.pose;
+    if (!slot)
+      continue;
+    if (!slot->empty())
+      duplicate = directory + ": two " + kind + " images of frame " + std::to_string(number) + ": " + *slot +
+                  " and " + name;
+    *slot = name;
+  }
+  ::closedir(dir);
+  if (!duplicate.empty())
+    throw std::runtime_error(duplicate);
+  return files;
+}
+
+// The 7-Scenes / 3DMatch layout has no stamps: frame N is at 1 s + N / rate, so frame 0 is not at
+// time 0, which rosbag cannot store.
+Dataset readFramesDataset(const Options& options, double rate)
+{
+  const std::map<long, FrameFiles> files = listFrameFiles(options.dataset);
+  Dataset dataset;
+  dataset.depth_source = options.dataset;
+  for (const auto& [number, frame] : files)
+  {
+    dataset.color_entries += !frame.color.empty();
+    if (frame.depth.empty())
+      continue;
+    ++dataset.depth_entries;
+    if (frame.color.empty())
+      throw std::runtime_error(options.dataset + "/" + frame.depth + ": no color image beside it (" +
+                               frame.depth.substr(0, frame.depth.find(".depth.")) + ".color.png or .color.jpg)");
+    if (options.max_frames > 0 && dataset.frames.size() >= static_cast<size_t>(options.max_frames))
+      continue;
+    Frame pair;
+    pair.depth.timestamp = pair.color.timestamp = 1.0 + number / rate;
+    pair.depth.path = options.dataset + "/" + frame.depth;
+    pair.color.path = options.dataset + "/" + frame.color;
+    dataset.frames.push_back(pair);
+    Isometry pose;
+    if (!options.no_groundtruth && !frame.pose.empty() && readPoseMatrix(options.dataset + "/" + frame.pose, &pose))
+      dataset.groundtruth.push_back({pair.depth.timestamp, pose});
+  }
+  if (dataset.frames.empty())
+    throw std::runtime_error(options.dataset + ": no frame-NNNNNN.depth.png (or .tif, .pgm) file");
+  return dataset;
+}
+
+// tum when the directory has a TUM list, frames when it has frame files.
+std::string detectLayout(const std::string& directory)
+{
+  const bool tum = fileExists(directory + "/rgb.txt") || fileExists(directory + "/depth.txt");
+  if (tum)
+    return "tum";
+  for (const auto& [number, frame] : listFrameFiles(directory))
+    if (!frame.depth.empty())
+      return "frames";
+  throw std::runtime_error(directory + ": neither a TUM layout (rgb.txt, depth.txt) nor a frames layout "
+                                       "(frame-NNNNNN.depth.png, frame-NNNNNN.color.png); see --layout");
+}
+
+// Stamps below 1 s, 0 above all, cannot be written as they are: rosbag refuses time 0 and ROS
+// reads it as "the latest". Whole seconds keep the fractions as the files have them.
+void shiftEarlyStamps(Dataset* dataset)
+{
+  double first = std::numeric_limits<double>::infinity();
+  for (const Frame& frame : dataset->frames)
+    first = std::min({first, frame.depth.timestamp, frame.color.timestamp});
+  if (first >= 1.0)
+    return;
+  const double offset = std::ceil(1.0 - first);
+  for (Frame& frame : dataset->frames)
+  {
+    frame.depth.timestamp += offset;
+    frame.color.timestamp += offset;
+  }
+  for (StampedPose& pose : dataset->groundtruth)
+    pose.timestamp += offset;
+  std::fprintf(stderr,
+               "tum_to_bag: the stamps start at %.6f s, too early for a bag (time 0 cannot be stored): all stamps, "
+               "ground truth too, shifted by +%.0f s\n",
+               first, offset);
 }
 
 sensor_msgs::CameraInfo makeCameraInfo(const Camera& camera, int width, int height, const std_msgs::Header& header)
@@ -402,7 +683,19 @@ Image16 readDepthEntry(const ListEntry& entry)
   }
   catch (const std::exception& error)
   {
-    throw std::runtime_error(entry.where() + ": " + error.what());
+    throw std::runtime_error(entry.failure(error));
+  }
+}
+
+Image8 readColorEntry(const ListEntry& entry)
+{
+  try
+  {
+    return readColorImage(entry.path, 3);
+  }
+  catch (const std::exception& error)
+  {
+    throw std::runtime_error(entry.failure(error));
   }
 }
 
@@ -455,13 +748,13 @@ const DepthUnit* fittingUnit(double median_raw, double scale, double low, double
 // frames tells the likely units before anything is written: a median a depth camera cannot
 // measure is refused whatever the scale, and an unusual one when the scale is only the default
 // and another common scale puts the median where a room's is.
-void checkDepthScale(const std::vector<ListEntry>& depth_list, const std::vector<Match>& pairs, const Camera& camera)
+void checkDepthScale(const Dataset& dataset, const Camera& camera)
 {
   std::vector<size_t> histogram(65536, 0);
   size_t valid = 0;
-  const size_t frames = std::min(pairs.size(), kScaleCheckFrames);
+  const size_t frames = std::min(dataset.frames.size(), kScaleCheckFrames);
   for (size_t k = 0; k < frames; ++k)
-    for (const uint16_t raw : readDepthEntry(depth_list[pairs[k].first]).data)
+    for (const uint16_t raw : readDepthEntry(dataset.frames[k].depth).data)
       if (raw != 0 && raw != 65535)
       {
         ++histogram[raw];
@@ -478,7 +771,7 @@ void checkDepthScale(const std::vector<ListEntry>& depth_list, const std::vector
   const std::string given = camera.depth_scale_given ? "--depth-scale " + scaleText(camera.depth_scale)
                                                      : "the default --depth-scale " + scaleText(camera.depth_scale);
   const std::string where = "median depth " + metres(median) + " of the first " + std::to_string(frames) +
-                            " depth images (" + depth_list[pairs.front().first].list_file + ") with " + given;
+                            " depth images (" + dataset.depth_source + ") with " + given;
   const auto suggestion = [&](const DepthUnit& unit) {
     return "this looks like --depth-scale " + scaleText(unit.scale) + " (" + unit.name + "): median " +
            metres(median_raw / unit.scale);
@@ -527,11 +820,31 @@ struct Summary
   int height = 0;
 };
 
-Summary convert(const Options& options, const std::string& bag_path)
+// 7-Scenes' intrinsics, which its images come without.
+constexpr double kSevenScenesFocal = 585.0, kSevenScenesCx = 320.0, kSevenScenesCy = 240.0;
+
+// Intrinsics and depth scale: the layout's defaults, then camera-intrinsics.txt (frames), then
+// --camera-file, then the flags.
+Camera cameraFor(const Options& options, const std::string& layout)
 {
   Camera camera;
+  bool defaults = false;
+  if (layout == "frames")
+  {
+    camera.fx = camera.fy = kSevenScenesFocal;
+    camera.cx = kSevenScenesCx;
+    camera.cy = kSevenScenesCy;
+    camera.depth_scale = 1000.0;
+    const std::string intrinsics = findIntrinsicsFile(options.dataset);
+    if (!intrinsics.empty())
+      readIntrinsicsMatrix(intrinsics, &camera);
+    defaults = intrinsics.empty();
+  }
   if (!options.camera_file.empty())
+  {
     camera = readCameraFile(options.camera_file, camera);
+    defaults = false;
+  }
   if (!std::isnan(options.depth_scale))
   {
     camera.depth_scale = options.depth_scale;
@@ -545,47 +858,30 @@ Summary convert(const Options& options, const std::string& bag_path)
     camera.cx = options.cx;
   if (!std::isnan(options.cy))
     camera.cy = options.cy;
+  const bool all_flags = !std::isnan(options.fx) && !std::isnan(options.fy) && !std::isnan(options.cx) &&
+                         !std::isnan(options.cy);
+  if (defaults && !all_flags)
+    std::fprintf(stderr,
+                 "tum_to_bag: no %s in %s or its parent; 7-Scenes' intrinsics where no --fx/--fy/--cx/--cy "
+                 "is given: fx %g fy %g cx %g cy %g\n",
+                 kFramesIntrinsicsFile, options.dataset.c_str(), camera.fx, camera.fy, camera.cx, camera.cy);
+  return camera;
+}
 
-  const std::vector<ListEntry> rgb_list = readFileList(options.dataset, "rgb.txt");
-  const std::vector<ListEntry> depth_list = readFileList(options.dataset, "depth.txt");
-  std::vector<double> rgb_stamps, depth_stamps;
-  for (const ListEntry& entry : rgb_list)
-    rgb_stamps.push_back(entry.timestamp);
-  for (const ListEntry& entry : depth_list)
-    depth_stamps.push_back(entry.timestamp);
-  std::vector<Match> pairs = associateTimestamps(depth_stamps, rgb_stamps, options.max_difference);
-  if (pairs.empty())
-    throw std::runtime_error(options.dataset + ": no depth image has a color image within " +
-                             std::to_string(options.max_difference) + " s");
-  if (options.max_frames > 0 && pairs.size() > static_cast<size_t>(options.max_frames))
-    pairs.resize(static_cast<size_t>(options.max_frames));
+Summary convert(const Options& options, const std::string& layout, const std::string& bag_path)
+{
+  const Camera camera = cameraFor(options, layout);
+  Dataset dataset = layout == "frames" ? readFramesDataset(options, std::isnan(options.rate) ? 30.0 : options.rate)
+                                       : readTumDataset(options);
+  shiftEarlyStamps(&dataset);
 
   if (!options.force)
-    checkDepthScale(depth_list, pairs, camera);
+    checkDepthScale(dataset, camera);
 
-  Trajectory groundtruth;
-  if (!options.no_groundtruth)
-  {
-    const std::string path = options.groundtruth.empty() ? options.dataset + "/groundtruth.txt" : options.groundtruth;
-    if (!options.groundtruth.empty() || fileExists(path))
-    {
-      groundtruth = readTumTrajectory(path);
-      const std::vector<size_t> lines = poseLineNumbers(path);
-      auto lineOf = [&](size_t k) { return k < lines.size() ? lines[k] : 0; };
-      for (size_t k = 0; k < groundtruth.size(); ++k)
-      {
-        if (groundtruth[k].timestamp <= 0.0)
-          failAt(path, lineOf(k), "timestamp must be positive (rosbag cannot store time 0)");
-        if (k > 0 && groundtruth[k].timestamp <= groundtruth[k - 1].timestamp)
-          failAt(path, lineOf(k),
-                 "timestamps out of order: " + std::to_string(groundtruth[k].timestamp) + " does not follow line " +
-                     std::to_string(lineOf(k - 1)));
-      }
-    }
-  }
+  const Trajectory& groundtruth = dataset.groundtruth;
   // Ground truth only around the frames: replaying the bag should not start seconds early.
-  const double first_stamp = depth_list[pairs.front().first].timestamp - 1.0;
-  const double last_stamp = depth_list[pairs.back().first].timestamp + 1.0;
+  const double first_stamp = std::max(dataset.frames.front().depth.timestamp - 1.0, 1e-3);
+  const double last_stamp = dataset.frames.back().depth.timestamp + 1.0;
 
   rosbag::Bag bag;
   try
@@ -602,8 +898,8 @@ Summary convert(const Options& options, const std::string& bag_path)
     bag.setCompression(rosbag::compression::BZ2);
 
   Summary summary;
-  summary.depth_entries = depth_list.size();
-  summary.rgb_entries = rgb_list.size();
+  summary.depth_entries = dataset.depth_entries;
+  summary.rgb_entries = dataset.color_entries;
   const std::string frame_id = "camera_rgb_optical_frame";
   size_t next_pose = 0;
   auto writeGroundTruthUntil = [&](double stamp) {
@@ -619,27 +915,19 @@ Summary convert(const Options& options, const std::string& bag_path)
     }
   };
 
-  for (const Match& pair : pairs)
+  for (const Frame& frame : dataset.frames)
   {
     if (g_interrupted)
       throw Interrupted();
-    const ListEntry& depth_entry = depth_list[pair.first];
-    const ListEntry& rgb_entry = rgb_list[pair.second];
+    const ListEntry& depth_entry = frame.depth;
+    const ListEntry& rgb_entry = frame.color;
     const Image16 depth = readDepthEntry(depth_entry);
-    Image8 rgb;
-    try
-    {
-      rgb = readPng8(rgb_entry.path, 3);
-    }
-    catch (const std::exception& error)
-    {
-      throw std::runtime_error(rgb_entry.where() + ": " + error.what());
-    }
+    const Image8 rgb = readColorEntry(rgb_entry);
     if (depth.width != rgb.width || depth.height != rgb.height)
-      throw std::runtime_error(depth_entry.where() + ": depth " + depth_entry.path + " is " +
+      throw std::runtime_error(depth_entry.prefix() + "depth " + depth_entry.path + " is " +
                                std::to_string(depth.width) + "x" + std::to_string(depth.height) + " but color " +
-                               rgb_entry.path + " (" + rgb_entry.where() + ") is " + std::to_string(rgb.width) +
-                               "x" + std::to_string(rgb.height));
+                               rgb_entry.path + (rgb_entry.list_file.empty() ? "" : " (" + rgb_entry.where() + ")") +
+                               " is " + std::to_string(rgb.width) + "x" + std::to_string(rgb.height));
     if (summary.frames == 0)
     {
       summary.width = depth.width;
@@ -650,7 +938,7 @@ Summary convert(const Options& options, const std::string& bag_path)
                                  std::to_string(depth.width) + "x" + std::to_string(depth.height));
     }
     else if (depth.width != summary.width || depth.height != summary.height)
-      throw std::runtime_error(depth_entry.where() + ": " + depth_entry.path + " is " + std::to_string(depth.width) +
+      throw std::runtime_error(depth_entry.prefix() + depth_entry.path + " is " + std::to_string(depth.width) +
                                "x" + std::to_string(depth.height) + ", earlier frames are " +
                                std::to_string(summary.width) + "x" + std::to_string(summary.height));
 
@@ -680,11 +968,32 @@ int main(int argc, char** argv)
 {
   Options options;
   if (!parseCommandLine("tum_to_bag", argc, argv, parseOptions, &options)) return 2;
+  std::string layout = options.layout;
+  try
+  {
+    if (layout.empty())
+      layout = detectLayout(options.dataset);
+  }
+  catch (const std::exception& error)
+  {
+    std::fprintf(stderr, "tum_to_bag: %s\n", error.what());
+    return 1;
+  }
+  const char* misplaced = nullptr;
+  if (layout == "tum" && !std::isnan(options.rate))
+    misplaced = "--rate applies to the frames layout: TUM lists carry their stamps";
+  if (layout == "frames" && !options.groundtruth.empty())
+    misplaced = "--groundtruth applies to the tum layout: the frames layout's ground truth is its frame-NNNNNN.pose.txt";
+  if (misplaced)
+  {
+    std::fprintf(stderr, "tum_to_bag: %s (see --help)\n", misplaced);
+    return 2;
+  }
   const std::string temporary = options.output + ".tmp";
   installInterruptHandler();
   try
   {
-    const Summary summary = convert(options, temporary);
+    const Summary summary = convert(options, layout, temporary);
     if (std::rename(temporary.c_str(), options.output.c_str()) != 0)
       throw std::runtime_error(options.output + ": cannot rename " + temporary + ": " + std::strerror(errno));
     std::printf("%s: %zu frames %dx%d (of %zu depth, %zu color images), %zu ground-truth poses, depth %s on %s\n",

@@ -1,7 +1,8 @@
 // tum_to_bag and map_bag end to end on real frames (slambook2's ch5 sequence, one TUM RGB-D
 // frame) through their command lines: the bag must hold what the TUM bags and openni2_launch
 // publish, map_bag must map it, and bad datasets must fail with the file and line named and no
-// bag left behind.
+// bag left behind. The ch5 frames are also rewritten with OpenCV into the other formats (JPEG
+// color, TIFF depth) and layouts (7-Scenes frames, stamps from 0) tum_to_bag reads.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <pcl/io/pcd_io.h>
 #include <ros/package.h>
 #include <rosbag/bag.h>
@@ -157,9 +160,57 @@ protected:
     EXPECT_FALSE(fs::exists(bag.string() + ".tmp")) << "a failed conversion left its temporary file";
   }
 
+  // Maps `bag` as the ch5 test does (config/handheld.yaml, fbr_icp); returns summary.json.
+  std::string mapCh5Bag(const fs::path& bag, const fs::path& out)
+  {
+    const std::string config = ros::package::getPath("kinect_mapping") + "/config/handheld.yaml";
+    EXPECT_EQ(run("map_bag", "--bag " + bag.string() + " --output " + out.string() + " --config " + config +
+                                 " --method fbr_icp"),
+              0);
+    return readText(out / "summary.json");
+  }
+
   fs::path dir_;
   std::string output_;
 };
+
+fs::path ch5Source() { return dataPath("slambook2/ch5_rgbd"); }
+
+cv::Mat readCv(const fs::path& path, int flags)
+{
+  const cv::Mat image = cv::imread(path.string(), flags);
+  if (image.empty()) throw std::runtime_error(path.string() + ": cannot read");
+  return image;
+}
+
+void writeCv(const fs::path& path, const cv::Mat& image)
+{
+  if (!cv::imwrite(path.string(), image)) throw std::runtime_error(path.string() + ": cannot write");
+}
+
+// Replaces every `from` in a text file by `to`.
+void replaceInFile(const fs::path& path, const std::string& from, const std::string& to)
+{
+  std::string text = readText(path);
+  for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+    text.replace(at, from.size(), to);
+  writeText(path, text);
+}
+
+// The five ch5 ground-truth poses must be on /tf, at `stamps`.
+void expectCh5GroundTruth(const BagContents& contents, const std::vector<double>& stamps)
+{
+  const Trajectory truth = ch5Poses();
+  ASSERT_EQ(contents.transforms.size(), 5u);
+  for (int k = 0; k < kCh5Frames; ++k)
+  {
+    const geometry_msgs::TransformStamped& transform = contents.transforms[k];
+    EXPECT_EQ(transform.header.frame_id, "world");
+    EXPECT_EQ(transform.child_frame_id, "camera_groundtruth");
+    EXPECT_NEAR(transform.header.stamp.toSec(), stamps[k], 1e-6) << "pose " << k;
+    EXPECT_TRUE(toIsometry(transform.transform).isApprox(truth[k].pose, 1e-5)) << "pose " << k;
+  }
+}
 
 TEST_F(TumToBagTest, ConvertsOneTumFrameAndMapsIt)
 {
@@ -395,6 +446,239 @@ TEST_F(TumToBagTest, ConvertsAndMapsSlambookSequence)
     EXPECT_LE(translation, 0.15) << "frame " << k + 1;
     EXPECT_LE(rotation, 5.0) << "frame " << k + 1;
   }
+}
+
+// The ch5 set with JPEG color, as many TUM-layout sets are distributed.
+TEST_F(TumToBagTest, TumLayoutWithJpegColor)
+{
+  const fs::path dataset = dir_ / "ch5_jpeg", bag = dir_ / "ch5_jpeg.bag";
+  writeCh5Dataset(dataset);
+  for (int k = 1; k <= kCh5Frames; ++k)
+  {
+    const fs::path png = dataset / "rgb" / (std::to_string(k) + ".png");
+    writeCv(fs::path(png).replace_extension(".jpg"), readCv(png, cv::IMREAD_COLOR));
+    fs::remove(png);
+  }
+  replaceInFile(dataset / "rgb.txt", ".png", ".jpg");
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() + " " +
+                                  kCh5ConvertArguments),
+            0);
+  const BagContents contents = readBag(bag);
+  ASSERT_EQ(contents.images.at("/camera/rgb/image_color").size(), 5u);
+  // The JPEG's pixels in RGB order: close to the PNG they were made from, whose BGR OpenCV reads.
+  const sensor_msgs::Image& color = *contents.images.at("/camera/rgb/image_color")[0];
+  const cv::Mat png = readCv(ch5Source() / "color" / "1.png", cv::IMREAD_COLOR);
+  ASSERT_EQ(color.width, static_cast<uint32_t>(png.cols));
+  ASSERT_EQ(color.height, static_cast<uint32_t>(png.rows));
+  double error = 0.0;
+  for (int y = 0; y < png.rows; ++y)
+    for (int x = 0; x < png.cols; ++x)
+      for (int c = 0; c < 3; ++c)
+        error += std::abs(color.data[(static_cast<size_t>(y) * png.cols + x) * 3 + c] - png.at<cv::Vec3b>(y, x)[2 - c]);
+  EXPECT_LT(error / (png.total() * 3), 4.0);
+  std::vector<double> stamps;
+  for (int k = 0; k < kCh5Frames; ++k) stamps.push_back(ch5Stamp(k) + kCh5DepthDelay);
+  expectCh5GroundTruth(contents, stamps);
+
+  const std::string summary = mapCh5Bag(bag, dir_ / "out_jpeg");
+  EXPECT_EQ(jsonNumber(summary, "frames"), 5) << summary;
+  EXPECT_EQ(jsonNumber(summary, "tracked"), 5) << summary;
+}
+
+// The ch5 depth as 16-bit TIFF: the bag's depth is the PGM's, value for value.
+TEST_F(TumToBagTest, TumLayoutWithTiffDepth)
+{
+  const fs::path dataset = dir_ / "ch5_tiff", bag = dir_ / "ch5_tiff.bag";
+  writeCh5Dataset(dataset);
+  for (int k = 1; k <= kCh5Frames; ++k)
+  {
+    const fs::path pgm = dataset / "depth" / (std::to_string(k) + ".pgm");
+    writeCv(fs::path(pgm).replace_extension(".tif"), readCv(pgm, cv::IMREAD_ANYDEPTH));
+    fs::remove(pgm);
+  }
+  replaceInFile(dataset / "depth.txt", ".pgm", ".tif");
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() + " " +
+                                  kCh5ConvertArguments + " --depth-encoding 16UC1"),
+            0);
+  const BagContents contents = readBag(bag);
+  ASSERT_EQ(contents.images.at("/camera/depth/image_raw").size(), 5u);
+  const cv::Mat pgm = readCv(ch5Source() / "depth" / "3.pgm", cv::IMREAD_ANYDEPTH);
+  ASSERT_EQ(pgm.type(), CV_16UC1);
+  const sensor_msgs::Image& depth = *contents.images.at("/camera/depth/image_raw")[2];
+  size_t mismatched = 0, valid = 0;
+  for (int i = 0; i < static_cast<int>(pgm.total()); ++i)
+  {
+    const uint16_t raw = pgm.at<uint16_t>(i / pgm.cols, i % pgm.cols);
+    mismatched += rawAt(depth, i) != (raw == 65535 ? 0 : raw);
+    valid += raw != 0 && raw != 65535;
+  }
+  EXPECT_EQ(mismatched, 0u);
+  EXPECT_GT(valid, pgm.total() / 2);
+  EXPECT_EQ(contents.transforms.size(), 5u);
+
+  const std::string summary = mapCh5Bag(bag, dir_ / "out_tiff");
+  EXPECT_EQ(jsonNumber(summary, "tracked"), 5) << summary;
+}
+
+// 7-Scenes / 3DMatch: frame-NNNNNN.{color.png,depth.png,pose.txt} in a sequence folder and
+// camera-intrinsics.txt beside it (3DMatch's place), no stamps. Found without --layout; depth in
+// millimetres with 65535 as no reading, the default depth scale of the layout; frames at 30 Hz.
+TEST_F(TumToBagTest, SevenScenesFramesLayout)
+{
+  const fs::path scene = dir_ / "7-scenes-ch5", sequence = scene / "seq-01", bag = dir_ / "frames.bag";
+  fs::create_directories(sequence);
+  writeText(scene / "camera-intrinsics.txt", "518 0 325.5\n0 519 253.5\n0 0 1\n");
+  const Trajectory truth = ch5Poses();
+  size_t holes = 0;
+  for (int k = 0; k < kCh5Frames; ++k)
+  {
+    char name[32];
+    std::snprintf(name, sizeof(name), "frame-%06d", k);
+    const std::string n = std::to_string(k + 1);
+    fs::copy_file(ch5Source() / "color" / (n + ".png"), sequence / (std::string(name) + ".color.png"));
+    cv::Mat depth = readCv(ch5Source() / "depth" / (n + ".pgm"), cv::IMREAD_ANYDEPTH);
+    holes += cv::countNonZero(depth == 0);
+    depth.setTo(65535, depth == 0);
+    writeCv(sequence / (std::string(name) + ".depth.png"), depth);
+    std::string pose;
+    char number[32];
+    for (int row = 0; row < 4; ++row)
+    {
+      for (int column = 0; column < 4; ++column)
+      {
+        std::snprintf(number, sizeof(number), "%.9e\t", truth[k].pose.matrix()(row, column));
+        pose += number;
+      }
+      pose += "\n";
+    }
+    writeText(sequence / (std::string(name) + ".pose.txt"), pose);
+  }
+  ASSERT_GT(holes, 0u);
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + sequence.string() + " --output " + bag.string()), 0);
+  const BagContents contents = readBag(bag);
+  ASSERT_EQ(contents.images.at("/camera/depth/image").size(), 5u);
+  ASSERT_EQ(contents.images.at("/camera/rgb/image_color").size(), 5u);
+  std::vector<double> stamps;
+  for (int k = 0; k < kCh5Frames; ++k)
+  {
+    stamps.push_back(1.0 + k / 30.0);
+    const sensor_msgs::Image& depth = *contents.images.at("/camera/depth/image")[k];
+    EXPECT_NEAR(depth.header.stamp.toSec(), stamps[k], 1e-6);
+    EXPECT_EQ(contents.images.at("/camera/rgb/image_color")[k]->header.stamp, depth.header.stamp);
+    const sensor_msgs::CameraInfo& info = *contents.infos.at("/camera/rgb/camera_info")[k];
+    EXPECT_EQ(info.K[0], 518.0);
+    EXPECT_EQ(info.K[4], 519.0);
+    EXPECT_EQ(info.K[2], 325.5);
+    EXPECT_EQ(info.K[5], 253.5);
+  }
+  // Millimetres, and 65535 is no reading.
+  const cv::Mat pgm = readCv(ch5Source() / "depth" / "1.pgm", cv::IMREAD_ANYDEPTH);
+  const sensor_msgs::Image& depth = *contents.images.at("/camera/depth/image")[0];
+  size_t mismatched = 0;
+  for (int i = 0; i < static_cast<int>(pgm.total()); ++i)
+  {
+    const uint16_t raw = pgm.at<uint16_t>(i / pgm.cols, i % pgm.cols);
+    const float metres = depthAt(depth, i);
+    mismatched += raw == 0 ? !std::isnan(metres) : std::abs(metres - raw / 1000.0f) > 1e-6f;
+  }
+  EXPECT_EQ(mismatched, 0u);
+  expectCh5GroundTruth(contents, stamps);
+
+  const std::string summary = mapCh5Bag(bag, dir_ / "out_frames");
+  EXPECT_EQ(jsonNumber(summary, "frames"), 5) << summary;
+  EXPECT_EQ(jsonNumber(summary, "tracked"), 5) << summary;
+}
+
+// The frames layout without camera-intrinsics.txt nor pose files, at another rate, and its bad
+// inputs.
+TEST_F(TumToBagTest, FramesLayoutDefaultsAndBadInput)
+{
+  const fs::path dataset = dir_ / "frames";
+  fs::create_directories(dataset);
+  for (const char* number : {"000000", "000001", "000003"})
+  {
+    writeImage((dataset / ("frame-" + std::string(number) + ".color.jpg")).string(), Image8(4, 2, 3, 100));
+    writeImage((dataset / ("frame-" + std::string(number) + ".depth.png")).string(), Image16(4, 2, 1, 2000));
+  }
+  const fs::path bag = dir_ / "frames.bag";
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() +
+                                  " --layout frames --rate 10 --fx 600"),
+            0);
+  EXPECT_NE(output_.find("no camera-intrinsics.txt in " + dataset.string()), std::string::npos);
+  EXPECT_NE(output_.find("7-Scenes' intrinsics"), std::string::npos);
+  const BagContents contents = readBag(bag);
+  EXPECT_EQ(contents.topics.count("/tf"), 0u);
+  const auto& images = contents.images.at("/camera/depth/image");
+  ASSERT_EQ(images.size(), 3u);
+  // Frame numbers set the stamps: frame 3 is 0.3 s after frame 0 at 10 Hz.
+  EXPECT_NEAR(images[0]->header.stamp.toSec(), 1.0, 1e-9);
+  EXPECT_NEAR(images[1]->header.stamp.toSec(), 1.1, 1e-9);
+  EXPECT_NEAR(images[2]->header.stamp.toSec(), 1.3, 1e-9);
+  EXPECT_FLOAT_EQ(depthAt(*images[0], 0), 2.0f);
+  const sensor_msgs::CameraInfo& info = *contents.infos.at("/camera/depth/camera_info").at(0);
+  EXPECT_EQ(info.K[0], 600.0);
+  EXPECT_EQ(info.K[4], 585.0);
+  EXPECT_EQ(info.K[2], 320.0);
+  EXPECT_EQ(info.K[5], 240.0);
+
+  writeText(dataset / "frame-000001.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1\n");
+  expectFailure(dataset, {(dataset / "frame-000001.pose.txt").string(), "4x4", "found 11"});
+  writeText(dataset / "frame-000001.pose.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  expectFailure(dataset, {(dataset / "frame-000001.pose.txt").string(), "not a rigid transform"});
+  fs::remove(dataset / "frame-000001.pose.txt");
+  writeText(dataset / "camera-intrinsics.txt", "585 0 320\n0 585 240\n");
+  expectFailure(dataset, {(dataset / "camera-intrinsics.txt").string(), "3x3"});
+  fs::remove(dataset / "camera-intrinsics.txt");
+  fs::remove(dataset / "frame-000003.color.jpg");
+  expectFailure(dataset, {(dataset / "frame-000003.depth.png").string(), "frame-000003.color.png"});
+  writeText(dataset / "frame-000003.color.jpg", "not a JPEG");
+  expectFailure(dataset, {(dataset / "frame-000003.color.jpg").string(), "not an image file"});
+
+  // Neither layout, a directory that does not exist, flags of the other layout.
+  const fs::path empty = dir_ / "empty";
+  fs::create_directories(empty);
+  expectFailure(empty, {empty.string(), "neither a TUM layout", "--layout"});
+  expectFailure(dir_ / "missing", {(dir_ / "missing").string(), "No such file"});
+  const fs::path tum = writeSmallDataset("tum_rate");
+  EXPECT_EQ(run("tum_to_bag", "--dataset " + tum.string() + " --output " + (dir_ / "x.bag").string() + " --rate 10"), 2);
+  EXPECT_NE(output_.find("--rate applies to the frames layout"), std::string::npos);
+  EXPECT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + (dir_ / "x.bag").string() +
+                                  " --groundtruth " + (tum / "groundtruth.txt").string()),
+            2);
+  EXPECT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output x.bag --layout 7scenes"), 2);
+  EXPECT_FALSE(fs::exists(dir_ / "x.bag"));
+}
+
+// Stamps from 0 (as simulators and some converters write them): shifted by a whole second, images
+// and ground truth alike, and said once.
+TEST_F(TumToBagTest, StampsFromZeroAreShifted)
+{
+  const fs::path dataset = dir_ / "ch5_zero", bag = dir_ / "ch5_zero.bag";
+  writeCh5Dataset(dataset);
+  // ch5's stamps are 100K.xxxxxx: dropping the "100" that starts a line makes them K.xxxxxx.
+  for (const char* list : {"rgb.txt", "depth.txt", "groundtruth.txt"})
+    replaceInFile(dataset / list, "\n100", "\n");
+  ASSERT_NE(readText(dataset / "rgb.txt").find("\n0.000000 rgb/1.png\n"), std::string::npos);
+  ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() + " " +
+                                  kCh5ConvertArguments),
+            0);
+  EXPECT_NE(output_.find("the stamps start at 0.000000 s"), std::string::npos);
+  EXPECT_NE(output_.find("shifted by +1 s"), std::string::npos);
+  const BagContents contents = readBag(bag);
+  ASSERT_EQ(contents.images.at("/camera/depth/image").size(), 5u);
+  std::vector<double> stamps;
+  for (int k = 0; k < kCh5Frames; ++k)
+  {
+    stamps.push_back(1.0 + k + kCh5DepthDelay);
+    EXPECT_NEAR(contents.images.at("/camera/depth/image")[k]->header.stamp.toSec(), stamps[k], 1e-6);
+  }
+  expectCh5GroundTruth(contents, stamps);
+
+  const std::string summary = mapCh5Bag(bag, dir_ / "out_zero");
+  EXPECT_EQ(jsonNumber(summary, "tracked"), 5) << summary;
+  const Trajectory estimate = readTumTrajectory((dir_ / "out_zero" / "trajectory.txt").string());
+  ASSERT_EQ(estimate.size(), 5u);
+  EXPECT_NEAR(estimate[0].timestamp, 1.005, 1e-6);
 }
 
 // ch5's depth is in millimetres (median 2.9 m). Read as TUM's unit (the default 5000) it is a scene a
