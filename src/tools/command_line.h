@@ -1,7 +1,7 @@
 #pragma once
 // What the tools share for reading their command lines: a usage error (exit status 2), typed
 // flag values with messages that name the flag, and a table of a tool's flags (CommandLine) that
-// reads argv by it and writes --help from it.
+// reads argv by it (boost::program_options) and writes --help from it.
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +12,9 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <boost/make_shared.hpp>
+#include <boost/program_options.hpp>
 
 namespace kinect_mapping
 {
@@ -145,29 +148,70 @@ public:
   /// unknown flag, a missing or bad value throws UsageError. Returns the other arguments.
   std::vector<std::string> parse(int argc, char** argv) const
   {
-    std::vector<std::string> arguments;
-    for (int i = 1; i < argc; ++i)
+    namespace po = boost::program_options;
+    // Long flags only: a short-option style would read a negative number ("-0.5") as flag "-0".
+    po::options_description description;
+    description.add_options()("help", "")(kArguments, po::value<std::vector<std::string>>());
+    for (const Flag& flag : flags_)
+      description.add(boost::make_shared<po::option_description>(
+          flag.name.substr(2).c_str(),
+          flag.value_name.empty() ? static_cast<po::value_semantic*>(new po::untyped_value(true))
+                                  : po::value<std::string>()));
+    po::positional_options_description positional;
+    positional.add(kArguments, -1);
+    const int style = po::command_line_style::allow_long | po::command_line_style::long_allow_adjacent |
+                      po::command_line_style::long_allow_next;
+    po::parsed_options parsed(&description);
+    try
     {
-      const std::string arg = argv[i];
-      if (arg == "-h" || arg == "--help")
+      parsed = po::command_line_parser(argc, argv).options(description).positional(positional).style(style).run();
+    }
+    catch (const po::unknown_option& error)
+    {
+      throw UsageError((allow_arguments_ ? "unknown option " : "unknown argument ") + error.get_option_name());
+    }
+    catch (const po::invalid_command_line_syntax& error)
+    {
+      if (error.kind() == po::invalid_command_line_syntax::extra_parameter)
+        throw UsageError(error.get_option_name() + " takes no value");
+      throw UsageError(error.get_option_name() + " needs a value");
+    }
+    catch (const po::error& error)
+    {
+      throw UsageError(error.what());
+    }
+
+    std::vector<std::string> arguments;
+    for (const po::option& option : parsed.options)
+    {
+      const std::string& value = option.value.empty() ? std::string() : option.value.front();
+      if (option.string_key == "help" || (option.string_key == kArguments && value == "-h"))
       {
         std::fputs(help().c_str(), stdout);
         std::exit(0);
       }
-      const Flag* flag = find(arg);
-      if (flag)
-        flag->set(flag->value_name.empty() ? nullptr : flagValue(argc, argv, &i, arg));
-      else if (!allow_arguments_)
+    }
+    for (const po::option& option : parsed.options)
+    {
+      if (option.string_key != kArguments)
+      {
+        const Flag& flag = *find("--" + option.string_key);
+        flag.set(flag.value_name.empty() ? nullptr : option.value.front().c_str());
+        continue;
+      }
+      const std::string& arg = option.value.front();
+      if (!allow_arguments_)
         throw UsageError("unknown argument " + arg);
-      else if (arg.size() > 1 && arg[0] == '-' && !std::isdigit(static_cast<unsigned char>(arg[1])))
+      if (arg.size() > 1 && arg[0] == '-' && !std::isdigit(static_cast<unsigned char>(arg[1])))
         throw UsageError("unknown option " + arg);
-      else
-        arguments.push_back(arg);
+      arguments.push_back(arg);
     }
     return arguments;
   }
 
 private:
+  static constexpr const char* kArguments = "arguments";
+
   const Flag* find(const std::string& name) const
   {
     for (const Flag& flag : flags_)
