@@ -600,7 +600,8 @@ TEST_F(TumToBagTest, FramesLayoutDefaultsAndBadInput)
     writeImage((dataset / ("frame-" + std::string(number) + ".color.jpg")).string(), Image8(4, 2, 3, 100));
     writeImage((dataset / ("frame-" + std::string(number) + ".depth.png")).string(), Image16(4, 2, 1, 2000));
   }
-  const fs::path bag = dir_ / "frames.bag";
+  // Not frames.bag: expectFailure checks that name is never written.
+  const fs::path bag = dir_ / "frames_ok.bag";
   ASSERT_EQ(run("tum_to_bag", "--dataset " + dataset.string() + " --output " + bag.string() +
                                   " --layout frames --rate 10 --fx 600"),
             0);
