@@ -71,11 +71,11 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       input_.report(status);
       status.add("camera_info_topic", info_topic_);
     });
-    silence_timer_ = getMTNodeHandle().createWallTimer(ros::WallDuration(1.0), &DepthToCloudNodelet::checkSilence, this);
+    diagnostics_->everySecond([this] { checkSilence(); });
   }
 
   // Subscribed but no depth image for a while: most often a topic name that nothing publishes.
-  void checkSilence(const ros::WallTimerEvent&)
+  void checkSilence()
   {
     const double silent = input_.secondsWithout();
     const double now = ros::WallTime::now().toSec();
@@ -307,9 +307,8 @@ class DepthToCloudNodelet : public nodelet::Nodelet
   std::deque<sensor_msgs::ImageConstPtr> colors_;
 
   static constexpr double kSilenceWarning = 5.0, kSilenceWarningPeriod = 10.0;
-  double last_silence_warning_ = 0.0;  // only on the silence timer
-  // Last, so that they stop first: their callbacks use the members above.
-  ros::WallTimer silence_timer_;
+  double last_silence_warning_ = 0.0;  // only on the diagnostics' thread
+  // Last, so that it stops first: its thread uses the members above.
   std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };
 }  // namespace kinect_mapping

@@ -8,12 +8,15 @@
 #include <cstdio>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 
 namespace kinect_mapping
@@ -162,29 +165,45 @@ private:
   std::string last_rejection_;
 };
 
-/// One nodelet's diagnostic_updater, updated once a second on a wall timer of the nodelet's
-/// handle `nh`; destroy it before what its tasks use (its destructor stops the timer).
+/// One nodelet's diagnostic_updater, updated once a second on a thread of its own; destroy it
+/// before what its tasks use (its destructor stops the thread).
 class NodeletDiagnostics
 {
 public:
-  /// Statuses named "<name>: <task>", `name` the nodelet's full name (getName()).
+  /// Statuses named "<name>: <task>", `name` the nodelet's full name (getName()); `nh` and `pnh`
+  /// are the nodelet's handles.
   NodeletDiagnostics(const ros::NodeHandle& nh, const ros::NodeHandle& pnh, const std::string& name,
                      const std::string& hardware_id)
-    // Every nodelet of a manager publishes at the same second: the process's one /diagnostics
-    // publication takes the queue of its first advertisement, and with the Updater's own (1) a
-    // subscriber that reads a little late loses the statuses of all but the last nodelet.
-    : queue_(ros::NodeHandle(nh).advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50)),
+    // The timer and the publishers on a queue of its own, not the nodelet's: a nodelet unloaded
+    // while one of its callbacks runs is destroyed when that callback returns, after the manager
+    // has freed its other queue, and a timer or publisher there could no longer be removed.
+    : nh_(onQueue(nh, &callbacks_)),
+      // Every nodelet of a manager publishes at the same second: the process's one /diagnostics
+      // publication takes the queue of its first advertisement, and with the Updater's own (1) a
+      // subscriber that reads a little late loses the statuses of all but the last nodelet.
+      diagnostics_pub_(nh_.advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50)),
       // The Updater drops the first character of the node's name (the leading slash of
       // ros::this_node::getName()); the statuses keep the nodelet's full name, which tools match.
-      updater_(nh, pnh, "/" + name)
+      updater_(nh_, pnh, "/" + name)
   {
     updater_.setHardwareID(hardware_id);
-    timer_ = ros::NodeHandle(nh).createWallTimer(ros::WallDuration(1.0),
-                                                 [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+    timer_ = nh_.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) {
+      {
+        std::lock_guard<std::mutex> lock(checks_mutex_);
+        for (const auto& check : checks_) check();
+      }
+      updater_.force_update();
+    });
+    spinner_ = std::make_unique<ros::AsyncSpinner>(1, &callbacks_);
+    spinner_->start();
   }
   NodeletDiagnostics(const NodeletDiagnostics&) = delete;
   NodeletDiagnostics& operator=(const NodeletDiagnostics&) = delete;
-  ~NodeletDiagnostics() { timer_.stop(); }
+  ~NodeletDiagnostics()
+  {
+    timer_.stop();
+    spinner_->stop();
+  }
 
   void add(const std::string& task, std::function<void(DiagnosticStatus&)> run)
   {
@@ -197,9 +216,29 @@ public:
     add(task, [&monitor](DiagnosticStatus& status) { monitor.report(status); });
   }
 
+  /// Runs `check` once a second on the diagnostics' thread, before the update.
+  void everySecond(std::function<void()> check)
+  {
+    std::lock_guard<std::mutex> lock(checks_mutex_);
+    checks_.push_back(std::move(check));
+  }
+
 private:
-  ros::Publisher queue_;
+  static ros::NodeHandle onQueue(const ros::NodeHandle& nh, ros::CallbackQueue* queue)
+  {
+    ros::NodeHandle copy(nh);
+    copy.setCallbackQueue(queue);
+    return copy;
+  }
+
+  // First, so that it goes last: what follows is on it.
+  ros::CallbackQueue callbacks_;
+  ros::NodeHandle nh_;
+  ros::Publisher diagnostics_pub_;
   diagnostic_updater::Updater updater_;
+  std::mutex checks_mutex_;
+  std::vector<std::function<void()>> checks_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
   ros::WallTimer timer_;
 };
 }  // namespace kinect_mapping
