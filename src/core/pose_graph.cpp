@@ -369,7 +369,9 @@ PoseGraphResult PoseGraph::optimize(const PoseGraphSettings& settings)
   }
 
   ceres::Solver::Options options;
+  // Eigen's sparse Cholesky: as quick as CHOLMOD's at a few hundred nodes, without its BLAS.
   options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
   options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   options.max_num_iterations = settings.max_iterations;
   options.function_tolerance = settings.relative_tolerance;
