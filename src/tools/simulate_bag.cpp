@@ -103,7 +103,7 @@ Options parseOptions(int argc, char** argv)
                             [&options](const char* value) { parseSkip(value, &options); }),
                Flag::text("--depth-encoding", "E", "16UC1 (default) or 32FC1", &options.depth_encoding),
                Flag::text("--compression", "C",
-                          "rosbag chunk compression: lz4 (default; a third of none's size), bz2 (smaller, "
+                          "rosbag chunk compression: lz4 (default; 0.77 of none's size), bz2 (smaller, "
                           "slow) or none",
                           &options.compression),
                Flag::text("--groundtruth", "FILE", "also write the ground truth as a TUM trajectory",
