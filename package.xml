@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="3">
   <name>kinect_mapping</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Real-time 3D mapping of indoor scenes from a Kinect or any RGB-D camera: depth-to-cloud,
     downsampling, features, ICP / feature-based registration and a voxel map, as nodelets in one

@@ -207,6 +207,14 @@ class RegistrationNodelet : public nodelet::Nodelet
     if (!update.tracked)
       KM_WARN_THROTTLED(warnings_, kind, "Frame at " + std::to_string(frame.stamp) +
                                                       " s not tracked, keeping the previous pose: " + update.reason);
+    // A restart after a loss is where a user asks what to change: say what helps far-apart frames.
+    if (!update.tracked && update.keyframe)
+      KM_WARN_THROTTLED(warnings_, "lost track",
+                        "Lost track: the odometry restarts from the frame at " + std::to_string(frame.stamp) +
+                            " s. Frames far apart (hand-held motion, a low frame rate) track better with " +
+                            (settings_.method == RegistrationMethod::FbrIcp ? std::string()
+                                                                            : std::string("method:=fbr_icp and ")) +
+                            "config:=$(rospack find kinect_mapping)/config/handheld.yaml");
 
     std_msgs::Header header;
     pcl_conversions::fromPCL(cloud->header, header);
