@@ -27,6 +27,9 @@ done
 ln -sfn .ws "$KM_ROOT/build/ws"
 # Keeps catkin from crawling into build/ when the repository sits in someone's workspace.
 touch "$KM_ROOT/build/CATKIN_IGNORE"
+# catkin caches the test environment at configure time with only the devel folders that exist
+# then: without this one the rostests' Python tools (rostopic, rosservice) miss our messages.
+mkdir -p "$real_ws/devel/lib/python3/dist-packages"
 cd "$real_ws/build"
 if [ ! -f Makefile ] || [ "$KM_ROOT/CMakeLists.txt" -nt Makefile ]; then
   cmake "$real_ws/src/kinect_mapping" -DCMAKE_BUILD_TYPE="${CMAKE_BUILD_TYPE:-RelWithDebInfo}" \

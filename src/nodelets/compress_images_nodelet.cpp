@@ -44,10 +44,16 @@ class CompressImagesNodelet : public nodelet::Nodelet
     depth_ = std::make_unique<Relay>(nh, depth, depth + "/compressedDepth",
                                      [this](const sensor_msgs::Image& image) {
                                        return encodeCompressedDepth(image, depth_settings_);
-                                     });
-    rgb_ = std::make_unique<Relay>(nh, rgb, rgb + "/compressed", [this](const sensor_msgs::Image& image) {
-      return encodeCompressedColor(image, "jpeg", jpeg_quality_);
-    });
+                                     },
+                                     "depth image");
+    rgb_ = std::make_unique<Relay>(
+        nh, rgb, rgb + "/compressed",
+        [this](const sensor_msgs::Image& image) { return encodeCompressedColor(image, "jpeg", jpeg_quality_); },
+        "color image");
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), getPrivateNodeHandle(), getName(),
+                                                        depth_->input());
+    diagnostics_->add("depth images", depth_->monitor());
+    diagnostics_->add("color images", rgb_->monitor());
     NODELET_INFO("encoding %s onto %s and %s onto %s while they have subscribers", depth_->input().c_str(),
                  depth_->output().c_str(), rgb_->input().c_str(), rgb_->output().c_str());
   }
@@ -55,6 +61,7 @@ class CompressImagesNodelet : public nodelet::Nodelet
   DepthCompression depth_settings_;
   int jpeg_quality_ = 90;
   std::unique_ptr<Relay> depth_, rgb_;
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;  // after the relays: destroyed first
 };
 }  // namespace kinect_mapping
 

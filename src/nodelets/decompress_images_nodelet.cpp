@@ -23,8 +23,12 @@ class DecompressImagesNodelet : public nodelet::Nodelet
     ros::NodeHandle& nh = getNodeHandle();
     const std::string depth = getPrivateNodeHandle().param<std::string>("depth_image", "camera/depth/image_raw");
     const std::string rgb = getPrivateNodeHandle().param<std::string>("rgb_image", "camera/rgb/image_raw");
-    depth_ = std::make_unique<Relay>(nh, depth + "/compressedDepth", depth, decode);
-    rgb_ = std::make_unique<Relay>(nh, rgb + "/compressed", rgb, decode);
+    depth_ = std::make_unique<Relay>(nh, depth + "/compressedDepth", depth, decode, "compressed depth image");
+    rgb_ = std::make_unique<Relay>(nh, rgb + "/compressed", rgb, decode, "compressed color image");
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), getPrivateNodeHandle(), getName(),
+                                                        depth_->input());
+    diagnostics_->add("depth images", depth_->monitor());
+    diagnostics_->add("color images", rgb_->monitor());
     NODELET_INFO("decoding %s onto %s and %s onto %s while they have subscribers", depth_->input().c_str(),
                  depth_->output().c_str(), rgb_->input().c_str(), rgb_->output().c_str());
   }
@@ -35,6 +39,7 @@ class DecompressImagesNodelet : public nodelet::Nodelet
   }
 
   std::unique_ptr<Relay> depth_, rgb_;
+  std::unique_ptr<NodeletDiagnostics> diagnostics_;  // after the relays: destroyed first
 };
 }  // namespace kinect_mapping
 

@@ -268,8 +268,9 @@ TEST(KeyframeMapper, AfterALossOfTrackingTheMapWaitsForALoopClosure)
   EXPECT_LT(told.voxels, told.first_loop_voxels * 115 / 100);
   EXPECT_LT(told.errorMm(), 20.0);
   // Told nothing, the strong odometry edge across the loss holds the keyframes after it away from
-  // where the loops put them (measured: 27 mm, 1.3 deg off; told: 1.4 mm).
-  EXPECT_GT(untold.errorMm(), 15.0) << "the loss did no harm either way: the test shows nothing";
+  // where the loops put them; the Huber loss on loop edges lets the loops pull them most of the way
+  // back (measured: 5.3 mm, 0.26 deg off, and one keyframe more in the map; told: 1.4 mm).
+  EXPECT_GT(untold.errorMm(), 2.5 * told.errorMm()) << "the loss did no harm either way: the test shows nothing";
 }
 
 // A loss that misses more than a loop may correct (58 cm and 40 deg): only the relocalization
