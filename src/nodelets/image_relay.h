@@ -29,7 +29,14 @@ public:
   {
     monitor_.setTopic(nh_.resolveName(input_));
     const auto connect = [this](const ros::SingleSubscriberPublisher&) { update(); };
-    publisher_ = nh_.advertise<Out>(output, 5, connect, connect);
+    // The connect callback runs on a queue thread and may come before advertise() returns (a
+    // subscriber already waiting): it finds no publisher then, and the update below catches up.
+    ros::Publisher publisher = nh_.advertise<Out>(output, 5, connect, connect);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      publisher_ = publisher;
+    }
+    update();
   }
 
   std::string input() const { return nh_.resolveName(input_); }
@@ -40,6 +47,7 @@ private:
   void update()
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!publisher_) return;
     const bool wanted = publisher_.getNumSubscribers() > 0;
     if (wanted && !subscriber_)
       subscriber_ = nh_.subscribe<In>(input_, 5, &ImageRelay::relay, this);
