@@ -119,6 +119,11 @@ class Launch(object):
             except subprocess.TimeoutExpired:
                 os.killpg(self.process.pid, signal.SIGKILL)
                 self.process.wait()
+        # A roslaunch that ended by itself (a required node died) leaves its master behind.
+        try:
+            os.killpg(self.process.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
         self.log.close()
 
 
