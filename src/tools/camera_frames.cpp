@@ -16,6 +16,7 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include <kinect_mapping/types.h>
+#include <kinect_mapping/xyz_ypr.h>
 
 #include "command_line.h"
 
@@ -46,17 +47,6 @@ bool parseNumbers(const std::string& text, size_t count, std::vector<double>* nu
   while (in >> value) numbers->push_back(value);
   return in.eof() && numbers->size() == count &&
          std::all_of(numbers->begin(), numbers->end(), [](double v) { return std::isfinite(v); });
-}
-
-// static_transform_publisher's convention: rotation = Rz(yaw) * Ry(pitch) * Rx(roll).
-Isometry fromXyzYpr(double x, double y, double z, double yaw, double pitch, double roll)
-{
-  Isometry T = Isometry::Identity();
-  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(x, y, z);
-  return T;
 }
 
 geometry_msgs::TransformStamped stamped(const Isometry& T, const std::string& parent, const std::string& child)

@@ -62,6 +62,7 @@
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/resident_memory.h>
 #include <kinect_mapping/trajectory.h>
+#include <kinect_mapping/xyz_ypr.h>
 
 #include "yaml_parameters.h"
 
@@ -394,15 +395,9 @@ struct RunResult
   bool interrupted = false;
 };
 
-// static_transform_publisher's convention, as camera_frames: rotation = Rz(yaw) * Ry(pitch) * Rx(roll).
 Isometry fromXyzYpr(const std::vector<double>& v)
 {
-  Isometry T = Isometry::Identity();
-  T.linear() = (Eigen::AngleAxisd(v[3], Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(v[4], Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(v[5], Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
-  return T;
+  return kinect_mapping::fromXyzYpr(v[0], v[1], v[2], v[3], v[4], v[5]);
 }
 
 std::string withoutLeadingSlash(const std::string& frame)

@@ -25,6 +25,7 @@
 #include <kinect_mapping/image_io.h>
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/types.h>
+#include <kinect_mapping/xyz_ypr.h>
 
 namespace fs = std::filesystem;
 using namespace kinect_mapping;
@@ -41,17 +42,6 @@ std::string readFile(const fs::path& path)
 {
   std::ifstream in(path);
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-// static_transform_publisher's "x y z yaw pitch roll".
-Isometry fromXyzYpr(double x, double y, double z, double yaw, double pitch, double roll)
-{
-  Isometry T = Isometry::Identity();
-  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(x, y, z);
-  return T;
 }
 
 // camera_link -> camera_rgb_optical_frame as camera_frames.launch.xml publishes it by default.
