@@ -28,7 +28,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CATKIN_DEPS
   roscpp nodelet pluginlib pcl_ros pcl_conversions sensor_msgs geometry_msgs nav_msgs std_msgs
   std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs diagnostic_updater
-  dynamic_reconfigure)
+  dynamic_reconfigure cv_bridge)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search surface
   kdtree sample_consensus)
@@ -51,7 +51,7 @@ generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES kinect_mapping_core
+  LIBRARIES kinect_mapping_core kinect_mapping_ros
   CATKIN_DEPENDS ${CATKIN_DEPS} message_runtime
   DEPENDS PCL EIGEN3)
 
@@ -76,14 +76,15 @@ if(NODELET_SOURCES)
   install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 endif()
 
-# sensor_msgs/CompressedImage to and from Image on OpenCV (image_transport's compressed and
-# compressedDepth), for the nodelets, map_bag and their tests.
-add_library(kinect_mapping_compressed_images src/ros/compressed_images.cpp)
-target_include_directories(kinect_mapping_compressed_images PUBLIC src/ros)
-target_include_directories(kinect_mapping_compressed_images SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(kinect_mapping_compressed_images PRIVATE ${OpenCV_LIBS} PUBLIC ${catkin_LIBRARIES})
-target_link_libraries(kinect_mapping_nodelets kinect_mapping_compressed_images)
-install(TARGETS kinect_mapping_compressed_images LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+# The ROS bridge (include/kinect_mapping/ros/, src/ros/): sensor_msgs images and camera_info as
+# the core reads them (cv_bridge), and sensor_msgs/CompressedImage to and from Image on OpenCV
+# (image_transport's compressed and compressedDepth), for the nodelets, the tools and their tests.
+file(GLOB ROS_SOURCES CONFIGURE_DEPENDS src/ros/*.cpp)
+add_library(kinect_mapping_ros ${ROS_SOURCES})
+target_include_directories(kinect_mapping_ros SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(kinect_mapping_ros PRIVATE ${OpenCV_LIBS} PUBLIC kinect_mapping_core ${catkin_LIBRARIES})
+target_link_libraries(kinect_mapping_nodelets kinect_mapping_ros)
+install(TARGETS kinect_mapping_ros LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 
 # ---- Live capture (kinect_mapping/Capture) ----------------------------------------------------
 # The ROS-free device layer: modes, calibration files and the factory always; the OpenNI2 backend
@@ -123,7 +124,7 @@ foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   add_executable(${tool} ${tool_source})
   list(APPEND TOOL_TARGETS ${tool})
-  target_link_libraries(${tool} kinect_mapping_core ${catkin_LIBRARIES} Boost::program_options)
+  target_link_libraries(${tool} kinect_mapping_ros ${catkin_LIBRARIES} Boost::program_options)
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)
     target_link_libraries(${tool} Open3D::Open3D)
@@ -133,7 +134,7 @@ foreach(tool_source ${TOOL_SOURCES})
 endforeach()
 
 # map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
-target_link_libraries(map_bag yaml-cpp kinect_mapping_compressed_images)
+target_link_libraries(map_bag yaml-cpp)
 target_link_libraries(register_pair yaml-cpp)
 # render_map draws with OpenCV.
 target_link_libraries(render_map ${OpenCV_LIBS})
@@ -211,7 +212,7 @@ if(CATKIN_ENABLE_TESTING)
   # The codec's round trip, and the compressed bags of map_bag and replay.launch.
   foreach(test_name test_compressed_images test_compressed_bag)
     if(TARGET ${test_name})
-      target_link_libraries(${test_name} kinect_mapping_compressed_images)
+      target_link_libraries(${test_name} kinect_mapping_ros)
     endif()
   endforeach()
 

@@ -34,6 +34,7 @@
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
   <depend>dynamic_reconfigure</depend>
+  <depend>cv_bridge</depend>
   <depend>libpcl-all-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>

@@ -10,7 +10,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 #include "image_relay.h"
 
 namespace kinect_mapping

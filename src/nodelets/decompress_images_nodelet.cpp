@@ -9,7 +9,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 #include "image_relay.h"
 
 namespace kinect_mapping

@@ -18,10 +18,10 @@
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
-#include <sensor_msgs/image_encodings.h>
 
 #include <kinect_mapping/DepthToCloudConfig.h>
 #include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/ros/image_conversions.h>
 #include <kinect_mapping/shared_ptr_bridge.h>
 
 #include "nodelet_diagnostics.h"
@@ -218,7 +218,6 @@ class DepthToCloudNodelet : public nodelet::Nodelet
 
   void convert(const sensor_msgs::ImageConstPtr& depth, const sensor_msgs::CameraInfoConstPtr& info)
   {
-    namespace enc = sensor_msgs::image_encodings;
     sensor_msgs::ImageConstPtr color;
     DepthToCloudSettings settings;
     {
@@ -226,50 +225,22 @@ class DepthToCloudNodelet : public nodelet::Nodelet
       settings = settings_;
       if (use_color_) color = colorNear(depth->header.stamp);
     }
-    DepthImageView view{depth->data.data(), static_cast<int>(depth->width), static_cast<int>(depth->height),
-                        static_cast<int>(depth->step)};
-    if (depth->encoding == enc::TYPE_16UC1 || depth->encoding == enc::MONO16)
-      view.encoding = DepthEncoding::Millimetres16;
-    else if (depth->encoding == enc::TYPE_32FC1)
-      view.encoding = DepthEncoding::Metres32;
-    else
+    DepthImageView view;
+    ImageStorage depth_pixels, color_pixels;
+    const std::string depth_problem = toDepthImageView(*depth, &view, &depth_pixels);
+    if (!depth_problem.empty())
     {
-      reject("encoding " + depth->encoding,
-             "Unsupported depth encoding '" + depth->encoding + "' (expected 16UC1 or 32FC1)");
+      reject(depth_problem, depth_problem);
       return;
     }
-    if (depth->is_bigendian)
-    {
-      reject("big-endian", "Big-endian depth images are not supported");
-      return;
-    }
-    if (depth->data.size() < static_cast<size_t>(depth->step) * depth->height)
-    {
-      reject("bytes", "Depth image holds fewer bytes than step x height");
-      return;
-    }
-
-    CameraIntrinsics intrinsics;
-    intrinsics.width = info->width;
-    intrinsics.height = info->height;
-    intrinsics.fx = info->K[0];
-    intrinsics.fy = info->K[4];
-    intrinsics.cx = info->K[2];
-    intrinsics.cy = info->K[5];
-
     ColorImageView color_view;
-    const bool color_ok = color && (color->encoding == enc::RGB8 || color->encoding == enc::BGR8) &&
-                          color->data.size() >= static_cast<size_t>(color->step) * color->height;
-    if (color_ok)
-      color_view = ColorImageView{color->data.data(), static_cast<int>(color->width),
-                                  static_cast<int>(color->height), static_cast<int>(color->step),
-                                  color->encoding == enc::BGR8};
-    else if (use_color_)
-      KM_WARN_THROTTLED(warnings_, "color", "No rgb8/bgr8 color image within " + std::to_string(max_color_delay_) +
-                                                " s of the depth image: cloud without color");
+    const std::string color_problem = color ? toColorImageView(*color, &color_view, &color_pixels)
+                                      : "no color image within " + std::to_string(max_color_delay_) + " s of the depth image";
+    const bool color_ok = color_problem.empty();
+    if (use_color_ && !color_ok) KM_WARN_THROTTLED(warnings_, "color", color_problem + ": cloud without color");
 
     std::string error;
-    Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings, color_ok ? &color_view : nullptr, &error);
+    Cloud::Ptr cloud = depthToCloud(view, toIntrinsics(*info), settings, color_ok ? &color_view : nullptr, &error);
     if (!cloud)
     {
       // Each distinct error throttled on its own: a stream repeats the same one.

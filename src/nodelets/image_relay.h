@@ -11,7 +11,7 @@
 #include <nodelet/nodelet.h>
 #include <ros/ros.h>
 
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 #include "nodelet_diagnostics.h"
 
 namespace kinect_mapping

@@ -1,4 +1,4 @@
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 
 #include <cmath>
 #include <cstdint>

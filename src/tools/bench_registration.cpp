@@ -60,15 +60,7 @@ const char* const kUsage =
     "GICP, and Open3D's point-to-plane ICP (when built with it); prints markdown tables of time, error\n"
     "against ground truth and success rate per pair set, then per-stage timing of the odometry path.\n"
     "\n"
-    "  --data DIR     the real captures (default: ../shared/data)\n"
-    "  --out FILE.md  also write the markdown there\n"
-    "  --quick        fewer simulated pairs and frames (a smoke run)\n"
-    "  --voxel M      voxel edge of the Kinect and simulated pairs (default 0.01, the chain's; milk: 0.005)\n"
-    "  --iterations N iteration cap of every method (default 20)\n"
-    "  --only LIST    comma-separated parts: grabber,pairwise,milk,sim1,sim5,sim15 (pair sets) and odometry\n"
-    "                 (the per-frame path; default all)\n"
-    "  --frames N     frames of the simulated loop for the odometry path (default 900, the whole loop; --quick 30)\n"
-    "  -h, --help     this help\n";
+    "Options:\n";
 
 // One iteration cap and one pair of update tolerances for every method (PCL and Open3D express
 // them differently; see the conversions at each call).
@@ -716,31 +708,24 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--data")
-      options.data = flagValue(argc, argv, &i, arg);
-    else if (arg == "--out")
-      options.out = flagValue(argc, argv, &i, arg);
-    else if (arg == "--quick")
-      options.quick = true;
-    else if (arg == "--voxel")
-      options.room_voxel = numberFlag(arg, flagValue(argc, argv, &i, arg));
-    else if (arg == "--iterations")
-      g_max_iterations = static_cast<int>(integerFlag(arg, flagValue(argc, argv, &i, arg), 1));
-    else if (arg == "--only")
-      options.only = flagValue(argc, argv, &i, arg);
-    else if (arg == "--frames")
-      options.frames = static_cast<int>(integerFlag(arg, flagValue(argc, argv, &i, arg), 2));
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  const CommandLine command_line(
+      kUsage,
+      {Flag::text("--data", "DIR", "the real captures (default: ../shared/data)", &options.data),
+       Flag::text("--out", "FILE.md", "also write the markdown there", &options.out),
+       Flag::toggle("--quick", "fewer simulated pairs and frames (a smoke run)", &options.quick),
+       Flag::number("--voxel", "M",
+                    "voxel edge of the Kinect and simulated pairs (default 0.01, the chain's; milk: 0.005)",
+                    &options.room_voxel),
+       Flag::integer("--iterations", "N", "iteration cap of every method (default 20)", &g_max_iterations, 1),
+       Flag::text("--only", "LIST",
+                  "comma-separated parts: grabber,pairwise,milk,sim1,sim5,sim15 (pair sets) and odometry\n"
+                  "(the per-frame path; default all)",
+                  &options.only),
+       Flag::integer("--frames", "N",
+                     "frames of the simulated loop for the odometry path (default 900, the whole loop; --quick 30)",
+                     &options.frames, 2)},
+      "", 17);
+  command_line.parse(argc, argv);
   return options;
 }
 }  // namespace

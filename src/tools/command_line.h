@@ -23,13 +23,6 @@ struct UsageError : std::runtime_error
   using std::runtime_error::runtime_error;
 };
 
-/// The argument after flag `argv[*i]`, advancing `*i` past it.
-inline const char* flagValue(int argc, char** argv, int* i, const std::string& flag)
-{
-  if (*i + 1 >= argc) throw UsageError(flag + " needs a value");
-  return argv[++*i];
-}
-
 inline double numberFlag(const std::string& flag, const char* text)
 {
   char* end = nullptr;

@@ -44,14 +44,7 @@ const char* const kUsage =
     "repeated, out of order, a 10-minute jump forward and a loop back to the start, a frame of pure\n"
     "wall, a 1 m teleport), each announced on /fault with what the chain must do with it.\n"
     "\n"
-    "Options:\n"
-    "  --output OUT.bag    bag to write (required)\n"
-    "  --seed N            room and noise seed (default 1)\n"
-    "  --no-noise          exact depth (no Kinect noise model)\n"
-    "  --frame-id ID       frame of the images (default camera_depth_optical_frame)\n"
-    "  -h, --help          this help\n"
-    "\n"
-    "Exit status: 0 success, 1 failure (cannot write), 2 bad command line.\n";
+    "Options:\n";
 
 struct Options
 {
@@ -64,26 +57,14 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--output")
-      options.output = value();
-    else if (arg == "--frame-id")
-      options.frame_id = value();
-    else if (arg == "--seed")
-      options.seed = integerFlag(arg, value(), 0);
-    else if (arg == "--no-noise")
-      options.noise = false;
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  const CommandLine command_line(
+      kUsage,
+      {Flag::text("--output", "OUT.bag", "bag to write (required)", &options.output),
+       Flag::integer("--seed", "N", "room and noise seed (default 1)", &options.seed, 0),
+       Flag::toggle("--no-noise", "exact depth (no Kinect noise model)", &options.noise, false),
+       Flag::text("--frame-id", "ID", "frame of the images (default camera_depth_optical_frame)", &options.frame_id)},
+      "\nExit status: 0 success, 1 failure (cannot write), 2 bad command line.\n", 22);
+  command_line.parse(argc, argv);
   if (options.output.empty()) throw UsageError("--output OUT.bag is required");
   return options;
 }
@@ -215,20 +196,13 @@ void writeFaults(FaultBagWriter* bag)
     const std_msgs::Header h = between(slot++);
     auto image = toDepthMessage(good, h);
     image->encoding = "32FC1";
-    bag->write("16-bit data labelled 32FC1", "dropped", "row step is smaller than its width", image, bag->info(h),
-               nullptr);
+    bag->write("16-bit data labelled 32FC1", "dropped", "step < width", image, bag->info(h), nullptr);
   }
   {
     const std_msgs::Header h = between(slot++);
     auto image = toDepthMessage(good, h);
     image->data.resize(image->data.size() / 2);
-    bag->write("truncated image data", "dropped", "fewer bytes than step x height", image, bag->info(h), nullptr);
-  }
-  {
-    const std_msgs::Header h = between(slot++);
-    auto image = toDepthMessage(good, h);
-    image->is_bigendian = 1;
-    bag->write("big-endian depth", "dropped", "Big-endian", image, bag->info(h), nullptr);
+    bag->write("truncated image data", "dropped", "height * step != size", image, bag->info(h), nullptr);
   }
   {
     const std_msgs::Header h = between(slot++);
@@ -276,6 +250,15 @@ void writeFaults(FaultBagWriter* bag)
       }
     });
     bag->write("Inf, huge and negative depth in a third of the pixels", "tracked", "", image, bag->info(h), &truth);
+  }
+  {  // as a big-endian machine's driver writes it: read with its bytes swapped back
+    const double t = bag->pathTime(k++);
+    const Isometry truth = scriptedCameraPose(t);
+    const std_msgs::Header h = bag->header(bag->stampOf(t));
+    auto image = toDepthMessage(bag->render(truth), h);
+    image->is_bigendian = 1;
+    for (size_t i = 0; i + 1 < image->data.size(); i += 2) std::swap(image->data[i], image->data[i + 1]);
+    bag->write("big-endian depth", "tracked", "", image, bag->info(h), &truth);
   }
 
   // Stamps.

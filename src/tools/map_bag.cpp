@@ -67,7 +67,8 @@
 #include "yaml_parameters.h"
 
 #include "command_line.h"
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
+#include <kinect_mapping/ros/image_conversions.h>
 #include "json_text.h"
 
 using namespace kinect_mapping;
@@ -90,31 +91,9 @@ const char* const kUsage =
     "the bag's /tf_static when it has that chain, else --base-to-camera with camera_link -> optical\n"
     "frame as camera_frames.launch.xml publishes it.\n"
     "\n"
-    "Options:\n"
-    "  --bag IN.bag           bag to read (required)\n"
-    "  --output DIR           output directory, created if missing (required)\n"
-    "  --method M             icp | fbr | fbr_icp (default: registration/method of the config)\n"
-    "  --config FILE.yaml     parameters, the sections of config/mapping.yaml (default: its values)\n"
-    "  --start S              skip the first S seconds of the bag (default 0)\n"
-    "  --duration D           map only D seconds from the start (default: to the end)\n"
-    "  --depth-topic T        depth image, sensor_msgs/Image or image_transport's compressedDepth\n"
-    "                         (default: the first the bag has of /camera/depth/image_raw,\n"
-    "                         /camera/depth/image, and the two with /compressedDepth)\n"
-    "  --depth-info-topic T   default /camera/depth/camera_info\n"
-    "  --use-color            color the map from the color images (default: white points, or\n"
-    "                         depth_to_cloud/use_color of the config)\n"
-    "  --rgb-topic T          color image, used with --use-color (default /camera/rgb/image_color;\n"
-    "                         T/compressed when the bag has only that, JPEG or PNG; by default\n"
-    "                         /camera/rgb/image_raw/compressed too)\n"
-    "  --rgb-info-topic T     default /camera/rgb/camera_info\n"
-    "  --no-loop-closure      map with the odometry alone (loop_closure/enabled: false)\n"
-    "  --base-to-camera \"X Y Z YAW PITCH ROLL\"\n"
-    "                         camera_link in base_link (m, rad; as mapping.launch's base_to_camera),\n"
-    "                         used when the bag's /tf_static has no base_link -> optical frame\n"
-    "                         (default \"0 0 0 0 0 0\": the camera is the base); given, it wins\n"
-    "  --groundtruth FILE     TUM trajectory to compute the ATE against (default: the bag's /tf\n"
-    "                         world -> camera_groundtruth, as simulate_bag and tum_to_bag write it)\n"
-    "  -h, --help             this help\n"
+    "Options:\n";
+
+const char* const kEpilogue =
     "\n"
     "Ctrl-C stops after the current frame and still writes the results so far (exit status 130).\n"
     "Exit status: 0 success, 1 bad input (bag, topics, config), 2 bad command line, 3 fewer than half\n"
@@ -150,57 +129,60 @@ struct Options
 Options parseOptions(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    auto value = [&] { return flagValue(argc, argv, &i, arg); };
-    if (arg == "-h" || arg == "--help")
-    {
-      std::fputs(kUsage, stdout);
-      std::exit(0);
-    }
-    else if (arg == "--bag")
-      options.bag = value();
-    else if (arg == "--output")
-      options.output = value();
-    else if (arg == "--method")
-      options.method = value();
-    else if (arg == "--config")
-      options.config = value();
-    else if (arg == "--start")
-      options.start = numberFlag(arg, value());
-    else if (arg == "--duration")
-      options.duration = numberFlag(arg, value());
-    else if (arg == "--depth-topic")
-      options.depth_topic = value();
-    else if (arg == "--depth-info-topic")
-      options.depth_info_topic = value();
-    else if (arg == "--rgb-topic")
-      options.rgb_topic = value(), options.rgb_topic_given = true;
-    else if (arg == "--rgb-info-topic")
-      options.rgb_info_topic = value();
-    else if (arg == "--no-loop-closure")
-      options.no_loop_closure = true;
-    else if (arg == "--use-color")
-      options.use_color = true;
-    else if (arg == "--base-to-camera")
-    {
-      const std::string text = value();
-      std::istringstream in(text);
-      std::vector<double> numbers;
-      double number;
-      while (in >> number) numbers.push_back(number);
-      if (!in.eof() || numbers.size() != 6 ||
-          !std::all_of(numbers.begin(), numbers.end(), [](double v) { return std::isfinite(v); }))
-        throw UsageError("--base-to-camera expects \"x y z yaw pitch roll\" (6 numbers), got '" + text + "'");
-      options.base_to_camera = numbers;
-      options.base_to_camera_given = true;
-    }
-    else if (arg == "--groundtruth")
-      options.groundtruth = value();
-    else
-      throw UsageError("unknown argument " + arg);
-  }
+  const CommandLine command_line(
+      kUsage,
+      {Flag::text("--bag", "IN.bag", "bag to read (required)", &options.bag),
+       Flag::text("--output", "DIR", "output directory, created if missing (required)", &options.output),
+       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: registration/method of the config)",
+                  &options.method),
+       Flag::text("--config", "FILE.yaml", "parameters, the sections of config/mapping.yaml (default: its values)",
+                  &options.config),
+       Flag::number("--start", "S", "skip the first S seconds of the bag (default 0)", &options.start),
+       Flag::number("--duration", "D", "map only D seconds from the start (default: to the end)", &options.duration),
+       Flag::text("--depth-topic", "T",
+                  "depth image, sensor_msgs/Image or image_transport's compressedDepth\n"
+                  "(default: the first the bag has of /camera/depth/image_raw,\n"
+                  "/camera/depth/image, and the two with /compressedDepth)",
+                  &options.depth_topic),
+       Flag::text("--depth-info-topic", "T", "default /camera/depth/camera_info", &options.depth_info_topic),
+       Flag::toggle("--use-color",
+                    "color the map from the color images (default: white points, or\n"
+                    "depth_to_cloud/use_color of the config)",
+                    &options.use_color),
+       Flag::custom("--rgb-topic", "T",
+                    "color image, used with --use-color (default /camera/rgb/image_color;\n"
+                    "T/compressed when the bag has only that, JPEG or PNG; by default\n"
+                    "/camera/rgb/image_raw/compressed too)",
+                    [&](const char* value) {
+                      options.rgb_topic = value;
+                      options.rgb_topic_given = true;
+                    }),
+       Flag::text("--rgb-info-topic", "T", "default /camera/rgb/camera_info", &options.rgb_info_topic),
+       Flag::toggle("--no-loop-closure", "map with the odometry alone (loop_closure/enabled: false)",
+                    &options.no_loop_closure),
+       Flag::custom("--base-to-camera", "\"X Y Z YAW PITCH ROLL\"",
+                    "camera_link in base_link (m, rad; as mapping.launch's base_to_camera),\n"
+                    "used when the bag's /tf_static has no base_link -> optical frame\n"
+                    "(default \"0 0 0 0 0 0\": the camera is the base); given, it wins",
+                    [&](const char* value) {
+                      const std::string text = value;
+                      std::istringstream in(text);
+                      std::vector<double> numbers;
+                      double number;
+                      while (in >> number) numbers.push_back(number);
+                      if (!in.eof() || numbers.size() != 6 ||
+                          !std::all_of(numbers.begin(), numbers.end(), [](double v) { return std::isfinite(v); }))
+                        throw UsageError("--base-to-camera expects \"x y z yaw pitch roll\" (6 numbers), got '" +
+                                         text + "'");
+                      options.base_to_camera = numbers;
+                      options.base_to_camera_given = true;
+                    }),
+       Flag::text("--groundtruth", "FILE",
+                  "TUM trajectory to compute the ATE against (default: the bag's /tf\n"
+                  "world -> camera_groundtruth, as simulate_bag and tum_to_bag write it)",
+                  &options.groundtruth)},
+      kEpilogue);
+  command_line.parse(argc, argv);
   if (options.bag.empty()) throw UsageError("--bag IN.bag is required");
   if (options.output.empty()) throw UsageError("--output DIR is required");
   RegistrationMethod method;
@@ -424,18 +406,6 @@ bool fileExists(const std::string& path)
 {
   struct stat info;
   return ::stat(path.c_str(), &info) == 0;
-}
-
-CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info)
-{
-  CameraIntrinsics intrinsics;
-  intrinsics.width = static_cast<int>(info.width);
-  intrinsics.height = static_cast<int>(info.height);
-  intrinsics.fx = info.K[0];
-  intrinsics.fy = info.K[4];
-  intrinsics.cx = info.K[2];
-  intrinsics.cy = info.K[5];
-  return intrinsics;
 }
 
 class BagMapper
@@ -783,7 +753,6 @@ private:
 
   void processFrame(const sensor_msgs::Image& depth, const ros::Time& bag_time, const std::string& decode_problem)
   {
-    namespace enc = sensor_msgs::image_encodings;
     FrameStats stats;
     // Some recorders leave the header stamp at zero; the bag's receive time is then the best guess.
     const ros::Time stamp = depth.header.stamp.isZero() ? bag_time : depth.header.stamp;
@@ -791,29 +760,16 @@ private:
     stats.map_points = pipeline_.map().size();
 
     std::string problem = decode_problem;
-    DepthImageView view{depth.data.data(), static_cast<int>(depth.width), static_cast<int>(depth.height),
-                        static_cast<int>(depth.step)};
-    if (problem.empty() && (depth.encoding == enc::TYPE_16UC1 || depth.encoding == enc::MONO16))
-      view.encoding = DepthEncoding::Millimetres16;
-    else if (problem.empty() && depth.encoding == enc::TYPE_32FC1)
-      view.encoding = DepthEncoding::Metres32;
-    else if (problem.empty())
-      problem = "unsupported depth encoding '" + depth.encoding + "' (expected 16UC1 or 32FC1)";
-    if (problem.empty() && depth.is_bigendian) problem = "big-endian depth images are not supported";
-    if (problem.empty() && depth.data.size() < static_cast<size_t>(depth.step) * depth.height)
-      problem = "depth image holds fewer bytes than step x height";
+    DepthImageView view;
+    ImageStorage depth_pixels, color_pixels;
+    if (problem.empty()) problem = toDepthImageView(depth, &view, &depth_pixels);
     if (problem.empty() && !info_) problem = "no camera_info yet";
 
     if (problem.empty())
     {
       ColorImageView color_view;
       const sensor_msgs::ImageConstPtr color = settings_.use_color ? colorNear(depth.header.stamp) : nullptr;
-      const bool color_ok = color && (color->encoding == enc::RGB8 || color->encoding == enc::BGR8) &&
-                            color->data.size() >= static_cast<size_t>(color->step) * color->height;
-      if (color_ok)
-        color_view = ColorImageView{color->data.data(), static_cast<int>(color->width),
-                                    static_cast<int>(color->height), static_cast<int>(color->step),
-                                    color->encoding == enc::BGR8};
+      const bool color_ok = color && toColorImageView(*color, &color_view, &color_pixels).empty();
       const PipelineFrameResult frame =
           pipeline_.process(view, toIntrinsics(*info_), color_ok ? &color_view : nullptr, stats.stamp);
       stats.times = frame.times;

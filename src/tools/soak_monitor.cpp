@@ -36,42 +36,31 @@ struct Options
   std::string map_status = "/mapping/map_accumulator: map";
 };
 
-void usage()
-{
-  std::printf(
-      "usage: soak_monitor --output FILE.csv [--duration S] [--interval S] [--node NAME | --pid PID]\n"
-      "                    [--odom TOPIC] [--map-status NAME]\n"
-      "  Writes one CSV row every --interval s (default 10) for --duration s (default 1800):\n"
-      "  elapsed_s, rss_mb and cpu_percent (of one core) of the process of --node (default\n"
-      "  /mapping/mapping_manager) or --pid, frames, fps, latency_mean_ms, latency_p95_ms and\n"
-      "  latency_max_ms of --odom (default /mapping/odom: arrival minus stamp), map_points,\n"
-      "  map_keyframes and map_mb from the /diagnostics status --map-status (default\n"
-      "  '/mapping/map_accumulator: map').\n");
-}
+const char* const kUsage =
+    "Usage: soak_monitor --output FILE.csv [--duration S] [--interval S] [--node NAME | --pid PID]\n"
+    "                    [--odom TOPIC] [--map-status NAME]\n"
+    "\n"
+    "Writes one CSV row every --interval s for --duration s: elapsed_s, rss_mb and cpu_percent (of\n"
+    "one core) of the process of --node or --pid, frames, fps, latency_mean_ms, latency_p95_ms and\n"
+    "latency_max_ms of --odom (arrival minus stamp), map_points, map_keyframes and map_mb from the\n"
+    "/diagnostics status --map-status.\n"
+    "\n"
+    "Options:\n";
 
 Options parse(int argc, char** argv)
 {
   Options options;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string flag = argv[i];
-    if (flag == "--output")
-      options.output = flagValue(argc, argv, &i, flag);
-    else if (flag == "--duration")
-      options.duration = numberFlag(flag, flagValue(argc, argv, &i, flag));
-    else if (flag == "--interval")
-      options.interval = numberFlag(flag, flagValue(argc, argv, &i, flag));
-    else if (flag == "--node")
-      options.node = flagValue(argc, argv, &i, flag);
-    else if (flag == "--pid")
-      options.pid = integerFlag(flag, flagValue(argc, argv, &i, flag), 1);
-    else if (flag == "--odom")
-      options.odom = flagValue(argc, argv, &i, flag);
-    else if (flag == "--map-status")
-      options.map_status = flagValue(argc, argv, &i, flag);
-    else
-      throw UsageError("unknown argument '" + flag + "'");
-  }
+  const CommandLine command_line(
+      kUsage,
+      {Flag::text("--output", "FILE.csv", "CSV to write (required)", &options.output),
+       Flag::number("--duration", "S", "how long to watch (default 1800)", &options.duration),
+       Flag::number("--interval", "S", "seconds between rows (default 10)", &options.interval),
+       Flag::text("--node", "NAME", "node whose process is watched (default /mapping/mapping_manager)", &options.node),
+       Flag::integer("--pid", "PID", "process to watch instead of --node's", &options.pid, 1),
+       Flag::text("--odom", "TOPIC", "odometry whose latency is measured (default /mapping/odom)", &options.odom),
+       Flag::text("--map-status", "NAME",
+                  "diagnostics status of the map (default '/mapping/map_accumulator: map')", &options.map_status)});
+  command_line.parse(argc, argv);
   if (options.output.empty()) throw UsageError("--output is required");
   if (!(options.interval > 0.0) || !(options.duration > 0.0)) throw UsageError("--interval and --duration must be positive");
   return options;
@@ -135,12 +124,7 @@ struct Window
 
 int main(int argc, char** argv)
 {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h")
-    {
-      usage();
-      return 0;
-    }
+  if (printHelpIfAsked(argc, argv, kUsage)) return 0;
   ros::init(argc, argv, "soak_monitor", ros::init_options::AnonymousName);
   Options options;
   if (!parseCommandLine("soak_monitor", argc, argv, parse, &options)) return 2;

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 #include <sensor_msgs/image_encodings.h>
 
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 
 namespace km = kinect_mapping;
 namespace enc = sensor_msgs::image_encodings;

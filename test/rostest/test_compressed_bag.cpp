@@ -22,7 +22,7 @@
 #include <std_srvs/SetBool.h>
 #include <tf2_msgs/TFMessage.h>
 
-#include "compressed_images.h"
+#include <kinect_mapping/ros/compressed_images.h>
 #include "ros_test_support.h"
 #include "tum_datasets.h"
 

@@ -1,0 +1,63 @@
+#include <kinect_mapping/ros/image_conversions.h>
+
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/image_encodings.h>
+
+namespace kinect_mapping
+{
+namespace enc = sensor_msgs::image_encodings;
+
+std::string toDepthImageView(const sensor_msgs::Image& depth, DepthImageView* view, ImageStorage* storage)
+{
+  DepthEncoding encoding;
+  if (depth.encoding == enc::TYPE_16UC1 || depth.encoding == enc::MONO16)
+    encoding = DepthEncoding::Millimetres16;
+  else if (depth.encoding == enc::TYPE_32FC1)
+    encoding = DepthEncoding::Metres32;
+  else
+    return "Unsupported depth encoding '" + depth.encoding + "' (expected 16UC1 or 32FC1)";
+  cv_bridge::CvImageConstPtr image;
+  try
+  {
+    image = cv_bridge::toCvShare(depth, nullptr);
+  }
+  catch (const cv_bridge::Exception& error)
+  {
+    return std::string("Malformed depth image: ") + error.what();
+  }
+  *view = DepthImageView{image->image.data, image->image.cols, image->image.rows, static_cast<int>(image->image.step),
+                         encoding};
+  *storage = std::shared_ptr<const void>(image.get(), [image](const void*) {});
+  return {};
+}
+
+std::string toColorImageView(const sensor_msgs::Image& color, ColorImageView* view, ImageStorage* storage)
+{
+  const bool bgr = color.encoding == enc::BGR8;
+  cv_bridge::CvImageConstPtr image;
+  try
+  {
+    image = cv_bridge::toCvShare(color, nullptr, bgr ? enc::BGR8 : enc::RGB8);
+  }
+  catch (const cv_bridge::Exception& error)
+  {
+    return "color image of encoding '" + color.encoding + "' not usable: " + error.what();
+  }
+  *view = ColorImageView{image->image.data, image->image.cols, image->image.rows, static_cast<int>(image->image.step),
+                         bgr};
+  *storage = std::shared_ptr<const void>(image.get(), [image](const void*) {});
+  return {};
+}
+
+CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info)
+{
+  CameraIntrinsics intrinsics;
+  intrinsics.width = static_cast<int>(info.width);
+  intrinsics.height = static_cast<int>(info.height);
+  intrinsics.fx = info.K[0];
+  intrinsics.fy = info.K[4];
+  intrinsics.cx = info.K[2];
+  intrinsics.cy = info.K[5];
+  return intrinsics;
+}
+}  // namespace kinect_mapping
