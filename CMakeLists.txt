@@ -72,6 +72,10 @@ file(GLOB NODELET_SOURCES CONFIGURE_DEPENDS src/nodelets/*.cpp)
 if(NODELET_SOURCES)
   add_library(kinect_mapping_nodelets ${NODELET_SOURCES})
   target_link_libraries(kinect_mapping_nodelets kinect_mapping_core ${catkin_LIBRARIES})
+  # What every nodelet includes, parsed once (about a third of each file's compile time).
+  target_precompile_headers(kinect_mapping_nodelets PRIVATE <ros/ros.h> <nodelet/nodelet.h> <pcl_ros/point_cloud.h>
+    <dynamic_reconfigure/server.h> <diagnostic_updater/diagnostic_updater.h> <tf2_ros/transform_broadcaster.h>
+    <sensor_msgs/Image.h> <mutex> <string> <vector>)
   add_dependencies(kinect_mapping_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
   install(TARGETS kinect_mapping_nodelets LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 endif()
@@ -120,6 +124,13 @@ if(KINECT_MAPPING_WITH_OPEN3D)
   find_package(Open3D QUIET)
 endif()
 file(GLOB TOOL_SOURCES CONFIGURE_DEPENDS src/tools/*.cpp)
+# What most tools include, precompiled once for all of them.
+add_library(kinect_mapping_tool_headers OBJECT cmake/precompiled_headers.cpp)
+target_link_libraries(kinect_mapping_tool_headers kinect_mapping_ros ${catkin_LIBRARIES} Boost::program_options)
+target_precompile_headers(kinect_mapping_tool_headers PRIVATE <ros/ros.h> <rosbag/bag.h> <rosbag/view.h>
+  <tf2_eigen/tf2_eigen.h> <tf2_msgs/TFMessage.h> <sensor_msgs/Image.h> <pcl/point_types.h> <pcl/point_cloud.h>
+  <pcl/io/pcd_io.h> <Eigen/Geometry> <boost/program_options.hpp> <algorithm> <fstream> <map> <sstream> <string>
+  <vector>)
 foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   add_executable(${tool} ${tool_source})
@@ -129,6 +140,9 @@ foreach(tool_source ${TOOL_SOURCES})
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)
     target_link_libraries(${tool} Open3D::Open3D)
     target_compile_definitions(${tool} PRIVATE KINECT_MAPPING_HAVE_OPEN3D)
+  else()
+    # Not for Open3D's: it sets _GLIBCXX_USE_CXX11_ABI, which the header was compiled without.
+    target_precompile_headers(${tool} REUSE_FROM kinect_mapping_tool_headers)
   endif()
   install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
@@ -157,13 +171,31 @@ if(CATKIN_ENABLE_TESTING)
   set(KINECT_MAPPING_DATA_DIR "${SOURCE_REALPATH}/../shared/data" CACHE PATH "Real sensor data for tests")
   get_filename_component(KINECT_MAPPING_DATA_DIR ${KINECT_MAPPING_DATA_DIR} ABSOLUTE)
 
+  # The tests' own code is light, the work is in the libraries (built -O3): at -O1, with line
+  # tables only (-g1: backtraces and gdb's file:line) and one precompiled header of what most of
+  # them include, they compile in half the time.
+  add_library(kinect_mapping_test_headers OBJECT cmake/precompiled_headers.cpp)
+  target_link_libraries(kinect_mapping_test_headers kinect_mapping_ros)
+  target_compile_definitions(kinect_mapping_test_headers PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}"
+    GTEST_HAS_PTHREAD=1)
+  target_compile_options(kinect_mapping_test_headers PRIVATE -O1 -g1)
+  target_precompile_headers(kinect_mapping_test_headers PRIVATE <gtest/gtest.h> <ros/ros.h> <Eigen/Geometry>
+    <pcl/point_types.h> <pcl/point_cloud.h> <pcl/io/pcd_io.h> <nav_msgs/Odometry.h> <sensor_msgs/PointCloud2.h>
+    <sensor_msgs/Image.h> <tf2_eigen/tf2_eigen.h> <tf2_ros/buffer.h> <tf2_ros/transform_listener.h> <filesystem>
+    <fstream> <map> <mutex> <string> <vector>)
+  function(kinect_mapping_test_options test_name)
+    target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
+    target_compile_options(${test_name} PRIVATE -O1 -g1)
+    target_precompile_headers(${test_name} REUSE_FROM kinect_mapping_test_headers)
+  endfunction()
+
   # One gtest binary per file, so a test of one algorithm rebuilds alone.
   file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS test/core/test_*.cpp)
   foreach(test_source ${CORE_TEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     catkin_add_gtest(${test_name} ${test_source})
     target_link_libraries(${test_name} kinect_mapping_core)
-    target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
+    kinect_mapping_test_options(${test_name})
   endforeach()
 
   # ---- Capture tests: a fake Kinect as an OpenNI2 driver -------------------------------------
@@ -201,7 +233,7 @@ if(CATKIN_ENABLE_TESTING)
     add_rostest_gtest(${test_name} test/rostest/${test_name}.test ${test_source})
     target_link_libraries(${test_name} kinect_mapping_core ${catkin_LIBRARIES})
     add_dependencies(${test_name} ${PROJECT_NAME}_generate_messages_cpp)
-    target_compile_definitions(${test_name} PRIVATE KINECT_MAPPING_DATA_DIR="${KINECT_MAPPING_DATA_DIR}")
+    kinect_mapping_test_options(${test_name})
     # Rostests start the nodelets and run the tools.
     add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
   endforeach()

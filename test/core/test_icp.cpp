@@ -163,7 +163,7 @@ TEST(IcpBadInput, EmptyNanSinglePointAndCollapsedCloudsFailWithAReason)
       const RegistrationResult result = alignIcp(target, *source, Isometry::Identity(), IcpSettings());
       EXPECT_FALSE(result.converged && !result.degenerate);
       EXPECT_TRUE(result.T_target_source.matrix().allFinite());
-      if (!result.converged) EXPECT_FALSE(result.reason.empty());
+      if (!result.converged) { EXPECT_FALSE(result.reason.empty()); }
     }
 }
 

@@ -314,7 +314,10 @@ TEST(KeyframeMapper, RevisitsAreVerifiedEveryRevisitLoopIntervalKeyframes)
     {
       ++revisits;
       checked_revisits += checked ? 1 : 0;
-      if (last_loop >= 0 && static_cast<long>(k) < last_loop + 4) EXPECT_FALSE(checked) << "keyframe " << k;
+      if (last_loop >= 0 && static_cast<long>(k) < last_loop + 4)
+      {
+        EXPECT_FALSE(checked) << "keyframe " << k;
+      }
     }
     if (insertion.loop_closure.loops_closed > 0) last_loop = static_cast<long>(k);
   }

@@ -338,7 +338,10 @@ TEST(PoseGraph, CullingRevisitsBoundsTheGraphAndKeepsTheSolution)
         const size_t previous = graph.size() - 1;
         const long node = graph.addNode(graph.pose(previous) * measured);
         EXPECT_TRUE(graph.addEdge(previous, static_cast<size_t>(node), measured, information));
-        if (cull && previous >= truth.size()) EXPECT_TRUE(graph.cull(previous));
+        if (cull && previous >= truth.size())
+        {
+          EXPECT_TRUE(graph.cull(previous));
+        }
         EXPECT_TRUE(graph.addEdge(i, static_cast<size_t>(node), beside, information));
         const PoseGraphResult optimized = graph.optimize();
         result.optimize_ms += optimized.time_ms;
