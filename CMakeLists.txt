@@ -51,7 +51,7 @@ generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES kinect_mapping_core kinect_mapping_ros
+  LIBRARIES kinect_mapping_core kinect_mapping_sim kinect_mapping_ros
   CATKIN_DEPENDS ${CATKIN_DEPS} message_runtime
   DEPENDS PCL EIGEN3)
 
@@ -65,13 +65,19 @@ target_link_libraries(kinect_mapping_core PUBLIC ${PCL_LIBRARIES} OpenMP::OpenMP
 target_link_libraries(kinect_mapping_core PRIVATE ${OpenCV_LIBS})
 target_link_libraries(kinect_mapping_core PRIVATE Ceres::ceres)
 
+# The simulated Kinect (include/kinect_mapping/sim/, src/sim/): a room, a path through it and a
+# sensor model rendering depth and color, for the demo, the benchmarks and the tests. ROS-free.
+file(GLOB SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
+add_library(kinect_mapping_sim ${SIM_SOURCES})
+target_link_libraries(kinect_mapping_sim PUBLIC kinect_mapping_core)
+
 include_directories(include ${catkin_INCLUDE_DIRS})
 
 # One plugin library for all nodelets, one class per file.
 file(GLOB NODELET_SOURCES CONFIGURE_DEPENDS src/nodelets/*.cpp)
 if(NODELET_SOURCES)
   add_library(kinect_mapping_nodelets ${NODELET_SOURCES})
-  target_link_libraries(kinect_mapping_nodelets kinect_mapping_core ${catkin_LIBRARIES})
+  target_link_libraries(kinect_mapping_nodelets kinect_mapping_core kinect_mapping_sim ${catkin_LIBRARIES})
   # What every nodelet includes, parsed once (about a third of each file's compile time).
   target_precompile_headers(kinect_mapping_nodelets PRIVATE <ros/ros.h> <nodelet/nodelet.h> <pcl_ros/point_cloud.h>
     <dynamic_reconfigure/server.h> <diagnostic_updater/diagnostic_updater.h> <tf2_ros/transform_broadcaster.h>
@@ -118,7 +124,8 @@ target_link_libraries(kinect_mapping_nodelets kinect_mapping_capture)
 install(TARGETS kinect_mapping_capture LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 # ------------------------------------------------------------------------------------------------
 
-# Tools: one executable per file in src/tools/, named after the file.
+# Tools: one executable per file in src/tools/, named after the file, with the parts in the
+# folder of that name (src/tools/map_bag.cpp and src/tools/map_bag/*.cpp make map_bag).
 set(OPEN3D_TOOLS bench_registration bench_fbr)
 if(KINECT_MAPPING_WITH_OPEN3D)
   find_package(Open3D QUIET)
@@ -133,9 +140,10 @@ target_precompile_headers(kinect_mapping_tool_headers PRIVATE <ros/ros.h> <rosba
   <vector>)
 foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
-  add_executable(${tool} ${tool_source})
+  file(GLOB tool_parts CONFIGURE_DEPENDS src/tools/${tool}/*.cpp)
+  add_executable(${tool} ${tool_source} ${tool_parts})
   list(APPEND TOOL_TARGETS ${tool})
-  target_link_libraries(${tool} kinect_mapping_ros ${catkin_LIBRARIES} Boost::program_options)
+  target_link_libraries(${tool} kinect_mapping_ros kinect_mapping_sim ${catkin_LIBRARIES} Boost::program_options)
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)
     target_link_libraries(${tool} Open3D::Open3D)
@@ -153,7 +161,7 @@ target_link_libraries(register_pair yaml-cpp)
 # render_map draws with OpenCV.
 target_link_libraries(render_map ${OpenCV_LIBS})
 
-install(TARGETS kinect_mapping_core
+install(TARGETS kinect_mapping_core kinect_mapping_sim
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
@@ -194,7 +202,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(test_source ${CORE_TEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     catkin_add_gtest(${test_name} ${test_source})
-    target_link_libraries(${test_name} kinect_mapping_core)
+    target_link_libraries(${test_name} kinect_mapping_core kinect_mapping_sim)
     kinect_mapping_test_options(${test_name})
   endforeach()
 
@@ -231,7 +239,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(test_source ${ROSTEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_rostest_gtest(${test_name} test/rostest/${test_name}.test ${test_source})
-    target_link_libraries(${test_name} kinect_mapping_core ${catkin_LIBRARIES})
+    target_link_libraries(${test_name} kinect_mapping_ros kinect_mapping_sim ${catkin_LIBRARIES})
     add_dependencies(${test_name} ${PROJECT_NAME}_generate_messages_cpp)
     kinect_mapping_test_options(${test_name})
     # Rostests start the nodelets and run the tools.

@@ -61,7 +61,7 @@
 #include <kinect_mapping/icp.h>
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/odometry.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 
 #include "bench_common.h"

@@ -43,7 +43,7 @@
 #include <kinect_mapping/icp.h>
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/pipeline.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 #include "bench_common.h"
 #include "command_line.h"

@@ -25,7 +25,7 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 
 #include "../nodelets/image_messages.h"

@@ -6,7 +6,7 @@
 
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/downsample.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 namespace kinect_mapping
 {

@@ -11,7 +11,7 @@
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/keyframe_mapper.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 #include "simulated_keyframe.h"
 #include "test_data.h"

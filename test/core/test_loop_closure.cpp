@@ -12,7 +12,7 @@
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/keyframe_mapper.h>
 #include <kinect_mapping/loop_closure.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 
 using namespace kinect_mapping;

@@ -16,7 +16,7 @@
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/map_accumulator.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 #include "simulated_keyframe.h"
 #include "test_data.h"

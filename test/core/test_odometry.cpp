@@ -7,7 +7,7 @@
 #include <vector>
 
 #include <kinect_mapping/pipeline.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 using namespace kinect_mapping;
 

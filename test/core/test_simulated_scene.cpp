@@ -10,7 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 using namespace kinect_mapping;
 

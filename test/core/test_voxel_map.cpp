@@ -18,7 +18,7 @@
 
 #include <kinect_mapping/map_io.h>
 #include <kinect_mapping/pipeline.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/voxel_map.h>
 
 #include "simulated_keyframe.h"

@@ -12,7 +12,7 @@
 #include <ros/ros.h>
 
 #include <kinect_mapping/shared_ptr_bridge.h>
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 #include "sim_messages.h"
 

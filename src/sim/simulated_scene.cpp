@@ -1,4 +1,4 @@
-#include <kinect_mapping/simulated_scene.h>
+#include <kinect_mapping/sim/simulated_scene.h>
 
 #include <algorithm>
 #include <cmath>
