@@ -16,7 +16,7 @@
 
 #include <kinect_mapping/capture_device.h>
 
-#include "image_messages.h"
+#include <kinect_mapping/ros/simulated_frame_messages.h>
 #include "nodelet_diagnostics.h"
 
 namespace kinect_mapping

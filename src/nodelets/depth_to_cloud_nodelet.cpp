@@ -22,7 +22,7 @@
 #include <kinect_mapping/DepthToCloudConfig.h>
 #include <kinect_mapping/depth_to_cloud.h>
 #include <kinect_mapping/ros/image_conversions.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "nodelet_diagnostics.h"
 #include "reconfigure.h"

@@ -11,7 +11,7 @@
 #include <kinect_mapping/DownsampleConfig.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/normals.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "nodelet_diagnostics.h"
 #include "reconfigure.h"

@@ -11,7 +11,7 @@
 #include <ros/ros.h>
 
 #include <kinect_mapping/FeaturesConfig.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "feature_message.h"
 #include "nodelet_diagnostics.h"

@@ -13,7 +13,7 @@
 #include <nodelet/nodelet.h>
 #include <pcl_conversions/pcl_conversions.h>
 
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 #include <kinect_mapping/types.h>
 
 namespace kinect_mapping

@@ -17,7 +17,7 @@
 #include <tf2_ros/transform_broadcaster.h>
 
 #include <kinect_mapping/map_accumulator.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "camera_poses.h"
 #include "keyframe_odometry_pairing.h"

@@ -14,7 +14,7 @@
 
 #include <kinect_mapping/map_accumulator.h>
 #include <kinect_mapping/resident_memory.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "nodelet_diagnostics.h"
 

@@ -23,7 +23,7 @@
 
 #include <kinect_mapping/RegistrationConfig.h>
 #include <kinect_mapping/frame_stamps.h>
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "feature_message.h"
 #include "nodelet_diagnostics.h"

@@ -14,7 +14,7 @@
 
 #include <kinect_mapping/sim/simulated_scene.h>
 
-#include "image_messages.h"
+#include <kinect_mapping/ros/simulated_frame_messages.h>
 #include "nodelet_diagnostics.h"
 #include "static_transforms.h"
 

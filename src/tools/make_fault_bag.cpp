@@ -28,7 +28,7 @@
 
 #include <kinect_mapping/sim/simulated_scene.h>
 
-#include "../nodelets/image_messages.h"
+#include <kinect_mapping/ros/simulated_frame_messages.h>
 
 #include "command_line.h"
 

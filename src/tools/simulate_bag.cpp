@@ -10,7 +10,7 @@
 //   /camera/rgb/camera_info, /camera/depth/camera_info   identical
 //   /tf                        tf2_msgs/TFMessage, ground truth `world` -> `camera_groundtruth`
 // All images use frame_id `camera_rgb_optical_frame`. The layout is tum_to_bag's; the message
-// conversions are the simulated camera nodelet's (src/nodelets/image_messages.h).
+// conversions are the simulated camera nodelet's (include/kinect_mapping/ros/simulated_frame_messages.h).
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -28,7 +28,7 @@
 #include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 
-#include "../nodelets/image_messages.h"
+#include <kinect_mapping/ros/simulated_frame_messages.h>
 
 #include "command_line.h"
 

@@ -1,6 +1,6 @@
 #pragma once
 // The tests publish rendered frames with the same conversions as the simulated camera nodelet.
-#include "../../src/nodelets/image_messages.h"
+#include <kinect_mapping/ros/simulated_frame_messages.h>
 
 namespace kinect_mapping
 {

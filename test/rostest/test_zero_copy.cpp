@@ -11,7 +11,7 @@
 #include <pcl_ros/point_cloud.h>
 #include <ros/ros.h>
 
-#include <kinect_mapping/shared_ptr_bridge.h>
+#include <kinect_mapping/ros/shared_ptr_bridge.h>
 #include <kinect_mapping/sim/simulated_scene.h>
 
 #include "sim_messages.h"
