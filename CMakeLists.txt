@@ -28,7 +28,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CATKIN_DEPS
   roscpp nodelet pluginlib pcl_ros pcl_conversions sensor_msgs geometry_msgs nav_msgs std_msgs
   std_srvs tf2 tf2_ros tf2_eigen tf2_msgs rosbag message_filters diagnostic_msgs diagnostic_updater
-  dynamic_reconfigure cv_bridge)
+  dynamic_reconfigure cv_bridge image_transport)
 find_package(catkin REQUIRED COMPONENTS ${CATKIN_DEPS} message_generation)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters features keypoints registration search surface
   kdtree sample_consensus)

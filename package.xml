@@ -35,6 +35,7 @@
   <depend>diagnostic_updater</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>cv_bridge</depend>
+  <depend>image_transport</depend>
   <depend>libpcl-all-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>

@@ -12,7 +12,7 @@ packages=(
   libtf2-dev libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev libtf2-msgs-dev
   librosbag-dev libmessage-filters-dev ros-message-generation ros-message-runtime
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
-  libdiagnostic-msgs-dev libdiagnostic-updater-dev libopenni2-dev libfreenect-dev libopencv-dev libcv-bridge-dev libyaml-cpp-dev libopen3d-dev libgtest-dev googletest
+  libdiagnostic-msgs-dev libdiagnostic-updater-dev libopenni2-dev libfreenect-dev libopencv-dev libcv-bridge-dev libimage-transport-dev libyaml-cpp-dev libopen3d-dev libgtest-dev googletest
   python3-rostest python3-rosbag python3-roslaunch python3-rostopic rosbash topic-tools
   # What the README's commands need against the running chain: the Python message and service
   # classes (rostopic, rosservice), the service, param and node tools, tf_echo and tf2's echo.

@@ -15,6 +15,7 @@
 #include <ros/ros.h>
 
 #include <kinect_mapping/capture_device.h>
+#include <kinect_mapping/ros/image_conversions.h>
 
 #include <kinect_mapping/ros/simulated_frame_messages.h>
 #include "nodelet_diagnostics.h"
@@ -226,15 +227,9 @@ private:
     std_msgs::Header header;
     header.stamp = stampOf(frame.device_time_us);
     header.frame_id = depth && !frame.registered ? depth_frame_id_ : rgb_frame_id_;
-    auto image = boost::make_shared<sensor_msgs::Image>();
-    image->header = header;
-    image->width = frame.width;
-    image->height = frame.height;
-    image->encoding = depth ? sensor_msgs::image_encodings::TYPE_16UC1 : sensor_msgs::image_encodings::RGB8;
-    image->step = frame.width * (depth ? 2 : 3);
-    image->data.resize(static_cast<size_t>(image->step) * frame.height);
-    for (int v = 0; v < frame.height; ++v)
-      std::memcpy(&image->data[static_cast<size_t>(v) * image->step], frame.data + static_cast<size_t>(v) * frame.step, image->step);
+    const sensor_msgs::ImagePtr image =
+        toImageMessage(header, depth ? sensor_msgs::image_encodings::TYPE_16UC1 : sensor_msgs::image_encodings::RGB8,
+                       frame.width, frame.height, frame.data, frame.step);
     (depth ? depth_info_pub_ : color_info_pub_).publish(cameraInfo(frame, header));
     (depth ? depth_pub_ : color_pub_).publish(image);
     (depth ? depth_output_ : color_output_).received();

@@ -49,6 +49,13 @@ std::string toColorImageView(const sensor_msgs::Image& color, ColorImageView* vi
   return {};
 }
 
+sensor_msgs::ImagePtr toImageMessage(const std_msgs::Header& header, const std::string& encoding, int width,
+                                     int height, const void* data, size_t step)
+{
+  const cv::Mat pixels(height, width, cv_bridge::getCvType(encoding), const_cast<void*>(data), step);
+  return cv_bridge::CvImage(header, encoding, pixels).toImageMsg();
+}
+
 CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info)
 {
   CameraIntrinsics intrinsics;

@@ -5,8 +5,11 @@
 #include <memory>
 #include <string>
 
+#include <cstddef>
+
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <std_msgs/Header.h>
 
 #include <kinect_mapping/depth_to_cloud.h>
 
@@ -22,6 +25,11 @@ std::string toDepthImageView(const sensor_msgs::Image& depth, DepthImageView* vi
 /// `color` in any encoding cv_bridge converts to rgb8 (rgb8 and bgr8 are shared, rgba8, mono8,
 /// bayer and 16-bit ones converted). Empty on success, else why it is unusable.
 std::string toColorImageView(const sensor_msgs::Image& color, ColorImageView* view, ImageStorage* storage);
+
+/// A new image message of `encoding` (a sensor_msgs::image_encodings name) holding a copy of
+/// `height` rows of `data`, `step` bytes apart (cv_bridge's CvImage).
+sensor_msgs::ImagePtr toImageMessage(const std_msgs::Header& header, const std::string& encoding, int width,
+                                     int height, const void* data, size_t step);
 
 /// The pinhole intrinsics of K (distortion is not modelled: Kinect depth is undistorted enough).
 CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info);

@@ -8,21 +8,15 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <kinect_mapping/ros/image_conversions.h>
 #include <kinect_mapping/sim/simulated_scene.h>
 
 namespace kinect_mapping
 {
 inline sensor_msgs::ImagePtr toDepthMessage(const RenderedFrame& frame, const std_msgs::Header& header)
 {
-  auto image = boost::make_shared<sensor_msgs::Image>();
-  image->header = header;
-  image->width = frame.width;
-  image->height = frame.height;
-  image->encoding = sensor_msgs::image_encodings::TYPE_16UC1;
-  image->step = 2 * frame.width;
-  image->data.resize(static_cast<size_t>(image->step) * frame.height);
-  std::memcpy(image->data.data(), frame.depth_mm.data(), image->data.size());
-  return image;
+  return toImageMessage(header, sensor_msgs::image_encodings::TYPE_16UC1, frame.width, frame.height,
+                        frame.depth_mm.data(), 2 * static_cast<size_t>(frame.width));
 }
 
 /// Depth in metres as 32FC1 (the TUM bags' layout), NaN where the sensor has no reading;
@@ -50,14 +44,8 @@ inline sensor_msgs::ImagePtr toMetresMessage(const RenderedFrame& frame, const s
 
 inline sensor_msgs::ImagePtr toColorMessage(const RenderedFrame& frame, const std_msgs::Header& header)
 {
-  auto image = boost::make_shared<sensor_msgs::Image>();
-  image->header = header;
-  image->width = frame.width;
-  image->height = frame.height;
-  image->encoding = sensor_msgs::image_encodings::RGB8;
-  image->step = 3 * frame.width;
-  image->data = frame.rgb;
-  return image;
+  return toImageMessage(header, sensor_msgs::image_encodings::RGB8, frame.width, frame.height, frame.rgb.data(),
+                        3 * static_cast<size_t>(frame.width));
 }
 
 /// A distortion-free pinhole camera_info.
