@@ -1,16 +1,16 @@
 # Parameters of the mapping chain, one section per nodelet (the nodelet's name). map_bag reads the
 # same file with --config. Every name is documented in the README's parameter table.
 depth_to_cloud:
-  min_depth: 0.3            # m; nearer readings become NaN
-  max_depth: 8.0            # m; farther readings become NaN
+  min_depth: 0.3            # m of depth (z along the optical axis); nearer readings become NaN
+  max_depth: 8.0            # m of depth; farther readings become NaN
   use_color: false          # color the cloud from rgb/image (registered to the depth image)
   max_color_delay: 0.02     # s; farthest color stamp from the depth stamp that is still used
   queue_size: 5
 
 downsample:
   leaf_size: 0.01           # m; voxel grid edge (the paper: 0.005, 0.007, 0.01)
-  min_range: 0.3            # m
-  max_range: 4.5            # m; Kinect v1 noise grows with the square of the range
+  min_range: 0.3            # m of range (Euclidean distance from the camera centre, not depth)
+  max_range: 4.5            # m of range; Kinect v1 noise grows with the square of the distance
   min_points_per_voxel: 1
   num_threads: 2            # the image is split into this many parts, voxelized in parallel
   pixel_stride: 2           # every 2nd pixel and row where they are still less than a leaf apart; 1: every pixel (denser, ~2x slower voxel pass)

@@ -9,7 +9,8 @@ namespace kinect_mapping
 {
 struct DepthToCloudSettings
 {
-  /// Readings outside [min_depth, max_depth] (m) become NaN points.
+  /// Readings whose depth (z along the optical axis, m) is outside [min_depth, max_depth] become
+  /// NaN points.
   double min_depth = 0.3;
   double max_depth = 8.0;
 };

@@ -9,8 +9,8 @@ struct DownsampleSettings
 {
   /// Edge of the voxel grid's cubes (m); the paper compared 0.005, 0.007 and 0.01.
   double leaf_size = 0.01;
-  /// Points nearer or farther than this from the sensor are dropped (m); Kinect v1 depth noise
-  /// grows with the square of the distance.
+  /// Points whose range (Euclidean distance from the camera centre, m; not depth) is outside
+  /// [min_range, max_range] are dropped; Kinect v1 depth noise grows with the square of distance.
   double min_range = 0.3;
   double max_range = 4.5;
   /// Voxels with fewer points are dropped, which removes isolated noise.
