@@ -22,6 +22,16 @@ void read(const ParameterSource& source, const std::string& name, T* value, T mi
 
 void read(const ParameterSource& source, const std::string& name, bool* value) { source.get(name, value); }
 
+// A renamed parameter: `former_name` is still read when `name` is not set, so that configurations
+// written before the rename keep working.
+template <typename T>
+void readRenamed(const ParameterSource& source, const std::string& name, const std::string& former_name, T* value,
+                 T min, T max, std::vector<std::string>* problems)
+{
+  T probe = *value;
+  read(source, source.get(name, &probe) ? name : former_name, value, min, max, problems);
+}
+
 template <typename Enum, typename Parse>
 void readEnum(const ParameterSource& source, const std::string& name, Enum* value, Parse parse,
               const std::string& choices, std::vector<std::string>* problems)
@@ -63,7 +73,7 @@ std::vector<std::string> readDownsampleSettings(const ParameterSource& source, D
 {
   std::vector<std::string> problems;
   const DownsampleSettings before = *s;
-  read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
   read(source, "min_range", &s->min_range, 0.0, kHuge, &problems);
   read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
   checkRange("min_range", &s->min_range, before.min_range, "max_range", &s->max_range, before.max_range, &problems);
@@ -95,7 +105,7 @@ std::vector<std::string> readFeatureSettings(const ParameterSource& source, Feat
   std::vector<std::string> problems;
   readEnum(source, "keypoint_type", &s->keypoint_type, parseKeypointType, "narf | iss | uniform", &problems);
   readEnum(source, "descriptor_type", &s->descriptor_type, parseDescriptorType, "fpfh | pfh | narf", &problems);
-  read(source, "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
   read(source, "keypoint_radius", &s->keypoint_radius, 0.0, 10.0, &problems);
   read(source, "descriptor_radius", &s->descriptor_radius, 0.0, 10.0, &problems);
   read(source, "descriptor_spacing", &s->descriptor_spacing, 0.0, 10.0, &problems);
@@ -126,7 +136,8 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "icp/min_correspondence_distance", &icp.min_correspondence_distance, 1e-4, kHuge, &problems);
   read(source, "icp/max_normal_angle_deg", &icp.max_normal_angle_deg, 0.0, 180.0, &problems);
   read(source, "icp/translation_tolerance", &icp.translation_tolerance, 0.0, 1.0, &problems);
-  read(source, "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0, &problems);
+  readRenamed(source, "icp/rotation_tolerance_rad", "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0,
+              &problems);
   read(source, "icp/depth_noise_weighting", &icp.depth_noise_weighting);
   read(source, "icp/robust_kernel_scale", &icp.robust_kernel_scale, 0.0, kHuge, &problems);
   read(source, "icp/degeneracy_threshold", &icp.degeneracy_threshold, 0.0, 1.0, &problems);
@@ -152,7 +163,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "fbr/edge_length_similarity", &fbr.edge_length_similarity, 0.0, 1.0, &problems);
   read(source, "fbr/min_inliers", &fbr.min_inliers, 3, 100000000, &problems);
   read(source, "fbr/refine_iterations", &fbr.refine_iterations, 0, 1000, &problems);
-  read(source, "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
   fbr.num_threads = icp.num_threads;
   // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
   s->features.voxel_size = fbr.voxel_size;
@@ -163,7 +174,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
 std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* s)
 {
   std::vector<std::string> problems;
-  read(source, "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
   read(source, "min_hits", &s->min_hits, 1, 1000000, &problems);
   read(source, "prune_after_keyframes", &s->prune_after_keyframes, 0, 1000000, &problems);
   read(source, "revisit_radius", &s->revisit_radius, 0.0, kHuge, &problems);
@@ -200,9 +211,9 @@ std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, 
   read(source, "relocalization_max_candidates", &s->relocalization_max_candidates, 0, 1000, &problems);
   read(source, "max_iterations", &s->max_iterations, 1, 10000, &problems);
   // Verification registers clouds of the chain's resolution, described as the Features nodelet does.
-  double leaf_size = s->fbr.voxel_size;
-  read(source, "leaf_size", &leaf_size, 1e-4, 10.0, &problems);
-  s->fbr.voxel_size = s->features.voxel_size = leaf_size;
+  double voxel_size = s->fbr.voxel_size;
+  readRenamed(source, "voxel_size", "leaf_size", &voxel_size, 1e-4, 10.0, &problems);
+  s->fbr.voxel_size = s->features.voxel_size = voxel_size;
   int threads = s->icp.num_threads;
   read(source, "num_threads", &threads, 1, 256, &problems);
   s->icp.num_threads = s->fbr.num_threads = s->features.num_threads = threads;
