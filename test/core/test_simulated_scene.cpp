@@ -1,10 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <utility>
 #include <vector>
 
@@ -275,24 +273,33 @@ TEST(SimulatedScene, EveryViewConstrainsAllSixDegreesOfFreedom)
   EXPECT_GE(by_value.front().first, kMinConditioning) << "at t " << by_value.front().second << " s";
 }
 
-TEST(SimulatedScene, RenderTime)
+// Noise is keyed by (seed, frame index, pixel), never by thread or call order: a frame comes out
+// the same from any thread count, and from the buffer-reusing overload after another frame of
+// another size.
+TEST(SimulatedScene, RenderIsIndependentOfThreadsAndBufferReuse)
 {
   const SimulatedScene scene = makeIndoorRoom(1);
-  const SimulatedCameraSettings settings;
-  std::printf("scene: %zu boxes\n", scene.boxes.size());
-  renderFrame(scene, scriptedCameraPose(0.0), settings);
-  const int frames = 30;
-  const std::clock_t cpu_start = std::clock();
-  const auto start = std::chrono::steady_clock::now();
-  for (int k = 0; k < frames; ++k)
-    renderFrame(scene, scriptedCameraPose(k * scriptedPathDuration() / frames), settings, k);
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / frames;
-  const double cpu_ms = 1000.0 * (std::clock() - cpu_start) / CLOCKS_PER_SEC / frames;
-  // Wall time depends on what else runs on the machine; CPU time summed over threads does not.
-  std::printf("render time: %.2f ms wall, %.2f ms CPU per 640x480 frame (%d threads)\n", ms, cpu_ms,
-              settings.num_threads);
-  RecordProperty("render_ms", std::to_string(ms));
+  const Isometry pose = scriptedCameraPose(11.0);
+  SimulatedCameraSettings settings;
+  settings.num_threads = 1;
+  const RenderedFrame single = renderFrame(scene, pose, settings, 330);
+  const auto valid = std::count_if(single.depth_mm.begin(), single.depth_mm.end(), [](uint16_t d) { return d > 0; });
+  ASSERT_GT(valid, static_cast<long>(single.depth_mm.size() / 2));
+
+  settings.num_threads = 3;
+  const RenderedFrame threaded = renderFrame(scene, pose, settings, 330);
+  EXPECT_EQ(threaded.depth_mm, single.depth_mm);
+  EXPECT_EQ(threaded.rgb, single.rgb);
+
+  SimulatedCameraSettings small = settings;
+  small.intrinsics.width = 320;
+  small.intrinsics.height = 240;
+  RenderedFrame reused = renderFrame(scene, scriptedCameraPose(20.0), small, 600);
+  renderFrame(scene, pose, settings, 330, &reused);
+  EXPECT_EQ(reused.width, single.width);
+  EXPECT_EQ(reused.height, single.height);
+  EXPECT_EQ(reused.depth_mm, single.depth_mm);
+  EXPECT_EQ(reused.rgb, single.rgb);
 }
 
 int main(int argc, char** argv)

@@ -1,0 +1,13 @@
+#pragma once
+/// The simulated Kinect's room. World frame: z up, the room spans x in [-3, 3], y in [-2.5, 2.5],
+/// z in [0, 2.6] m.
+#include <kinect_mapping/sim/scene.h>
+
+namespace kinect_mapping
+{
+/// The default room: walls, floor, ceiling, two bookshelves with books, tables with boxes, a
+/// cabinet, crates (some rotated), a pillar, posters, a door, and turned clutter (a folding screen,
+/// chairs, an armchair, plants, cushions, a bench) so that every view of the scripted path
+/// constrains all six degrees of freedom. Same seed, same room.
+SimulatedScene makeIndoorRoom(unsigned seed = 1);
+}  // namespace kinect_mapping

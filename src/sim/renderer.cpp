@@ -1,0 +1,429 @@
+#include <kinect_mapping/sim/renderer.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include <omp.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "random.h"
+#include "sensing.h"
+
+namespace kinect_mapping
+{
+namespace
+{
+using sim_internal::floorToInt;
+using sim_internal::frameKey;
+using sim_internal::hashUnit;
+using sim_internal::mix64;
+using sim_internal::noiseLattice;
+using sim_internal::senseColor;
+using sim_internal::senseDepth;
+using sim_internal::valueNoise;
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+struct Hit
+{
+  double t = kInfinity;
+  int box = -1;
+  int face = 0;  // -x, +x, -y, +y, -z, +z face of the box frame: 2 * axis + (on the + side)
+};
+
+// Per-frame, per-box data: the camera origin in the box frame, the box's image footprint, its
+// distance from the camera (a lower bound on any hit's range, for early exit) and per-face
+// constants of the shading.
+// NOLINTNEXTLINE(bugprone-reserved-identifier): clang names the loop of the implicit copy of the array members __i0.
+struct PreparedBox
+{
+  const SceneBox* box = nullptr;
+  Eigen::Matrix3d world_to_box;
+  double origin_local[3];
+  double half[3];
+  bool axis_aligned = true;
+  bool hollow = false;
+  double distance = 0.0;
+  int u_min = 0, u_max = -1, v_min = 0, v_max = -1;
+  Eigen::Vector3d face_normal[6];
+  float face_shade[6];
+  uint64_t face_salt[6];
+};
+
+PreparedBox prepareBox(const SceneBox& box, const Eigen::Vector3d& origin, int index = 0, unsigned texture_seed = 0)
+{
+  PreparedBox prepared;
+  prepared.box = &box;
+  prepared.world_to_box = box.rotation.transpose();
+  prepared.axis_aligned = box.rotation.isIdentity(1e-12);
+  prepared.hollow = box.hollow;
+  const Eigen::Vector3d origin_local = prepared.world_to_box * (origin - box.center);
+  for (int a = 0; a < 3; ++a)
+  {
+    prepared.origin_local[a] = origin_local[a];
+    prepared.half[a] = box.half_extents[a];
+  }
+  if (!box.hollow)
+    prepared.distance = (origin_local.cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
+  static const Eigen::Vector3d light = Eigen::Vector3d(0.3, 0.2, 0.93).normalized();
+  for (int face = 0; face < 6; ++face)
+  {
+    Eigen::Vector3d normal_local = Eigen::Vector3d::Zero();
+    // Outward for solids; a hollow box is seen from inside.
+    normal_local[face / 2] = ((face & 1) ? 1.0 : -1.0) * (box.hollow ? -1.0 : 1.0);
+    prepared.face_normal[face] = box.rotation * normal_local;
+    prepared.face_shade[face] = static_cast<float>(0.5 + 0.5 * std::max(0.0, prepared.face_normal[face].dot(light)));
+    prepared.face_salt[face] = mix64(static_cast<uint64_t>(index) * 6 + face + (static_cast<uint64_t>(texture_seed) << 32));
+  }
+  return prepared;
+}
+
+inline double safeInverse(double d) { return 1.0 / (std::abs(d) < 1e-12 ? (d < 0 ? -1e-12 : 1e-12) : d); }
+
+// Slab test in the box frame. Solid boxes are hit where the ray enters, hollow ones where it
+// leaves. `inverse_world` is the
+// per-component inverse of the world direction, shared by all axis-aligned boxes.
+inline void intersect(const PreparedBox& prepared, int index, const double* direction_world,
+                      const double* inverse_world, Hit* hit)
+{
+  double rotated[3], rotated_inverse[3];
+  const double* direction = direction_world;
+  const double* inverse = inverse_world;
+  if (!prepared.axis_aligned)
+  {
+    for (int a = 0; a < 3; ++a)
+    {
+      rotated[a] = prepared.world_to_box(a, 0) * direction_world[0] + prepared.world_to_box(a, 1) * direction_world[1] +
+                   prepared.world_to_box(a, 2) * direction_world[2];
+      rotated_inverse[a] = safeInverse(rotated[a]);
+    }
+    direction = rotated;
+    inverse = rotated_inverse;
+  }
+  double t_enter = -kInfinity, t_exit = kInfinity;
+  int enter_axis = 0, exit_axis = 0;
+  for (int a = 0; a < 3; ++a)
+  {
+    const double t_low = (-prepared.half[a] - prepared.origin_local[a]) * inverse[a];
+    const double t_high = (prepared.half[a] - prepared.origin_local[a]) * inverse[a];
+    const double t_near = std::min(t_low, t_high), t_far = std::max(t_low, t_high);
+    if (t_near > t_enter)
+    {
+      t_enter = t_near;
+      enter_axis = a;
+    }
+    if (t_far < t_exit)
+    {
+      t_exit = t_far;
+      exit_axis = a;
+    }
+  }
+  if (t_enter > t_exit)
+    return;
+  double t;
+  int axis;
+  if (prepared.hollow)
+  {
+    if (t_enter > 0.0 || t_exit <= 0.0)
+      return;
+    t = t_exit;
+    axis = exit_axis;
+  }
+  else
+  {
+    if (t_enter <= 1e-9)
+      return;
+    t = t_enter;
+    axis = enter_axis;
+  }
+  if (t < hit->t)
+  {
+    hit->t = t;
+    hit->box = index;
+    // A ray moving along +axis enters a solid through its - face and leaves through the + face.
+    hit->face = 2 * axis + ((direction[axis] > 0) == prepared.hollow ? 1 : 0);
+  }
+}
+
+float patternFactor(const float* lattice, const SurfaceLook& look, double u, double v, uint64_t salt,
+                    float* channel_tint)
+{
+  channel_tint[0] = channel_tint[1] = channel_tint[2] = 1.f;
+  const double inverse_scale = 1.0 / std::max(look.pattern_scale, 1e-3);
+  switch (look.pattern)
+  {
+    case SurfacePattern::kPlain:
+      return 0.9f + 0.1f * valueNoise(lattice, u * 3.3, v * 3.3, salt);
+    case SurfacePattern::kNoise:
+      return 0.55f + 0.3f * valueNoise(lattice, u * inverse_scale, v * inverse_scale, salt) +
+             0.15f * valueNoise(lattice, u * 4.3 * inverse_scale, v * 4.3 * inverse_scale, salt >> 16);
+    case SurfacePattern::kChecker:
+    {
+      const int64_t iu = floorToInt(u * inverse_scale), iv = floorToInt(v * inverse_scale);
+      const float parity = ((iu + iv) & 1) ? 0.62f : 1.0f;
+      return parity * (0.85f + 0.15f * hashUnit(iu, iv, salt)) *
+             (0.92f + 0.08f * valueNoise(lattice, u * 20.0, v * 20.0, salt >> 16));
+    }
+    case SurfacePattern::kStripes:
+    {
+      const int64_t band = floorToInt(u * inverse_scale);
+      for (int c = 0; c < 3; ++c)
+        channel_tint[c] = 0.35f + 0.65f * hashUnit(band, c, salt);
+      return 0.9f + 0.1f * valueNoise(lattice, u * 25.0, v * 25.0, salt >> 16);
+    }
+  }
+  return 1.f;
+}
+
+Eigen::Vector3f shadeHit(const float* lattice, const PreparedBox& prepared, const Hit& hit,
+                         const Eigen::Vector3d& direction)
+{
+  const SceneBox& box = *prepared.box;
+  const SurfaceLook& look = box.face_looks.size() == 6 ? box.face_looks[hit.face] : box.look;
+  const int axis = hit.face / 2;
+  // Face coordinates: horizontal then vertical for walls; on horizontal faces x then y.
+  const int u_axis = axis == 0 ? 1 : 0;
+  const int v_axis = axis == 2 ? 1 : 2;
+  const Eigen::Vector3d local_direction =
+      prepared.axis_aligned ? direction : Eigen::Vector3d(prepared.world_to_box * direction);
+  const double u = prepared.origin_local[u_axis] + hit.t * local_direction[u_axis] + prepared.half[u_axis];
+  const double v = prepared.origin_local[v_axis] + hit.t * local_direction[v_axis] + prepared.half[v_axis];
+  float tint[3];
+  const float factor = patternFactor(lattice, look, u, v, prepared.face_salt[hit.face], tint) *
+                       prepared.face_shade[hit.face];
+  return Eigen::Vector3f(look.color[0] * tint[0] * factor, look.color[1] * tint[1] * factor,
+                         look.color[2] * tint[2] * factor);
+}
+
+// First hit along `direction` over all `boxes` (prepared for the ray's origin), no culling.
+Hit castPrepared(const std::vector<PreparedBox>& boxes, const Eigen::Vector3d& direction)
+{
+  Hit hit;
+  const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
+  for (size_t i = 0; i < boxes.size(); ++i)
+    intersect(boxes[i], static_cast<int>(i), direction.data(), inverse, &hit);
+  return hit;
+}
+
+// Image rectangle that can contain the box: the projection of the box clipped to the space in
+// front of the camera (its corners there, and where its edges cross the near plane).
+void computeFootprint(PreparedBox* prepared, const Isometry& T_camera_world, const CameraIntrinsics& intrinsics)
+{
+  const SceneBox& box = *prepared->box;
+  prepared->u_min = 0;
+  prepared->v_min = 0;
+  prepared->u_max = intrinsics.width - 1;
+  prepared->v_max = intrinsics.height - 1;
+  if (box.hollow)
+    return;
+  constexpr double kNear = 0.05;
+  Eigen::Vector3d corners[8];
+  for (int corner = 0; corner < 8; ++corner)
+  {
+    const Eigen::Vector3d local((corner & 1 ? 1 : -1) * box.half_extents.x(),
+                                (corner & 2 ? 1 : -1) * box.half_extents.y(),
+                                (corner & 4 ? 1 : -1) * box.half_extents.z());
+    corners[corner] = T_camera_world * (box.center + box.rotation * local);
+  }
+  double u_low = kInfinity, u_high = -kInfinity, v_low = kInfinity, v_high = -kInfinity;
+  auto include = [&](const Eigen::Vector3d& p) {
+    const double u = intrinsics.fx * p.x() / p.z() + intrinsics.cx;
+    const double v = intrinsics.fy * p.y() / p.z() + intrinsics.cy;
+    u_low = std::min(u_low, u);
+    u_high = std::max(u_high, u);
+    v_low = std::min(v_low, v);
+    v_high = std::max(v_high, v);
+  };
+  for (int corner = 0; corner < 8; ++corner)
+  {
+    if (corners[corner].z() >= kNear)
+      include(corners[corner]);
+    for (int bit = 1; bit < 8; bit <<= 1)
+    {
+      const int other = corner | bit;
+      if (other == corner)
+        continue;
+      const Eigen::Vector3d& a = corners[corner];
+      const Eigen::Vector3d& b = corners[other];
+      if ((a.z() < kNear) != (b.z() < kNear))
+        include(a + (kNear - a.z()) / (b.z() - a.z()) * (b - a));
+    }
+  }
+  if (!(u_low <= u_high))
+  {
+    prepared->u_max = prepared->v_max = -1;
+    return;
+  }
+  prepared->u_min = std::max(0, static_cast<int>(std::max(u_low, -1e6)) - 1);
+  prepared->v_min = std::max(0, static_cast<int>(std::max(v_low, -1e6)) - 1);
+  prepared->u_max = std::min(intrinsics.width - 1, static_cast<int>(std::min(u_high, 1e6)) + 1);
+  prepared->v_max = std::min(intrinsics.height - 1, static_cast<int>(std::min(v_high, 1e6)) + 1);
+}
+}  // namespace
+
+double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction)
+{
+  return castRay(scene, origin, direction, nullptr);
+}
+
+double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+               Eigen::Vector3d* normal)
+{
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(scene.boxes.size());
+  for (const SceneBox& box : scene.boxes)
+    boxes.push_back(prepareBox(box, origin));
+  const Hit hit = castPrepared(boxes, direction);
+  if (normal && hit.box >= 0)
+    *normal = boxes[hit.box].face_normal[hit.face];
+  return hit.t;
+}
+
+double viewConditioning(const SimulatedScene& scene, const Isometry& T_world_camera,
+                        const SimulatedCameraSettings& settings, int pixel_step)
+{
+  const CameraIntrinsics& intrinsics = settings.intrinsics;
+  if (!intrinsics.valid() || pixel_step < 1)
+    return 0.0;
+  const Eigen::Vector3d origin = T_world_camera.translation();
+  const Eigen::Matrix3d rotation = T_world_camera.linear();
+  // Boxes prepared once for the view: a per-ray castRay would redo this thousands of times.
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(scene.boxes.size());
+  for (const SceneBox& box : scene.boxes)
+    boxes.push_back(prepareBox(box, origin));
+
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> hits;
+  for (int v = pixel_step / 2; v < intrinsics.height; v += pixel_step)
+    for (int u = pixel_step / 2; u < intrinsics.width; u += pixel_step)
+    {
+      const Eigen::Vector3d direction =
+          rotation * Eigen::Vector3d((u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
+      const Hit hit = castPrepared(boxes, direction);
+      // The ray's camera z component is 1, so t is the depth.
+      if (hit.box < 0 || hit.t < settings.min_depth || hit.t > settings.max_depth)
+        continue;
+      hits.emplace_back(origin + hit.t * direction, boxes[hit.box].face_normal[hit.face]);
+    }
+  if (hits.size() < 6)
+    return 0.0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& hit : hits)
+    centroid += hit.first;
+  centroid /= static_cast<double>(hits.size());
+  double spread = 0.0;
+  for (const auto& hit : hits)
+    spread += (hit.first - centroid).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(hits.size()));
+  if (!(spread > 1e-9))
+    return 0.0;
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const auto& hit : hits)
+  {
+    Eigen::Matrix<double, 6, 1> J;
+    J.head<3>() = ((hit.first - centroid) / spread).cross(hit.second);
+    J.tail<3>() = hit.second;
+    H.noalias() += J * J.transpose();
+  }
+  H /= static_cast<double>(hits.size());
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly).eigenvalues()(0);
+}
+
+RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera,
+                          const SimulatedCameraSettings& settings, unsigned frame_index)
+{
+  RenderedFrame frame;
+  renderFrame(scene, T_world_camera, settings, frame_index, &frame);
+  return frame;
+}
+
+void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
+                 unsigned frame_index, RenderedFrame* output)
+{
+  const CameraIntrinsics& intrinsics = settings.intrinsics;
+  const int width = std::max(intrinsics.width, 0), height = std::max(intrinsics.height, 0);
+  RenderedFrame& frame = *output;
+  frame.width = width;
+  frame.height = height;
+  const size_t pixels = static_cast<size_t>(width) * height;
+  frame.depth_mm.assign(pixels, 0);
+  frame.rgb.assign(pixels * 3, 0);
+  if (!intrinsics.valid())
+    return;
+
+  const Eigen::Vector3d origin = T_world_camera.translation();
+  const Eigen::Matrix3d rotation = T_world_camera.linear();
+  const Isometry T_camera_world = T_world_camera.inverse();
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(scene.boxes.size());
+  for (size_t i = 0; i < scene.boxes.size(); ++i)
+  {
+    PreparedBox prepared = prepareBox(scene.boxes[i], origin, static_cast<int>(i), scene.texture_seed);
+    computeFootprint(&prepared, T_camera_world, intrinsics);
+    if (prepared.u_max >= prepared.u_min && prepared.v_max >= prepared.v_min)
+      boxes.push_back(prepared);
+  }
+  // Nearest boxes first: once a hit is closer than the next box, the rest of the list can't win.
+  std::sort(boxes.begin(), boxes.end(),
+            [](const PreparedBox& a, const PreparedBox& b) { return a.distance < b.distance; });
+  constexpr int kTile = 16;
+  const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+  std::vector<std::vector<int>> tile_boxes(static_cast<size_t>(tiles_x) * tiles_y);
+  for (size_t b = 0; b < boxes.size(); ++b)
+    for (int ty = boxes[b].v_min / kTile; ty <= boxes[b].v_max / kTile; ++ty)
+      for (int tx = boxes[b].u_min / kTile; tx <= boxes[b].u_max / kTile; ++tx)
+        tile_boxes[static_cast<size_t>(ty) * tiles_x + tx].push_back(static_cast<int>(b));
+
+  // Noise-free depth (m) and cosine of incidence: senseDepth's dropouts read them after the
+  // whole image is cast, neighbours included.
+  // Reused between calls: fresh multi-megabyte buffers cost page faults on every frame.
+  // (Worker threads must see the caller's buffers, hence the plain references.)
+  thread_local std::vector<float> depth_scratch, incidence_scratch;
+  std::vector<float>& clean_depth = depth_scratch;
+  std::vector<float>& incidence_cos = incidence_scratch;
+  clean_depth.assign(pixels, 0.f);
+  incidence_cos.resize(pixels);
+  const int threads = settings.num_threads > 0 ? settings.num_threads : omp_get_max_threads();
+  const uint64_t frame_key = frameKey(settings.seed, frame_index);
+  const float* lattice = noiseLattice();
+
+#pragma omp parallel num_threads(threads)
+  {
+#pragma omp for schedule(dynamic, 4)
+    for (int v = 0; v < height; ++v)
+    {
+      const Eigen::Vector3d row_start =
+          rotation * Eigen::Vector3d(-intrinsics.cx / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
+      const Eigen::Vector3d column_step = rotation.col(0) / intrinsics.fx;
+      for (int u = 0; u < width; ++u)
+      {
+        const Eigen::Vector3d direction = row_start + u * column_step;
+        const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
+        const double direction_norm = direction.norm();
+        Hit hit;
+        for (const int b : tile_boxes[static_cast<size_t>(v / kTile) * tiles_x + u / kTile])
+        {
+          if (boxes[b].distance > hit.t * direction_norm)
+            break;
+          intersect(boxes[b], b, direction.data(), inverse, &hit);
+        }
+        if (hit.box < 0)
+          continue;
+        const size_t pixel = static_cast<size_t>(v) * width + u;
+        const PreparedBox& prepared = boxes[hit.box];
+        // The ray's camera z component is 1, so t is the depth along the optical axis.
+        clean_depth[pixel] = static_cast<float>(hit.t);
+        incidence_cos[pixel] =
+            static_cast<float>(std::abs(prepared.face_normal[hit.face].dot(direction)) / direction_norm);
+        const Eigen::Vector3f color = shadeHit(lattice, prepared, hit, direction);
+        senseColor(color, settings, frame_key, pixel, &frame.rgb[3 * pixel]);
+      }
+    }
+
+    senseDepth(clean_depth.data(), incidence_cos.data(), width, height, settings, frame_key, frame.depth_mm.data());
+  }
+}
+}  // namespace kinect_mapping

@@ -1,0 +1,48 @@
+#pragma once
+// The simulated Kinect's readings from a noise-free render (sensor_model.cpp), as renderer.cpp
+// applies them.
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include <kinect_mapping/sim/sensor_model.h>
+
+#include "random.h"
+
+namespace kinect_mapping
+{
+namespace sim_internal
+{
+// Streams of pixelKey, one per random decision about a pixel.
+constexpr uint64_t kIncidenceDropoutStream = 1;
+constexpr uint64_t kEdgeShadowStream = 2;
+constexpr uint64_t kDepthNoiseStream = 3;
+constexpr uint64_t kColorNoiseStream = 10;
+
+/// The RGB bytes the camera reports at `pixel` for the shaded surface color `color` (0..1):
+/// pixel noise of 2 levels RMS when settings.noise.
+inline void senseColor(const Eigen::Vector3f& color, const SimulatedCameraSettings& settings, uint64_t frame_key,
+                       size_t pixel, uint8_t* rgb)
+{
+  double noise[3] = {0.0, 0.0, 0.0};
+  if (settings.noise)
+    colorNoise(pixelKey(frame_key, pixel, kColorNoiseStream), noise);
+  for (int c = 0; c < 3; ++c)
+  {
+    const double value = 255.0 * color[c] + 2.0 * noise[c] + 0.5;
+    rgb[c] = static_cast<uint8_t>(std::clamp(value, 0.0, 255.0));
+  }
+}
+
+/// The depth image (mm, 0 = no reading) the camera reports for the noise-free `clean_depth` (m
+/// along the optical axis, 0 = nothing hit) and the cosine of incidence `incidence_cos` (read only
+/// where a surface was hit), both row-major width x height: the Kinect's errors when
+/// settings.noise, then the working range. Writes every pixel of `depth_mm` that has a reading and
+/// leaves the others as they are. An OpenMP worksharing loop over rows: call it from every thread
+/// of a parallel region (or from none).
+void senseDepth(const float* clean_depth, const float* incidence_cos, int width, int height,
+                const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm);
+}  // namespace sim_internal
+}  // namespace kinect_mapping

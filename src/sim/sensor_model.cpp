@@ -1,0 +1,83 @@
+#include <kinect_mapping/sim/sensor_model.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "random.h"
+#include "sensing.h"
+
+namespace kinect_mapping
+{
+namespace
+{
+using sim_internal::floorToInt;
+using sim_internal::gaussianFromKey;
+using sim_internal::pixelKey;
+using sim_internal::uniformFromKey;
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+// Kinect v1 IR camera: focal length (px) and projector baseline (m) define the disparity.
+constexpr double kIrFocal = 580.0;
+constexpr double kBaseline = 0.075;
+constexpr double kSubpixel = 8.0;
+}  // namespace
+
+double kinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
+
+double kinectDepthQuantum(double z) { return z * z / (kIrFocal * kBaseline * kSubpixel); }
+
+namespace sim_internal
+{
+void senseDepth(const float* clean_depth, const float* incidence_cos, int width, int height,
+                const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm)
+{
+  const double cos_dropout_start = std::cos((settings.max_incidence_deg - 6.0) * kDegToRad);
+  const double cos_dropout_full = std::cos(settings.max_incidence_deg * kDegToRad);
+#pragma omp for schedule(dynamic, 8)
+  for (int v = 0; v < height; ++v)
+  {
+    for (int u = 0; u < width; ++u)
+    {
+      const size_t pixel = static_cast<size_t>(v) * width + u;
+      double z = clean_depth[pixel];
+      if (z <= 0.0)
+        continue;
+      if (settings.noise)
+      {
+        // Grazing surfaces return no speckle: certain loss past the limit, a ramp before it.
+        const double cos_incidence = incidence_cos[pixel];
+        if (cos_incidence < cos_dropout_full)
+          continue;
+        if (cos_incidence < cos_dropout_start)
+        {
+          const double loss = (cos_dropout_start - cos_incidence) / (cos_dropout_start - cos_dropout_full);
+          if (uniformFromKey(pixelKey(frame_key, pixel, kIncidenceDropoutStream)) < loss)
+            continue;
+        }
+        // The background just beside a foreground edge is shadowed from the projector.
+        const double jump = std::max(0.03, 0.04 * z);
+        bool behind_edge = false;
+        const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
+        for (int k = 0; k < 4 && !behind_edge; ++k)
+        {
+          const int nu = u + du[k], nv = v + dv[k];
+          if (nu < 0 || nv < 0 || nu >= width || nv >= height)
+            continue;
+          const float neighbour = clean_depth[static_cast<size_t>(nv) * width + nu];
+          behind_edge = neighbour > 0.f && z - neighbour > jump;
+        }
+        if (behind_edge && uniformFromKey(pixelKey(frame_key, pixel, kEdgeShadowStream)) < 0.8)
+          continue;
+        z += kinectDepthSigma(z) * gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
+        const double disparity = kIrFocal * kBaseline / std::max(z, 1e-3);
+        z = kIrFocal * kBaseline / (floorToInt(disparity * kSubpixel + 0.5) / kSubpixel);
+      }
+      if (z < settings.min_depth || z > settings.max_depth)
+        continue;
+      depth_mm[pixel] = static_cast<uint16_t>(std::min(z * 1000.0 + 0.5, 65535.0));
+    }
+  }
+}
+}  // namespace sim_internal
+}  // namespace kinect_mapping
