@@ -1,0 +1,38 @@
+#include "options.h"
+
+#include "../command_line.h"
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace fbr
+{
+namespace
+{
+const char* const kUsage =
+    "Usage: bench_fbr [--data DIR] [--out FILE.md] [--quick]\n"
+    "\n"
+    "Feature-based registration on real Kinect pairs and simulated pairs: the paper's Tables 1-3 (time per\n"
+    "pair and correspondences surviving RANSAC, for voxel 5, 7 and 10 mm x NARF, PFH and FPFH) with our\n"
+    "implementation and the paper's PCL recipe side by side; rotation / translation error and success rate\n"
+    "per method, also for PCL's SampleConsensusPrerejective and Open3D's FPFH + RANSAC (when built with\n"
+    "it); and odometry with icp and fbr_icp on a simulated sequence at a fifth of its frames. Prints\n"
+    "markdown.\n"
+    "\n";
+}  // namespace
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  CommandLine(kUsage,
+              {Flag::text("--data", "DIR", "the real captures (default: ../shared/data)", &options.data),
+               Flag::text("--out", "FILE.md", "also write the markdown there", &options.out),
+               Flag::toggle("--quick", "fewer pairs and frames (a smoke run)", &options.quick)},
+              "", 17)
+      .parse(argc, argv);
+  return options;
+}
+}  // namespace fbr
+}  // namespace bench
+}  // namespace kinect_mapping

@@ -1,0 +1,22 @@
+#pragma once
+// bench_fbr's command line.
+#include <string>
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace fbr
+{
+struct Options
+{
+  std::string data = "../shared/data";
+  std::string out;
+  bool quick = false;
+};
+
+/// The flags of argv; throws UsageError on a bad command line (--help exits).
+Options parseOptions(int argc, char** argv);
+}  // namespace fbr
+}  // namespace bench
+}  // namespace kinect_mapping

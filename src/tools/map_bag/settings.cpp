@@ -1,0 +1,52 @@
+#include "settings.h"
+
+#include <cstdio>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "../yaml_parameters.h"
+
+namespace kinect_mapping
+{
+namespace map_bag
+{
+namespace
+{
+// Names of config/mapping.yaml that only the nodelets use; reading a file that sets them is fine.
+const std::set<std::string> kNodeletOnlyNames = {
+    "depth_to_cloud/queue_size", "registration/odom_frame", "registration/base_frame", "registration/publish_tf",
+    "map_accumulator/map_frame", "map_accumulator/publish_rate"};
+}  // namespace
+
+Settings loadSettings(const Options& options)
+{
+  Settings settings;
+  if (!options.config.empty())
+  {
+    const YamlParameters yaml(options.config);
+    std::vector<std::string> problems = readPipelineSettings(yaml, &settings.pipeline);
+    yaml.get("depth_to_cloud/use_color", &settings.use_color);
+    yaml.get("depth_to_cloud/max_color_delay", &settings.max_color_delay);
+    problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
+    // The nodelets would log these and fall back to defaults; a batch run should not silently
+    // map with parameters other than the ones asked for.
+    if (!problems.empty())
+    {
+      std::string message = options.config + ": invalid parameters:";
+      for (const std::string& problem : problems) message += "\n  " + problem;
+      throw std::runtime_error(message);
+    }
+    for (const std::string& name : yaml.unusedNames())
+      if (kNodeletOnlyNames.count(name) == 0)
+        std::fprintf(stderr, "map_bag: warning: %s: unknown parameter %s is ignored\n", options.config.c_str(),
+                     name.c_str());
+  }
+  if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
+  if (options.no_loop_closure) settings.pipeline.loop_closure.enabled = false;
+  if (options.use_color) settings.use_color = true;
+  return settings;
+}
+}  // namespace map_bag
+}  // namespace kinect_mapping
