@@ -5,33 +5,12 @@
 
 #include <Eigen/Core>
 
+#include <kinect_mapping/descriptors.h>
+#include <kinect_mapping/keypoints.h>
 #include <kinect_mapping/types.h>
 
 namespace kinect_mapping
 {
-enum class KeypointType
-{
-  Narf,     ///< Borders and corners of a range image rendered from the cloud.
-  Iss,      ///< Intrinsic shape signatures: points whose neighbourhood is distinct along all three axes.
-  Uniform,  ///< One point per cell of a grid: dense, so RANSAC has many correspondences to choose from.
-};
-
-enum class DescriptorType
-{
-  Fpfh,  ///< 33 floats.
-  Pfh,   ///< 125 floats; O(k^2) per keypoint, several times slower than FPFH.
-  Narf,  ///< 36 floats from the range image, rotation invariant about the normal.
-};
-
-/// Parses "narf" | "iss" | "uniform"; returns false and leaves `type` untouched otherwise.
-bool parseKeypointType(const std::string& name, KeypointType* type);
-/// Parses "fpfh" | "pfh" | "narf"; returns false and leaves `type` untouched otherwise.
-bool parseDescriptorType(const std::string& name, DescriptorType* type);
-std::string toString(KeypointType type);
-std::string toString(DescriptorType type);
-/// Floats per descriptor of `type`.
-int descriptorSize(DescriptorType type);
-
 struct FeatureSettings
 {
   KeypointType keypoint_type = KeypointType::Uniform;

@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <omp.h>
 
+#include "descriptor_matching.h"
 #include "neighbour_grid.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -24,19 +25,14 @@ namespace kinect_mapping
 namespace
 {
 using Clock = std::chrono::steady_clock;
-using RowMatrix = FeatureSet::Descriptors;
+using descriptor_matching::bruteForceNearest;
+using descriptor_matching::NearestNeighbours;
+using descriptor_matching::RowMatrix;
 
 struct Correspondence
 {
   Eigen::Vector3f source;
   Eigen::Vector3f target;
-};
-
-struct NearestNeighbours
-{
-  std::vector<int> best;
-  std::vector<float> best_sq;
-  std::vector<float> second_sq;
 };
 
 /// Rows of `descriptors` and their keypoints, keeping only finite ones.
@@ -62,11 +58,13 @@ ValidFeatures validFeatures(const FeatureSet& features)
   }
   return valid;
 }
+}  // namespace
 
+namespace descriptor_matching
+{
 /// Exhaustive search in descriptor space as one matrix product per block of queries: with a few
 /// thousand 33- to 125-dimensional descriptors this beats a kd-tree, which degrades to a linear scan in
-/// that many dimensions. Fills the two nearest references of every query and, for the mutual check,
-/// the nearest query of every reference.
+/// that many dimensions.
 void portableNearest(const RowMatrix& queries, const RowMatrix& refs, int num_threads, NearestNeighbours* query_nn,
                      std::vector<int>* ref_best)
 {
@@ -273,22 +271,34 @@ __attribute__((target("avx2,fma"))) void avx2Nearest(const RowMatrix& queries, c
     }
   }
 }
+
+bool avx2Available()
+{
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return avx2;
+}
+#else
+bool avx2Available() { return false; }
+
+void avx2Nearest(const RowMatrix& queries, const RowMatrix& refs, int num_threads, NearestNeighbours* query_nn,
+                 std::vector<int>* ref_best)
+{
+  portableNearest(queries, refs, num_threads, query_nn, ref_best);
+}
 #endif
 
 void bruteForceNearest(const RowMatrix& queries, const RowMatrix& refs, int num_threads, NearestNeighbours* query_nn,
                        std::vector<int>* ref_best)
 {
-#ifdef KINECT_MAPPING_AVX2_MATCHING
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  if (avx2)
-  {
+  if (avx2Available())
     avx2Nearest(queries, refs, num_threads, query_nn, ref_best);
-    return;
-  }
-#endif
-  portableNearest(queries, refs, num_threads, query_nn, ref_best);
+  else
+    portableNearest(queries, refs, num_threads, query_nn, ref_best);
 }
+}  // namespace descriptor_matching
 
+namespace
+{
 std::uint64_t splitmix64(std::uint64_t* state)
 {
   std::uint64_t z = (*state += 0x9E3779B97F4A7C15ull);

@@ -1,8 +1,10 @@
 // Feature-based registration on real Kinect and range-scan data with a known answer.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <pcl/common/transforms.h>
@@ -13,6 +15,7 @@
 #include <kinect_mapping/features.h>
 #include <kinect_mapping/normals.h>
 
+#include "../../src/core/descriptor_matching.h"
 #include "test_data.h"
 
 namespace km = kinect_mapping;
@@ -185,17 +188,13 @@ void expectFailure(const km::RegistrationResult& result)
 }
 }  // namespace
 
-TEST(Fbr, DataLoads)
+TEST(Fbr, MilkFpfh)
 {
   const MilkFixture& f = milk();
   ASSERT_TRUE(f.scene && f.model) << "missing " << dataPath("pcl/objects");
-  EXPECT_GT(f.scene->size(), 5000u);
-  EXPECT_GT(f.model->size(), 300u);
-}
-
-TEST(Fbr, MilkFpfh)
-{
-  ASSERT_TRUE(milk().scene);
+  // The whole table top at 1 cm, and the carton alone: a registration of an object in its scene.
+  ASSERT_GT(f.scene->size(), 5000u);
+  ASSERT_GT(f.model->size(), 300u);
   expectRecovered(registerMilk(km::KeypointType::Uniform, km::DescriptorType::Fpfh));
 }
 
@@ -379,6 +378,128 @@ TEST(Fbr, KnownSyntheticMotionIsRecoveredAndDeterministic)
   EXPECT_GE(a.inliers, 190);
   EXPECT_EQ(a.inliers, b.inliers);
   EXPECT_TRUE(a.T_target_source.matrix().isApprox(b.T_target_source.matrix()));
+}
+
+namespace
+{
+namespace dm = km::descriptor_matching;
+
+/// Squared distance of two rows in double, the reference both float paths approximate.
+double exactSq(const km::FeatureSet::Descriptors& a, Eigen::Index i, const km::FeatureSet::Descriptors& b, Eigen::Index j)
+{
+  return (a.row(i).cast<double>() - b.row(j).cast<double>()).squaredNorm();
+}
+
+/// Equal up to `tolerance`; an infinity (no second neighbour) only equals itself.
+void expectClose(float a, float b, double tolerance, const std::string& what)
+{
+  if (std::isinf(a) || std::isinf(b))
+    EXPECT_EQ(a, b) << what;
+  else
+    EXPECT_NEAR(a, b, tolerance) << what;
+}
+
+/// How often the two paths picked different neighbours: `exact_ties` where the two candidates are
+/// exactly as near (identical rows), which each path breaks by its own rounding; `near_ties` where
+/// they are as near up to rounding. PFH's histograms are multiples of one float increment, so their
+/// distances coincide (but for that increment's rounding) hundreds of times in a frame.
+struct Differences
+{
+  int exact_ties = 0;
+  int near_ties = 0;
+};
+
+/// The portable and AVX2 searches of `queries` against `refs` agree. The two round differently (FMA,
+/// another summation order), so a nearest neighbour may differ only where the two candidates are
+/// equally near up to float rounding: within 1e-5 of |q|^2 + max |r|^2, the scale of the error of the
+/// |q|^2 + |r|^2 - 2 q.r expansion both use (float epsilon is 1.2e-7).
+Differences expectSameMatches(const km::FeatureSet::Descriptors& queries, const km::FeatureSet::Descriptors& refs,
+                              int threads)
+{
+  dm::NearestNeighbours portable, avx2;
+  std::vector<int> portable_ref, avx2_ref;
+  dm::portableNearest(queries, refs, threads, &portable, &portable_ref);
+  dm::avx2Nearest(queries, refs, threads, &avx2, &avx2_ref);
+  const Eigen::VectorXd query_sq = queries.cast<double>().rowwise().squaredNorm();
+  const Eigen::VectorXd ref_sq = refs.cast<double>().rowwise().squaredNorm();
+  const double max_ref_sq = ref_sq.size() > 0 ? ref_sq.maxCoeff() : 0.0;
+  const double max_query_sq = query_sq.size() > 0 ? query_sq.maxCoeff() : 0.0;
+  Differences differences;
+  EXPECT_EQ(portable.best.size(), static_cast<size_t>(queries.rows()));
+  EXPECT_EQ(avx2.best.size(), portable.best.size());
+  EXPECT_EQ(avx2_ref.size(), portable_ref.size());
+  if (avx2.best.size() != portable.best.size() || avx2_ref.size() != portable_ref.size()) return differences;
+  for (Eigen::Index q = 0; q < static_cast<Eigen::Index>(portable.best.size()); ++q)
+  {
+    const double tolerance = 1e-5 * (query_sq[q] + max_ref_sq);
+    const std::string what = "query " + std::to_string(q);
+    expectClose(portable.best_sq[q], avx2.best_sq[q], tolerance, what);
+    expectClose(portable.second_sq[q], avx2.second_sq[q], tolerance, what);
+    const int a = portable.best[q], b = avx2.best[q];
+    if (a == b) continue;
+    if (a < 0 || b < 0)
+    {
+      ADD_FAILURE() << what << " has a nearest reference in one path only: " << a << ", " << b;
+      continue;
+    }
+    const double da = exactSq(queries, q, refs, a), db = exactSq(queries, q, refs, b);
+    ++(da == db ? differences.exact_ties : differences.near_ties);
+    EXPECT_NEAR(da, db, tolerance)
+        << what << ": portable nearest " << a << ", AVX2 nearest " << b;
+  }
+  for (Eigen::Index r = 0; r < static_cast<Eigen::Index>(portable_ref.size()); ++r)
+  {
+    const int a = portable_ref[r], b = avx2_ref[r];
+    if (a == b) continue;
+    if (a < 0 || b < 0)
+    {
+      ADD_FAILURE() << "reference " << r << " has a nearest query in one path only: " << a << ", " << b;
+      continue;
+    }
+    const double da = exactSq(queries, a, refs, r), db = exactSq(queries, b, refs, r);
+    ++(da == db ? differences.exact_ties : differences.near_ties);
+    EXPECT_NEAR(da, db, 1e-5 * (ref_sq[r] + max_query_sq))
+        << "reference " << r << ": portable nearest query " << a << ", AVX2 " << b;
+  }
+  return differences;
+}
+}  // namespace
+
+TEST(FbrMatching, Avx2AndPortableSearchesFindTheSameNeighbours)
+{
+  if (!dm::avx2Available()) GTEST_SKIP() << "the CPU lacks AVX2/FMA (or this build has no AVX2 path)";
+  // Real FPFH and PFH histograms of the carton and its scene, the sets alignFeatures matches.
+  const MilkFixture& f = milk();
+  ASSERT_TRUE(f.scene && f.model);
+  for (auto descriptor : {km::DescriptorType::Fpfh, km::DescriptorType::Pfh})
+  {
+    const km::FeatureSettings settings = objectSettings(km::KeypointType::Uniform, descriptor);
+    const km::FeatureSet scene = km::computeFeatures(*f.scene, settings);
+    const km::FeatureSet model = km::computeFeatures(*f.model, settings);
+    ASSERT_GT(scene.descriptors.rows(), 1000);
+    ASSERT_GT(model.descriptors.rows(), 100);
+    for (int threads : {1, 2})
+    {
+      const Differences d = expectSameMatches(model.descriptors, scene.descriptors, threads);
+      std::printf("[%s, %d threads] %ld x %ld descriptors: picked differently at exact ties %d, near-ties %d\n",
+                  km::toString(descriptor).c_str(), threads, static_cast<long>(model.descriptors.rows()),
+                  static_cast<long>(scene.descriptors.rows()), d.exact_ties, d.near_ties);
+    }
+  }
+  // Counts that are no multiple of the AVX2 tiles (4 queries x 16 references), and duplicated rows:
+  // exact ties, which the paths may break differently (Eigen's product rounds rows at the end of a
+  // block differently from the others), but within the rounding tolerance.
+  for (int nq : {1, 3, 5, 37})
+    for (int nr : {1, 2, 15, 17, 50})
+    {
+      km::FeatureSet::Descriptors queries = km::FeatureSet::Descriptors::Random(nq, 33).cwiseAbs() * 100.0f;
+      km::FeatureSet::Descriptors refs = km::FeatureSet::Descriptors::Random(nr, 33).cwiseAbs() * 100.0f;
+      if (nr > 2) refs.row(nr - 1) = refs.row(1);
+      if (nq > 2) queries.row(nq - 1) = queries.row(0);
+      SCOPED_TRACE(testing::Message() << nq << " queries, " << nr << " references");
+      const Differences d = expectSameMatches(queries, refs, 2);
+      EXPECT_EQ(d.near_ties, 0);
+    }
 }
 
 int main(int argc, char** argv)

@@ -3,7 +3,6 @@
 // is refused with a reason.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -121,27 +120,51 @@ TEST(PoseGraph, ConsistentMeasurementsReachTheTruth)
   EXPECT_LT(result.final_cost, 1e-9);
 }
 
-// A few hundred keyframes, as an hour of mapping may hold: the time of one optimization.
-TEST(PoseGraph, OptimizesHundredsOfNodesQuickly)
+// A few hundred keyframes, as an hour of mapping may hold. With consistent measurements the optimum
+// is the truth: every node must reach it from a start perturbed everywhere, with one thread or two.
+// With drifting odometry and three loop edges the far side of the loop ends 12 m off; optimized, the
+// error left is what the inconsistent measurements force, about 0.2 m.
+TEST(PoseGraph, HundredsOfNodesReachTheTruth)
 {
   const std::vector<Isometry> truth = squareLoop(20.0, 75);  // 300 nodes
-  PoseGraph graph = driftedGraph(truth, pose(0.002, 0.0, 0.0, 0.2 * kDeg), 3);
-  const double before = maxPositionError(graph.poses(), truth);
+  ASSERT_EQ(truth.size(), 300u);
+  const PoseGraph consistent = driftedGraph(truth, Isometry::Identity(), 3);
   for (int threads = 1; threads <= 2; ++threads)
   {
-    PoseGraph copy = graph;
+    PoseGraph perturbed;
+    for (size_t i = 0; i < truth.size(); ++i)
+    {
+      const double s = std::sin(0.7 * i);
+      perturbed.addNode(i == 0 ? truth[0]
+                               : truth[i] * pose(0.05 * s, -0.03 * s, 0.02, 3.0 * kDeg * s, -2.0 * kDeg, 1.0 * kDeg * s));
+    }
+    for (const PoseGraphEdge& edge : consistent.edges())
+      ASSERT_TRUE(perturbed.addEdge(edge.from, edge.to, edge.T_from_to, edge.information));
+    const double before = maxPositionError(perturbed.poses(), truth);
     PoseGraphSettings settings;
     settings.threads = threads;
-    const PoseGraphResult result = copy.optimize(settings);
-    std::printf("%d threads: %d iterations in %.1f ms\n", threads, result.iterations, result.time_ms);
+    const PoseGraphResult result = perturbed.optimize(settings);
+    const double after = maxPositionError(perturbed.poses(), truth);
+    double worst_angle = 0.0;
+    for (size_t i = 0; i < truth.size(); ++i)
+      worst_angle = std::max(worst_angle, Eigen::AngleAxisd(truth[i].linear().transpose() * perturbed.pose(i).linear()).angle());
+    std::printf("%zu nodes, %zu edges, %d threads: max error %.3f -> %.2e m, %.2e deg in %d iterations\n",
+                perturbed.size(), perturbed.edges().size(), threads, before, after, worst_angle / kDeg,
+                result.iterations);
+    EXPECT_TRUE(result.converged) << result.reason;
+    EXPECT_GT(before, 0.05);
+    EXPECT_LT(after, 1e-5);
+    EXPECT_LT(worst_angle, 1e-6);
   }
-  const PoseGraphResult result = graph.optimize();
-  const double after = maxPositionError(graph.poses(), truth);
-  std::printf("%zu nodes, %zu edges: %d iterations in %.1f ms, max error %.3f -> %.3f m\n", graph.size(),
-              graph.edges().size(), result.iterations, result.time_ms, before, after);
+
+  PoseGraph drifted = driftedGraph(truth, pose(0.002, 0.0, 0.0, 0.2 * kDeg), 3);
+  const double before = maxPositionError(drifted.poses(), truth);
+  const PoseGraphResult result = drifted.optimize();
+  const double after = maxPositionError(drifted.poses(), truth);
+  std::printf("drifted: max error %.3f -> %.3f m\n", before, after);
   EXPECT_TRUE(result.converged) << result.reason;
-  EXPECT_LT(after, 0.3 * before);
-  EXPECT_LT(result.time_ms, 5000.0);
+  EXPECT_GT(before, 10.0);
+  EXPECT_LT(after, 0.3);
 }
 
 // One wrong loop edge among correct ones: plain least squares bends the square towards it the

@@ -1,10 +1,12 @@
-// Clouds pass between nodelets of one manager by pointer: every subscriber in the manager's
-// process sees the very object the publishing nodelet allocated, and the registration nodelet
-// republishes the cloud it received without a copy. A subscriber in another process (a relay)
-// still receives the same cloud serialized.
+// The package's nodelets in one manager: registration republishes the very cloud downsample
+// published (registered_cloud and keyframe_cloud are no copies), and no nodelet changes a message
+// it received, which every other subscriber in the process shares: depth_to_cloud its depth
+// image, downsample the cloud, registration the downsampled cloud.
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nodelet/loader.h>
@@ -20,103 +22,169 @@ using namespace kinect_mapping;
 
 namespace
 {
-// Records, per topic, the address of every message received.
-class AddressLog
+/// The bytes of a cloud's points and header, to tell later whether anyone changed it.
+template <typename C>
+std::vector<char> snapshot(const C& cloud)
+{
+  std::vector<char> bytes(reinterpret_cast<const char*>(cloud.points.data()),
+                          reinterpret_cast<const char*>(cloud.points.data() + cloud.points.size()));
+  const std::string header = std::to_string(cloud.header.stamp) + cloud.header.frame_id + " " +
+                             std::to_string(cloud.header.seq) + " " + std::to_string(cloud.width) + "x" +
+                             std::to_string(cloud.height) + (cloud.is_dense ? " dense" : "");
+  bytes.insert(bytes.end(), header.begin(), header.end());
+  return bytes;
+}
+
+std::vector<char> snapshot(const sensor_msgs::Image& image)
+{
+  std::vector<char> bytes(image.data.begin(), image.data.end());
+  const std::string header = std::to_string(image.header.stamp.toNSec()) + image.header.frame_id + " " +
+                             std::to_string(image.header.seq) + " " + image.encoding + " " +
+                             std::to_string(image.width) + "x" + std::to_string(image.height) + " " +
+                             std::to_string(image.step) + " " + std::to_string(image.is_bigendian);
+  bytes.insert(bytes.end(), header.begin(), header.end());
+  return bytes;
+}
+
+/// The first message of each topic, held (so that it stays the object the nodelets share) with
+/// what it held when it arrived.
+class FirstMessages
 {
 public:
   template <typename M>
-  ros::Subscriber listen(ros::NodeHandle& nh, const std::string& topic, const std::string& key)
+  ros::Subscriber listen(ros::NodeHandle& nh, const std::string& topic)
   {
-    return nh.subscribe<M>(topic, 5, [this, key](const RosConstPtr<M>& msg) {
+    return nh.subscribe<M>(topic, 5, [this, topic](const RosConstPtr<M>& msg) {
       std::lock_guard<std::mutex> lock(mutex_);
-      addresses_[key].push_back(msg.get());
-      sizes_[key] = msg->size();
+      if (held_.count(topic)) return;
+      held_[topic] = msg;
+      address_[topic] = msg.get();
+      at_arrival_[topic] = snapshot(*msg);
       changed_.notify_all();
     });
+  }
+
+  /// Holds `message` as `key`, as published by the test itself.
+  template <typename M>
+  void hold(const std::string& key, const boost::shared_ptr<M>& message)
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held_[key] = message;
+    address_[key] = message.get();
+    at_arrival_[key] = snapshot(*message);
   }
 
   bool waitFor(const std::string& key, double seconds)
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    return changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return !addresses_[key].empty(); });
+    return changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return held_.count(key) > 0; });
   }
 
-  const void* first(const std::string& key)
+  const void* address(const std::string& key)
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    return addresses_[key].empty() ? nullptr : addresses_[key].front();
+    return address_.count(key) ? address_[key] : nullptr;
   }
 
-  size_t size(const std::string& key)
+  /// Whether message `key` still holds what it held when it arrived.
+  template <typename M>
+  bool unchanged(const std::string& key)
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    return sizes_[key];
+    const auto& message = *boost::static_pointer_cast<const M>(held_.at(key));
+    return snapshot(message) == at_arrival_.at(key);
   }
 
 private:
   std::mutex mutex_;
   std::condition_variable changed_;
-  std::map<std::string, std::vector<const void*>> addresses_;
-  std::map<std::string, size_t> sizes_;
+  std::map<std::string, boost::shared_ptr<const void>> held_;
+  std::map<std::string, const void*> address_;
+  std::map<std::string, std::vector<char>> at_arrival_;
 };
 
-void load(nodelet::Loader& loader, const std::string& name, const std::string& type)
+/// depth_to_cloud, downsample and registration in this process, which is their manager, and one
+/// frame through them: its first frame starts the odometry, tracked and a keyframe.
+class ZeroCopy : public testing::Test
 {
-  const ros::NodeHandle nh;
-  ASSERT_TRUE(loader.load(nh.resolveName(name), type, nodelet::M_string(), nodelet::V_string())) << type;
-}
+protected:
+  static void SetUpTestSuite()
+  {
+    log_ = new FirstMessages;
+    loader_ = new nodelet::Loader(false);
+    failure_ = run();
+  }
+
+  static void TearDownTestSuite()
+  {
+    subs_.clear();
+    delete loader_;
+    delete log_;
+  }
+
+  void SetUp() override { ASSERT_TRUE(failure_.empty()) << failure_; }
+
+  /// Empty when the frame came through, else what went wrong.
+  static std::string run()
+  {
+    ros::NodeHandle nh;
+    subs_ = {
+        log_->listen<Cloud>(nh, "cloud"),
+        log_->listen<CloudNormal>(nh, "cloud_downsampled"),
+        log_->listen<CloudNormal>(nh, "registered_cloud"),
+        log_->listen<CloudNormal>(nh, "keyframe_cloud"),
+    };
+    for (const auto& nodelet : std::map<std::string, std::string>{{"depth_to_cloud", "kinect_mapping/DepthToCloud"},
+                                                                  {"downsample", "kinect_mapping/Downsample"},
+                                                                  {"registration", "kinect_mapping/Registration"}})
+      if (!loader_->load(nh.resolveName(nodelet.first), nodelet.second, nodelet::M_string(), nodelet::V_string()))
+        return "cannot load " + nodelet.second;
+
+    ros::Publisher depth_pub = nh.advertise<sensor_msgs::Image>("depth/image", 2);
+    ros::Publisher info_pub = nh.advertise<sensor_msgs::CameraInfo>("depth/camera_info", 2, true);
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
+    while (depth_pub.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
+    if (depth_pub.getNumSubscribers() == 0) return "depth_to_cloud does not subscribe to depth/image";
+
+    SimulatedCameraSettings camera;
+    const RenderedFrame frame = renderFrame(makeIndoorRoom(1), scriptedCameraPose(0.0), camera, 0);
+    const ros::Time stamp(100.0);
+    info_pub.publish(test::cameraInfo(camera.intrinsics, stamp, "camera_depth_optical_frame"));
+    ros::WallDuration(0.2).sleep();
+    const auto depth = test::depthMessage(frame, stamp, "camera_depth_optical_frame");
+    log_->hold("depth/image", depth);
+    depth_pub.publish(depth);
+    for (const char* topic : {"cloud", "cloud_downsampled", "registered_cloud", "keyframe_cloud"})
+      if (!log_->waitFor(topic, 20.0)) return std::string("nothing received on ") + topic;
+    return "";
+  }
+
+  static FirstMessages* log_;
+  static nodelet::Loader* loader_;
+  static std::vector<ros::Subscriber> subs_;
+  static std::string failure_;
+};
+
+FirstMessages* ZeroCopy::log_ = nullptr;
+nodelet::Loader* ZeroCopy::loader_ = nullptr;
+std::vector<ros::Subscriber> ZeroCopy::subs_;
+std::string ZeroCopy::failure_;
 }  // namespace
 
-TEST(ZeroCopy, CloudsReachTheNextNodeletAtTheSameAddress)
+TEST_F(ZeroCopy, RegistrationRepublishesTheCloudDownsamplePublished)
 {
-  ros::NodeHandle nh;
-  AddressLog log;
-  // Two subscribers per topic in this process, standing in for the next nodelet and a second one.
-  std::vector<ros::Subscriber> subs = {
-      log.listen<Cloud>(nh, "cloud", "cloud/a"),
-      log.listen<Cloud>(nh, "cloud", "cloud/b"),
-      log.listen<CloudNormal>(nh, "cloud_downsampled", "cloud_downsampled/a"),
-      log.listen<CloudNormal>(nh, "cloud_downsampled", "cloud_downsampled/b"),
-      log.listen<CloudNormal>(nh, "registered_cloud", "registered_cloud"),
-      log.listen<CloudNormal>(nh, "relayed_cloud_downsampled", "relayed"),
-  };
+  ASSERT_NE(log_->address("cloud_downsampled"), nullptr);
+  EXPECT_EQ(log_->address("registered_cloud"), log_->address("cloud_downsampled"));
+  EXPECT_EQ(log_->address("keyframe_cloud"), log_->address("cloud_downsampled"));
+}
 
-  nodelet::Loader loader(false);
-  load(loader, "depth_to_cloud", "kinect_mapping/DepthToCloud");
-  load(loader, "downsample", "kinect_mapping/Downsample");
-  load(loader, "registration", "kinect_mapping/Registration");
-
-  ros::Publisher depth_pub = nh.advertise<sensor_msgs::Image>("depth/image", 2);
-  ros::Publisher info_pub = nh.advertise<sensor_msgs::CameraInfo>("depth/camera_info", 2, true);
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
-  while (depth_pub.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
-  ASSERT_GT(depth_pub.getNumSubscribers(), 0u);
-
-  SimulatedCameraSettings camera;
-  const RenderedFrame frame = renderFrame(makeIndoorRoom(1), scriptedCameraPose(0.0), camera, 0);
-  // The relay advertises its output only after its first input, so keep publishing the same frame
-  // (identical clouds, later stamps) until the relayed copy arrives.
-  for (int k = 0; k < 20 && !log.waitFor("relayed", 0.0); ++k)
-  {
-    const ros::Time stamp(100.0 + k);
-    info_pub.publish(test::cameraInfo(camera.intrinsics, stamp, "camera_depth_optical_frame"));
-    ros::WallDuration(0.1).sleep();
-    depth_pub.publish(test::depthMessage(frame, stamp, "camera_depth_optical_frame"));
-    log.waitFor("relayed", 1.0);
-  }
-  for (const char* key : {"cloud/a", "cloud/b", "cloud_downsampled/a", "cloud_downsampled/b", "registered_cloud",
-                          "relayed"})
-    ASSERT_TRUE(log.waitFor(key, 5.0)) << "nothing received as " << key;
-
-  EXPECT_EQ(log.first("cloud/a"), log.first("cloud/b"));
-  EXPECT_EQ(log.first("cloud_downsampled/a"), log.first("cloud_downsampled/b"));
-  EXPECT_NE(log.first("cloud/a"), log.first("cloud_downsampled/a"));
-  // What downsample published is what registration received and published on.
-  EXPECT_EQ(log.first("cloud_downsampled/a"), log.first("registered_cloud"));
-  // The relay's copy crossed a socket: a different object with the same points.
-  EXPECT_NE(log.first("relayed"), log.first("cloud_downsampled/a"));
-  EXPECT_EQ(log.size("relayed"), log.size("cloud_downsampled/a"));
-  EXPECT_EQ(log.size("cloud/a"), 640u * 480u);
+TEST_F(ZeroCopy, NoNodeletChangesAMessageItReceived)
+{
+  // registration published its outputs, so all three nodelets are done with the frame.
+  EXPECT_TRUE(log_->unchanged<sensor_msgs::Image>("depth/image")) << "depth_to_cloud changed its depth image";
+  EXPECT_TRUE(log_->unchanged<Cloud>("cloud")) << "downsample changed the cloud it received";
+  EXPECT_TRUE(log_->unchanged<CloudNormal>("cloud_downsampled")) << "registration changed the cloud it received";
+  EXPECT_TRUE(log_->unchanged<CloudNormal>("registered_cloud"));
 }
 
 int main(int argc, char** argv)

@@ -1,3 +1,5 @@
+// Local shape descriptors (FPFH, PFH, NARF) of keypoints, and computeFeatures, which chains the
+// keypoint detectors of keypoints.cpp with them.
 #include <kinect_mapping/features.h>
 
 #include <algorithm>
@@ -13,11 +15,9 @@
 #include <omp.h>
 
 #include <pcl/features/narf.h>
-#include <pcl/features/range_image_border_extractor.h>
-#include <pcl/keypoints/narf_keypoint.h>
 #include <pcl/range_image/range_image_planar.h>
 
-#include "neighbour_grid.h"
+#include "feature_stages.h"
 
 namespace kinect_mapping
 {
@@ -26,23 +26,19 @@ namespace
 constexpr int kNarfDescriptorSize = 36;
 constexpr int kFpfhBins = 11;
 constexpr int kPfhSplits = 5;
-/// Fewer neighbours than this within the descriptor radius describe noise rather than a surface
-/// (the same bound as ISS's minimum neighbour count).
-constexpr int kMinNeighbours = 5;
 /// PFH pairs every neighbour with every other: its cost grows with the square of their count, so only
 /// the nearest this many take part.
 constexpr int kMaxPfhNeighbours = 48;
-/// ISS's bounds on the ratios of consecutive eigenvalues of a keypoint's scatter matrix.
-constexpr double kIssRatio21 = 0.975;
-constexpr double kIssRatio32 = 0.975;
 constexpr float kPi = 3.14159265358979f;
 
 using grid::cellKey;
 using grid::cellOf;
 using grid::NeighbourGrid;
 using grid::Vectors;
-
-int threadCount(const FeatureSettings& settings) { return std::max(1, settings.num_threads); }
+using feature_stages::detectKeypoints;
+using feature_stages::kMinNeighbours;
+using feature_stages::makeRangeImage;
+using feature_stages::threadCount;
 
 /// atan2 to about 1e-5 rad, cheaper than std::atan2: it only picks one of a few bins.
 inline float fastAtan2(float y, float x)
@@ -92,22 +88,6 @@ inline int binOf(float value, float low, float inv_span, int bins)
   // Truncation is floor here: the argument is non-negative but for rounding, which the clamp absorbs.
   const int b = static_cast<int>(static_cast<float>(bins) * (value - low) * inv_span);
   return std::min(bins - 1, std::max(0, b));
-}
-
-/// Keypoint positions -> the index of the nearest point within `max_distance`, each point kept once.
-std::vector<int> nearestIndices(const NeighbourGrid& grid, const Vectors& positions, double max_distance, int n)
-{
-  std::vector<int> indices;
-  std::vector<char> taken(n, 0);
-  const float max_sq = static_cast<float>(max_distance * max_distance);
-  for (const auto& p : positions)
-  {
-    const int j = grid.nearest(p, max_sq);
-    if (j < 0 || taken[j]) continue;
-    taken[j] = 1;
-    indices.push_back(j);
-  }
-  return indices;
 }
 
 /// The cloud averaged over cubes of edge `spacing` (positions and normals): the surface the histograms
@@ -199,139 +179,6 @@ void fitNormals(const Vectors& points, const NeighbourGrid& grid, double radius,
     fitted[i] = normal.dot((*normals)[i]) < 0.0f ? Eigen::Vector3f(-normal) : normal;
   }
   normals->swap(fitted);
-}
-
-/// One point per cube of edge `cell`: the one nearest the cube's centre, as pcl::UniformSampling.
-std::vector<int> uniformSample(const Vectors& points, double cell)
-{
-  const float inv_cell = static_cast<float>(1.0 / cell);
-  std::unordered_map<uint64_t, std::pair<int, float>> best;
-  best.reserve(points.size() / 4 + 16);
-  for (int i = 0; i < static_cast<int>(points.size()); ++i)
-  {
-    const Eigen::Vector3i c = cellOf(points[i], inv_cell);
-    const Eigen::Vector3f centre = (c.cast<float>() + Eigen::Vector3f::Constant(0.5f)) / inv_cell;
-    const float d = (points[i] - centre).squaredNorm();
-    const auto it = best.emplace(cellKey(c), std::make_pair(i, d));
-    if (!it.second && d < it.first->second.second) it.first->second = {i, d};
-  }
-  std::vector<int> indices;
-  indices.reserve(best.size());
-  for (const auto& cell_best : best) indices.push_back(cell_best.second.first);
-  std::sort(indices.begin(), indices.end());
-  return indices;
-}
-
-/// A uniform grid of keypoints, coarsened until there are at most `max_keypoints` (0 = no bound):
-/// matching costs the product of the two frames' counts, and a coarser grid keeps them spread.
-std::vector<int> uniformKeypoints(const Vectors& points, double cell, int max_keypoints)
-{
-  std::vector<int> indices = uniformSample(points, cell);
-  for (int round = 0; round < 8 && max_keypoints > 0 && static_cast<int>(indices.size()) > max_keypoints; ++round)
-  {
-    // The count of a surface's grid cells falls with the square of the cell size.
-    cell *= 1.02 * std::sqrt(static_cast<double>(indices.size()) / max_keypoints);
-    indices = uniformSample(points, cell);
-  }
-  return indices;
-}
-
-/// Intrinsic shape signatures (Zhong 2009, as pcl::ISSKeypoint3D): points whose neighbourhood
-/// scatter has three distinct eigenvalues, the locally largest smallest eigenvalue winning.
-std::vector<int> issKeypoints(const Vectors& points, const NeighbourGrid& grid, double salient_radius,
-                              double non_max_radius, int threads)
-{
-  const int n = static_cast<int>(points.size());
-  const float salient_sq = static_cast<float>(salient_radius * salient_radius);
-  const float non_max_sq = static_cast<float>(non_max_radius * non_max_radius);
-  std::vector<double> saliency(n, 0.0);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
-  for (int i = 0; i < n; ++i)
-  {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
-    int count = 0;
-    const Eigen::Vector3f p = points[i];
-    grid.near(i, salient_sq, [&](int j, float) {
-      const Eigen::Vector3d d = (points[j] - p).cast<double>();
-      sum += d;
-      sum_sq.noalias() += d * d.transpose();
-      ++count;
-    });
-    if (count < kMinNeighbours) continue;
-    const Eigen::Vector3d mean = sum / count;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-    solver.computeDirect(sum_sq / count - mean * mean.transpose(), Eigen::EigenvaluesOnly);
-    const Eigen::Vector3d e = solver.eigenvalues();  // ascending
-    if (e[0] > 0.0 && e[1] / e[2] < kIssRatio21 && e[0] / e[1] < kIssRatio32) saliency[i] = e[0];
-  }
-  std::vector<char> is_max(n, 0);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
-  for (int i = 0; i < n; ++i)
-  {
-    if (!(saliency[i] > 0.0)) continue;
-    bool best = true;
-    int count = 0;
-    grid.near(i, non_max_sq, [&](int j, float) {
-      ++count;
-      // Ties go to the lower index, so exactly one of two equal neighbours survives.
-      if (saliency[j] > saliency[i] || (saliency[j] == saliency[i] && j < i)) best = false;
-    });
-    is_max[i] = best && count >= kMinNeighbours;
-  }
-  std::vector<int> indices;
-  for (int i = 0; i < n; ++i)
-    if (is_max[i]) indices.push_back(i);
-  return indices;
-}
-
-/// A range image of the cloud through a pinhole camera at the origin, rescaled so one pixel spans
-/// about one voxel at the near end (10th percentile) of the cloud's depths: finer pixels would leave
-/// holes between downsampled points, and NARF reads every hole as a border. False when the cloud
-/// has no point in front of the camera or the intrinsics are unusable.
-bool makeRangeImage(const CloudNormal& cloud, const FeatureSettings& settings, pcl::RangeImagePlanar* image)
-{
-  std::vector<float> depths;
-  depths.reserve(cloud.size());
-  for (const auto& p : cloud)
-    if (p.z > 0.0f) depths.push_back(p.z);
-  if (depths.empty() || !settings.intrinsics.valid()) return false;
-  const std::size_t near = depths.size() / 10;
-  std::nth_element(depths.begin(), depths.begin() + near, depths.end());
-  const double near_depth = depths[near];
-
-  const CameraIntrinsics& k = settings.intrinsics;
-  const double scale = std::min(1.0, near_depth / (settings.voxel_size * 0.5 * (k.fx + k.fy)));
-  const int width = std::max(1, static_cast<int>(std::lround(k.width * scale)));
-  const int height = std::max(1, static_cast<int>(std::lround(k.height * scale)));
-
-  image->createFromPointCloudWithFixedSize(cloud, width, height, static_cast<float>((k.cx + 0.5) * scale - 0.5),
-                                           static_cast<float>((k.cy + 0.5) * scale - 0.5),
-                                           static_cast<float>(k.fx * scale), static_cast<float>(k.fy * scale),
-                                           Eigen::Affine3f::Identity(), pcl::RangeImage::CAMERA_FRAME);
-  // Unseen pixels are beyond the sensor's range (or cropped away): treating them as far makes the
-  // outline of an object a border in a crop and in the full frame alike.
-  image->setUnseenToMaxRange();
-  return true;
-}
-
-Vectors narfKeypointPositions(const pcl::RangeImagePlanar& image, const FeatureSettings& settings, double support_size)
-{
-  pcl::RangeImageBorderExtractor border_extractor;
-  pcl::NarfKeypoint detector(&border_extractor);
-  detector.setRangeImage(&image);
-  detector.getParameters().support_size = static_cast<float>(support_size);
-  detector.getParameters().max_no_of_threads = threadCount(settings);
-  pcl::PointCloud<int> image_indices;
-  detector.compute(image_indices);
-  Vectors positions;
-  positions.reserve(image_indices.size());
-  for (int index : image_indices)
-  {
-    const auto& p = image[index];
-    if (std::isfinite(p.range)) positions.push_back(p.getVector3fMap());
-  }
-  return positions;
 }
 
 /// The points the histograms are built from: the cloud itself, or a thinned copy of it.
@@ -555,15 +402,6 @@ FeatureSet::Descriptors narfDescriptors(const pcl::RangeImagePlanar& image, cons
 }
 }  // namespace
 
-bool parseKeypointType(const std::string& name, KeypointType* type)
-{
-  if (name == "narf") *type = KeypointType::Narf;
-  else if (name == "iss") *type = KeypointType::Iss;
-  else if (name == "uniform") *type = KeypointType::Uniform;
-  else return false;
-  return true;
-}
-
 bool parseDescriptorType(const std::string& name, DescriptorType* type)
 {
   if (name == "fpfh") *type = DescriptorType::Fpfh;
@@ -571,17 +409,6 @@ bool parseDescriptorType(const std::string& name, DescriptorType* type)
   else if (name == "narf") *type = DescriptorType::Narf;
   else return false;
   return true;
-}
-
-std::string toString(KeypointType type)
-{
-  switch (type)
-  {
-    case KeypointType::Narf: return "narf";
-    case KeypointType::Iss: return "iss";
-    case KeypointType::Uniform: return "uniform";
-  }
-  return "unknown";
 }
 
 std::string toString(DescriptorType type)
@@ -604,18 +431,6 @@ int descriptorSize(DescriptorType type)
     case DescriptorType::Narf: return kNarfDescriptorSize;
   }
   return 0;
-}
-
-double keypointRadius(const FeatureSettings& settings)
-{
-  if (settings.keypoint_radius > 0.0) return settings.keypoint_radius;
-  switch (settings.keypoint_type)
-  {
-    case KeypointType::Uniform: return 5.0 * settings.voxel_size;
-    case KeypointType::Iss: return 3.0 * settings.voxel_size;
-    case KeypointType::Narf: return 10.0 * settings.voxel_size;
-  }
-  return settings.voxel_size;
 }
 
 double descriptorRadius(const FeatureSettings& settings)
@@ -642,18 +457,6 @@ double descriptorSpacing(const FeatureSettings& settings)
   // About 80 points per radius on a plane: enough for a histogram, and a radius set for a small object
   // keeps the whole cloud.
   return std::max(settings.voxel_size, descriptorRadius(settings) / 5.0);
-}
-
-int maxKeypoints(const FeatureSettings& settings)
-{
-  if (settings.max_keypoints > 0) return settings.max_keypoints;
-  switch (settings.descriptor_type)
-  {
-    case DescriptorType::Fpfh: return 4000;
-    case DescriptorType::Pfh: return 2000;
-    case DescriptorType::Narf: return 1500;
-  }
-  return 4000;
 }
 
 FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& settings)
@@ -688,28 +491,8 @@ FeatureSet computeFeatures(const CloudNormal& input, const FeatureSettings& sett
   pcl::RangeImagePlanar image;
   if (needs_image && !makeRangeImage(cloud, settings, &image)) return features;
 
-  const double keypoint_radius = keypointRadius(settings);
   const double descriptor_radius = descriptorRadius(settings);
-  std::vector<int> indices;
-  switch (settings.keypoint_type)
-  {
-    case KeypointType::Uniform: indices = uniformKeypoints(points, keypoint_radius, maxKeypoints(settings)); break;
-    case KeypointType::Iss:
-    {
-      const NeighbourGrid grid(points, 1.5 * keypoint_radius);
-      indices = issKeypoints(points, grid, 1.5 * keypoint_radius, keypoint_radius, threads);
-      break;
-    }
-    case KeypointType::Narf:
-    {
-      // Range image points sit on pixel rays, up to half a pixel (about half a voxel) off the cloud.
-      const double match_distance = 2.0 * settings.voxel_size;
-      const NeighbourGrid grid(points, match_distance);
-      indices = nearestIndices(grid, narfKeypointPositions(image, settings, keypoint_radius), match_distance,
-                               static_cast<int>(points.size()));
-      break;
-    }
-  }
+  const std::vector<int> indices = detectKeypoints(points, image, settings);
   if (indices.empty()) return features;
   Vectors keypoints;
   keypoints.reserve(indices.size());
