@@ -28,14 +28,14 @@
 # same (2.2-4.5 cm, 0.6-1.2 deg). With the ratio test at 0.9 the first step fails for descriptors of
 # 0.35 m and more.
 downsample:
-  leaf_size: 0.02
+  voxel_size: &voxel_size 0.02
 features:
-  leaf_size: 0.02
+  voxel_size: *voxel_size
   keypoint_radius: 0.03
   descriptor_radius: 0.3
 registration:
   method: fbr_icp
-  leaf_size: 0.02
+  voxel_size: *voxel_size
   max_translation: 1.0
   min_fitness: 0.1
   icp:

@@ -1,5 +1,6 @@
 # Parameters of the mapping chain, one section per nodelet (the nodelet's name). map_bag reads the
-# same file with --config. Every name is documented in the README's parameter table.
+# same file with --config. Every name is documented in docs/parameters.md. The chain's resolution,
+# voxel_size, is set once (the anchor &voxel_size) and used by every section (*voxel_size).
 depth_to_cloud:
   min_depth: 0.3            # m of depth (z along the optical axis); nearer readings become NaN
   max_depth: 8.0            # m of depth; farther readings become NaN
@@ -8,7 +9,7 @@ depth_to_cloud:
   queue_size: 5
 
 downsample:
-  leaf_size: 0.01           # m; voxel grid edge (the paper: 0.005, 0.007, 0.01)
+  voxel_size: &voxel_size 0.01  # m; voxel grid edge (the paper: 0.005, 0.007, 0.01)
   min_range: 0.3            # m of range (Euclidean distance from the camera centre, not depth)
   max_range: 4.5            # m of range; Kinect v1 noise grows with the square of the distance
   min_points_per_voxel: 1
@@ -18,11 +19,11 @@ downsample:
   normal_max_depth_change: 0.05  # fraction of depth; neighbours across a larger depth step are not used
 
 features:
-  leaf_size: 0.01           # m; the downsampling resolution, from which radii derive
+  voxel_size: *voxel_size   # m; the downsampling resolution, from which radii derive
   keypoint_type: uniform    # narf | iss | uniform
   descriptor_type: fpfh     # fpfh | pfh | narf
-  keypoint_radius: 0.0      # m; 0 = derived from leaf_size
-  descriptor_radius: 0.0    # m; 0 = derived from leaf_size
+  keypoint_radius: 0.0      # m; 0 = derived from voxel_size
+  descriptor_radius: 0.0    # m; 0 = derived from voxel_size
   descriptor_spacing: 0.0   # m; FPFH/PFH histograms from the cloud averaged over this; 0 = derived
   normal_radius: 0.0        # m; FPFH/PFH normals refitted over this; 0 = half the descriptor radius
   max_keypoints: 0          # uniform keypoints at most; 0 = derived from the descriptor type
@@ -30,7 +31,7 @@ features:
 
 registration:
   method: icp               # icp | fbr | fbr_icp
-  leaf_size: 0.01           # m; the downsampling resolution (FBR's inlier distance derives from it)
+  voxel_size: *voxel_size   # m; the downsampling resolution (FBR's inlier distance derives from it)
   odom_frame: odom
   base_frame: base_link        # the odometry is of this frame, moved by the camera through its static tf mount
   publish_tf: true
@@ -51,7 +52,7 @@ registration:
     min_correspondence_distance: 0.02   # m, the bound shrinks towards this
     max_normal_angle_deg: 45.0          # correspondences whose normals differ more are rejected
     translation_tolerance: 5.0e-4       # m
-    rotation_tolerance: 5.0e-4          # rad
+    rotation_tolerance_rad: 5.0e-4
     depth_noise_weighting: true         # weight points by the inverse variance of Kinect depth noise
     robust_kernel_scale: 0.02           # m; 0 = no robust kernel
     coarse_levels: []                   # m; voxel sizes solved before the input resolution, coarsest first
@@ -64,13 +65,13 @@ registration:
     ratio_test: 0.9
     ransac_iterations: 10000
     confidence: 0.999
-    inlier_distance: 0.0                # m; 0 = 2.5 x leaf_size
+    inlier_distance: 0.0                # m; 0 = 2.5 x voxel_size
     edge_length_similarity: 0.9
     min_inliers: 10
     refine_iterations: 10               # keypoint-to-keypoint ICP rounds after RANSAC; 0 = off
 
 map_accumulator:
-  leaf_size: 0.01           # m; map voxel edge
+  voxel_size: *voxel_size   # m; map voxel edge (may be coarser than the chain's)
   map_frame: map
   publish_rate: 1.0         # Hz; the map is published only while subscribed and changed
   min_hits: 2               # keyframes that must see a voxel before the map shows it (1 = all)
@@ -81,7 +82,7 @@ map_accumulator:
   revisit_cell: 0.03        # m; "near the map": a confirmed voxel in this cell or the 26 around it
   loop_closure:             # keyframe pose graph: loops verified by FBR + ICP, then optimized
     enabled: true
-    leaf_size: 0.01         # m; the chain's downsampling resolution (registration/leaf_size)
+    voxel_size: *voxel_size # m; the chain's downsampling resolution, which loops are verified at
     num_threads: 2
     candidate_radius: 1.0   # m; older keyframes whose camera is this close are candidates (covers the drift)
     candidate_max_angle_deg: 45.0   # ... and whose optical axis is within this angle

@@ -8,7 +8,8 @@
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
   <arg name="manager" default="mapping_manager" doc="Name of the nodelet manager"/>
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
-  <arg name="leaf_size" default="config" doc="Voxel size (m) for downsampling, features and registration; config = the config file's"/>
+  <arg name="voxel_size" default="config" doc="Voxel size (m) of downsampling, features, registration, loop closure and the map; config = the config file's"/>
+  <arg name="leaf_size" default="$(arg voxel_size)" doc="Former name of voxel_size, still read"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
   <arg name="depth_image" default="auto" doc="Depth image topic (16UC1 mm or 32FC1 m); auto = the camera's: /camera/depth/image_raw, or /camera/depth_registered/image_raw with capture and depth_registration"/>
   <arg name="depth_camera_info" default="auto" doc="camera_info of the depth image; auto = the camera's, beside its depth image"/>
@@ -41,7 +42,7 @@
     <include file="$(find kinect_mapping)/launch/includes/pipeline.launch.xml">
       <arg name="manager" value="$(arg manager)"/>
       <arg name="method" value="$(arg method)"/>
-      <arg name="leaf_size" value="$(eval '' if leaf_size in ('', 'config') else leaf_size)"/>
+      <arg name="voxel_size" value="$(eval '' if leaf_size in ('', 'config') else leaf_size)"/>
       <arg name="config" value="$(arg config)"/>
       <arg name="depth_image" value="$(arg depth_image_topic)"/>
       <arg name="depth_camera_info" value="$(arg depth_camera_info_topic)"/>

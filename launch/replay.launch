@@ -13,7 +13,8 @@
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
   <arg name="groundtruth" default="true" doc="With rviz: show the bag's ground truth (world -> camera_groundtruth on /tf, as tum_to_bag and simulate_bag write it) beside the estimate, aligned to it when both first appear"/>
   <arg name="namespace" default="mapping" doc="Namespace of the mapping chain's topics"/>
-  <arg name="leaf_size" default="config" doc="Voxel size (m) for downsampling, features and registration; config = the config file's"/>
+  <arg name="voxel_size" default="config" doc="Voxel size (m) of downsampling, features, registration, loop closure and the map; config = the config file's"/>
+  <arg name="leaf_size" default="$(arg voxel_size)" doc="Former name of voxel_size, still read"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet (config/handheld.yaml: far-apart hand-held frames)"/>
   <arg name="depth_image" default="auto" doc="Depth image topic in the bag (16UC1 mm or 32FC1 m, or its .../compressedDepth); auto = found in the bag: /camera/depth/image_raw, /camera/depth/image (TUM), /camera/depth_registered/..., else the same with /compressedDepth"/>
   <arg name="depth_camera_info" default="auto" doc="camera_info of the depth image in the bag; auto = the one beside it"/>
@@ -44,7 +45,7 @@
   <include file="$(find kinect_mapping)/launch/mapping.launch">
     <arg name="namespace" value="$(arg namespace)"/>
     <arg name="method" value="$(arg method)"/>
-    <arg name="leaf_size" value="$(arg leaf_size)"/>
+    <arg name="voxel_size" value="$(arg leaf_size)"/>
     <arg name="config" value="$(arg config)"/>
     <arg name="depth_image" value="/camera/depth/image_raw"/>
     <arg name="depth_camera_info" value="/camera/depth/camera_info"/>

@@ -9,7 +9,8 @@
   <arg name="loop" default="true" doc="Go round the scripted path again and again"/>
   <arg name="use_color" default="true" doc="Color the map"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
-  <arg name="leaf_size" default="config" doc="Voxel size (m); config = the config file's"/>
+  <arg name="voxel_size" default="config" doc="Voxel size (m) of downsampling, features, registration, loop closure and the map; config = the config file's"/>
+  <arg name="leaf_size" default="$(arg voxel_size)" doc="Former name of voxel_size, still read"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
   <arg name="camera_manager" default="none" doc="Run the simulated camera in a nodelet manager of this name of its own (/camera/NAME): its images reach the chain serialized; none = in the chain's manager"/>
 
@@ -20,7 +21,7 @@
     <arg name="namespace" value="mapping"/>
     <arg name="manager" value="mapping_manager"/>
     <arg name="method" value="$(arg method)"/>
-    <arg name="leaf_size" value="$(arg leaf_size)"/>
+    <arg name="voxel_size" value="$(arg leaf_size)"/>
     <arg name="config" value="$(arg config)"/>
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>

@@ -11,7 +11,7 @@
   <arg name="rgb_image" default="rgb/image" doc="Color image registered to the depth image (used with use_color)"/>
   <arg name="use_color" default="false" doc="Color the clouds and the map from rgb_image"/>
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
-  <arg name="leaf_size" default="" doc="Voxel size for downsampling, features and registration (m); empty = the config file's"/>
+  <arg name="voxel_size" default="" doc="Voxel size (m) of downsampling, features, registration, loop closure and the map; empty = the config file's"/>
   <arg name="config" default="$(find kinect_mapping)/config/mapping.yaml" doc="Parameter file, one section per nodelet"/>
   <arg name="odom_frame" default="odom" doc="Frame of the odometry"/>
   <arg name="map_frame" default="map" doc="Frame of the map"/>
@@ -26,10 +26,12 @@
   <param name="registration/base_frame" value="$(arg base_frame)"/>
   <param name="map_accumulator/map_frame" value="$(arg map_frame)"/>
   <param name="depth_to_cloud/use_color" value="$(arg use_color)"/>
-  <group if="$(eval arg('leaf_size') != '')">
-    <param name="downsample/leaf_size" value="$(arg leaf_size)"/>
-    <param name="features/leaf_size" value="$(arg leaf_size)"/>
-    <param name="registration/leaf_size" value="$(arg leaf_size)"/>
+  <group if="$(eval arg('voxel_size') != '')">
+    <param name="downsample/voxel_size" value="$(arg voxel_size)"/>
+    <param name="features/voxel_size" value="$(arg voxel_size)"/>
+    <param name="registration/voxel_size" value="$(arg voxel_size)"/>
+    <param name="map_accumulator/voxel_size" value="$(arg voxel_size)"/>
+    <param name="map_accumulator/loop_closure/voxel_size" value="$(arg voxel_size)"/>
   </group>
 
   <include if="$(arg publish_camera_tf)" file="$(find kinect_mapping)/launch/includes/camera_frames.launch.xml">
