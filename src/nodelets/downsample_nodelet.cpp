@@ -2,7 +2,6 @@
 // positions, colors and normals. Its parameters can change at run time (cfg/Downsample.cfg).
 #include <mutex>
 
-#include <dynamic_reconfigure/server.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
 #include <pluginlib/class_list_macros.hpp>
@@ -11,11 +10,11 @@
 #include <kinect_mapping/DownsampleConfig.h>
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/normals.h>
+#include <kinect_mapping/ros/parameters.h>
+#include <kinect_mapping/ros/reconfigure.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "nodelet_diagnostics.h"
-#include "reconfigure.h"
-#include "ros_parameters.h"
 #include "throttled_warnings.h"
 
 namespace kinect_mapping
@@ -40,26 +39,17 @@ class DownsampleNodelet : public nodelet::Nodelet
   {
     for (const std::string& problem : read(RosParameters(getPrivateNodeHandle()), &settings_))
       NODELET_ERROR("%s", problem.c_str());
-    // The start's problems are reported above; the server's first call (which brings the same
-    // parameters) puts the values used back on the parameter server.
-    reconfigure_ = std::make_unique<dynamic_reconfigure::Server<DownsampleConfig>>(getPrivateNodeHandle());
-    reconfigure_->setCallback([this](DownsampleConfig& config, uint32_t) {
-      std::lock_guard<std::mutex> lock(settings_mutex_);
-      if (!first_reconfigure_)
-      {
-        Settings candidate = settings_;
-        for (const std::string& problem : read(requestParameters(config), &candidate))
-          NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
-        settings_ = candidate;
-      }
-      first_reconfigure_ = false;
-      config.leaf_size = settings_.downsample.leaf_size;
-      config.min_range = settings_.downsample.min_range;
-      config.max_range = settings_.downsample.max_range;
-      config.min_points_per_voxel = settings_.downsample.min_points_per_voxel;
-      config.normal_pixel_step = settings_.normals.pixel_step;
-      config.normal_max_depth_change = settings_.normals.max_depth_change;
-    });
+    reconfigure_ = std::make_unique<Reconfigure<DownsampleConfig, Settings>>(
+        getPrivateNodeHandle(), &settings_mutex_, &settings_, &DownsampleNodelet::read,
+        [](const Settings& settings, DownsampleConfig* config) {
+          config->leaf_size = settings.downsample.leaf_size;
+          config->min_range = settings.downsample.min_range;
+          config->max_range = settings.downsample.max_range;
+          config->min_points_per_voxel = settings.downsample.min_points_per_voxel;
+          config->normal_pixel_step = settings.normals.pixel_step;
+          config->normal_max_depth_change = settings.normals.max_depth_change;
+        },
+        [this](const std::string& problem) { NODELET_WARN("%s", problem.c_str()); });
 
     const std::string input_topic = getNodeHandle().resolveName("cloud");
     input_.setTopic(input_topic);
@@ -119,8 +109,7 @@ class DownsampleNodelet : public nodelet::Nodelet
   RateMonitor input_{"input", "cloud"};  // before the subscriber, whose callback uses it
   std::mutex settings_mutex_;  // settings_ change between messages, in the reconfigure callback
   Settings settings_;
-  bool first_reconfigure_ = true;
-  std::unique_ptr<dynamic_reconfigure::Server<DownsampleConfig>> reconfigure_;
+  std::unique_ptr<Reconfigure<DownsampleConfig, Settings>> reconfigure_;
   ThrottledWarnings warnings_;
   std::mutex connect_mutex_;
   ros::Publisher pub_;

@@ -4,19 +4,18 @@
 #include <atomic>
 #include <mutex>
 
-#include <dynamic_reconfigure/server.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
 
 #include <kinect_mapping/FeaturesConfig.h>
+#include <kinect_mapping/ros/parameters.h>
+#include <kinect_mapping/ros/reconfigure.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "feature_message.h"
 #include "nodelet_diagnostics.h"
-#include "reconfigure.h"
-#include "ros_parameters.h"
 
 namespace kinect_mapping
 {
@@ -27,25 +26,16 @@ class FeaturesNodelet : public nodelet::Nodelet
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     for (const std::string& problem : readFeatureSettings(RosParameters(pnh), &settings_))
       NODELET_ERROR("%s", problem.c_str());
-    reconfigure_ = std::make_unique<dynamic_reconfigure::Server<FeaturesConfig>>(pnh);
-    reconfigure_->setCallback([this](FeaturesConfig& config, uint32_t) {
-      std::lock_guard<std::mutex> lock(settings_mutex_);
-      // The server's first call brings the parameters the start read (and reported) already; every
-      // call answers with the values in use, which the server writes to the parameter server.
-      if (!first_reconfigure_)
-      {
-        FeatureSettings candidate = settings_;
-        for (const std::string& problem : readFeatureSettings(requestParameters(config), &candidate))
-          NODELET_WARN("dynamic_reconfigure rejected: %s", problem.c_str());
-        settings_ = candidate;
-      }
-      first_reconfigure_ = false;
-      config.keypoint_radius = settings_.keypoint_radius;
-      config.descriptor_radius = settings_.descriptor_radius;
-      config.descriptor_spacing = settings_.descriptor_spacing;
-      config.normal_radius = settings_.normal_radius;
-      config.max_keypoints = settings_.max_keypoints;
-    });
+    reconfigure_ = std::make_unique<Reconfigure<FeaturesConfig, FeatureSettings>>(
+        pnh, &settings_mutex_, &settings_, readFeatureSettings,
+        [](const FeatureSettings& settings, FeaturesConfig* config) {
+          config->keypoint_radius = settings.keypoint_radius;
+          config->descriptor_radius = settings.descriptor_radius;
+          config->descriptor_spacing = settings.descriptor_spacing;
+          config->normal_radius = settings.normal_radius;
+          config->max_keypoints = settings.max_keypoints;
+        },
+        [this](const std::string& problem) { NODELET_WARN("%s", problem.c_str()); });
 
     const std::string input_topic = getNodeHandle().resolveName("cloud_downsampled");
     input_.setTopic(input_topic);
@@ -97,8 +87,7 @@ class FeaturesNodelet : public nodelet::Nodelet
   std::atomic<size_t> clouds_without_keypoints_{0};
   std::mutex settings_mutex_;  // settings_ change between clouds, in the reconfigure callback
   FeatureSettings settings_;
-  bool first_reconfigure_ = true;
-  std::unique_ptr<dynamic_reconfigure::Server<FeaturesConfig>> reconfigure_;
+  std::unique_ptr<Reconfigure<FeaturesConfig, FeatureSettings>> reconfigure_;
   std::mutex connect_mutex_;
   ros::Publisher pub_;
   ros::Subscriber sub_;

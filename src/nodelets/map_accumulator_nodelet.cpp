@@ -7,16 +7,14 @@
 #include <string>
 #include <utility>
 
-#include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
-#include <tf2_eigen/tf2_eigen.h>
-#include <tf2_ros/transform_broadcaster.h>
 
 #include <kinect_mapping/map_accumulator.h>
+#include <kinect_mapping/ros/parameters.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "camera_poses.h"
@@ -24,14 +22,12 @@
 #include "map_outputs.h"
 #include "map_services.h"
 #include "nodelet_diagnostics.h"
-#include "ros_parameters.h"
 
 namespace kinect_mapping
 {
 // The members are destroyed in an order that matters: see their declarations.
 class MapAccumulatorNodelet : public nodelet::Nodelet
 {
-private:
   void onInit() override
   {
     ros::NodeHandle& nh = getNodeHandle();
@@ -116,42 +112,29 @@ private:
       outputs_->publishPath(poses, stamp);
     };
     const AccumulatorAdmission admission = accumulator_->add(std::move(keyframe));
-    if (!admission.queued) NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", odom->header.stamp.toSec());
-    if (admission.dropped)
-      NODELET_WARN_THROTTLE(10, "Map accumulator's pending keyframe queue is full (%zu keyframes wait for loop closure "
-                            "and the map): dropped the oldest, at %.3f s (%zu dropped so far)",
-                            accumulator_->settings().max_pending_keyframes, admission.dropped_stamp,
-                            admission.dropped_total);
+    outputs_->reportAdmission(*accumulator_, admission, odom->header.stamp.toSec());
     return admission.queued;
   }
 
-  // map -> odom is the identity until loop closure corrects it; it is stamped like each odometry
-  // message so that map -> camera can be looked up at every frame's time.
+  // map -> odom is the identity until loop closure corrects it.
   void publishMapToOdom(const nav_msgs::OdometryConstPtr& odom)
   {
     odometry_input_.received();
-    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(accumulator_->mapToOdom());
-    transform.header.stamp = odom->header.stamp;
-    transform.header.frame_id = map_frame_;
-    transform.child_frame_id = odom->header.frame_id;
-    tf_broadcaster_.sendTransform(transform);
+    outputs_->publishMapToOdom(accumulator_->mapToOdom(), *odom);
   }
 
   // What the accumulator's worker uses (its callbacks, keyframe.locate): declared before it, so
   // destroyed after it has joined its worker.
   std::string map_frame_;
   std::unique_ptr<CameraPoses> camera_poses_;
+  // Also used by the tf_odom_sub_ callback: destroyed after it.
   std::unique_ptr<MapOutputs> outputs_;
 
   RateMonitor odometry_input_{"input", "odometry message"};
-
   // Only on the single-threaded queue.
   std::unique_ptr<KeyframeOdometryPairing> pairing_;
 
   std::unique_ptr<MapAccumulator> accumulator_;
-
-  // Used by the tf_odom_sub_ callback: destroyed after it.
-  tf2_ros::TransformBroadcaster tf_broadcaster_;
 
   // What calls the accumulator: declared after it, so destroyed before it.
   ros::Subscriber tf_odom_sub_, odom_sub_, cloud_sub_;

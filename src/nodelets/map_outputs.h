@@ -1,16 +1,19 @@
 #pragma once
 // What the map accumulator nodelet reports of its MapAccumulator: the merged cloud (latched, only
-// while subscribed), the keyframe path (latched), the map's size for /diagnostics, and the log of
-// its loop closures, relocalizations and rebuilds.
+// while subscribed), the keyframe path (latched), tf map -> odom, the map's size for
+// /diagnostics, and the log of its loop closures, relocalizations, rebuilds and dropped keyframes.
 #include <cmath>
 #include <string>
 #include <utility>
 
+#include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
 #include <nodelet/nodelet.h>
 #include <pcl_ros/point_cloud.h>
 #include <ros/ros.h>
 #include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/transform_broadcaster.h>
 
 #include <kinect_mapping/map_accumulator.h>
 #include <kinect_mapping/resident_memory.h>
@@ -93,6 +96,28 @@ public:
     path_pub_.publish(path_);
   }
 
+  /// map -> odom, stamped like the odometry message `odom` so that map -> camera can be looked up
+  /// at every frame's time.
+  void publishMapToOdom(const Isometry& T_map_odom, const nav_msgs::Odometry& odom)
+  {
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_map_odom);
+    transform.header.stamp = odom.header.stamp;
+    transform.header.frame_id = map_frame_;
+    transform.child_frame_id = odom.header.frame_id;
+    tf_broadcaster_.sendTransform(transform);
+  }
+
+  /// Logs what became of the keyframe at `stamp` handed to `accumulator`.
+  void reportAdmission(const MapAccumulator& accumulator, const AccumulatorAdmission& admission, double stamp) const
+  {
+    if (!admission.queued) NODELET_DEBUG("Paused: keyframe at %.3f s not inserted", stamp);
+    if (admission.dropped)
+      NODELET_WARN_THROTTLE(10, "Map accumulator's pending keyframe queue is full (%zu keyframes wait for loop closure "
+                            "and the map): dropped the oldest, at %.3f s (%zu dropped so far)",
+                            accumulator.settings().max_pending_keyframes, admission.dropped_stamp,
+                            admission.dropped_total);
+  }
+
   /// The map's state and size, after what the status says of the input: WARN while paused or
   /// relocalizing (keyframes do not reach the map).
   static void reportMap(const MapAccumulator& accumulator, DiagnosticStatus& status)
@@ -129,5 +154,6 @@ private:
   const std::string name_;
   ros::Publisher map_pub_, path_pub_;
   nav_msgs::Path path_;  // see accumulatorCallbacks()
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
 };
 }  // namespace kinect_mapping

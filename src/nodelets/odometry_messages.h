@@ -1,8 +1,9 @@
 #pragma once
-// The registration nodelet's messages from the core's odometry update.
+// The registration nodelet's messages from the core's odometry update, and its dynamic_reconfigure answer.
 #include <nav_msgs/Odometry.h>
 #include <tf2_eigen/tf2_eigen.h>
 
+#include <kinect_mapping/RegistrationConfig.h>
 #include <kinect_mapping/RegistrationStatus.h>
 #include <kinect_mapping/odometry.h>
 #include <kinect_mapping/twist.h>
@@ -52,5 +53,19 @@ inline kinect_mapping::RegistrationStatusPtr toStatusMessage(const std_msgs::Hea
   status->time_ms = r.time_ms;
   status->T_target_source = tf2::eigenToTransform(r.T_target_source).transform;
   return status;
+}
+
+/// The thresholds in use, as dynamic_reconfigure's answer.
+inline void toConfig(const OdometrySettings& settings, RegistrationConfig* config)
+{
+  config->keyframe_translation = settings.keyframe_translation;
+  config->keyframe_rotation_deg = settings.keyframe_rotation_deg;
+  config->keyframe_min_fitness = settings.keyframe_min_fitness;
+  config->max_translation = settings.max_translation;
+  config->max_rotation_deg = settings.max_rotation_deg;
+  config->min_fitness = settings.min_fitness;
+  config->constant_velocity = settings.constant_velocity;
+  config->max_lost_frames = settings.max_lost_frames;
+  config->recover_with_fbr = settings.recover_with_fbr;
 }
 }  // namespace kinect_mapping

@@ -73,4 +73,31 @@ private:
   std::map<std::pair<std::string, std::string>, Isometry> cache_;
   ros::Subscriber sub_;
 };
+
+/// The camera's mount on the base, T_base_camera, from the static transforms.
+class CameraMount
+{
+public:
+  CameraMount(ros::NodeHandle nh, std::string base_frame) : transforms_(nh), base_frame_(std::move(base_frame)) {}
+
+  /// T_base_camera; false (and the identity: the camera is the base) with the reason when there is
+  /// none. `first` tells whether this is the first time it was found.
+  bool lookup(const std::string& camera_frame, Isometry* T_base_camera, bool* first, std::string* error)
+  {
+    *first = false;
+    if (transforms_.lookup(base_frame_, camera_frame, T_base_camera, error))
+    {
+      *first = !found_;
+      found_ = true;
+      return true;
+    }
+    *T_base_camera = Isometry::Identity();
+    return false;
+  }
+
+private:
+  StaticTransforms transforms_;
+  std::string base_frame_;
+  bool found_ = false;
+};
 }  // namespace kinect_mapping

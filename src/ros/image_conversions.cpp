@@ -1,6 +1,7 @@
 #include <kinect_mapping/ros/image_conversions.h>
 
 #include <cv_bridge/cv_bridge.h>
+#include <pcl_conversions/pcl_conversions.h>
 #include <sensor_msgs/image_encodings.h>
 
 namespace kinect_mapping
@@ -66,5 +67,22 @@ CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info)
   intrinsics.cx = info.K[2];
   intrinsics.cy = info.K[5];
   return intrinsics;
+}
+Cloud::Ptr toCloud(const sensor_msgs::Image& depth, const sensor_msgs::CameraInfo& info,
+                   const DepthToCloudSettings& settings, const sensor_msgs::Image* color, std::string* error,
+                   std::string* color_problem)
+{
+  DepthImageView view;
+  ImageStorage depth_pixels, color_pixels;
+  *error = toDepthImageView(depth, &view, &depth_pixels);
+  if (!error->empty()) return nullptr;
+  ColorImageView color_view;
+  const std::string problem = color ? toColorImageView(*color, &color_view, &color_pixels) : "no color image";
+  if (color_problem) *color_problem = problem;
+  Cloud::Ptr cloud = depthToCloud(view, toIntrinsics(info), settings, problem.empty() ? &color_view : nullptr, error);
+  if (!cloud) return nullptr;
+  pcl_conversions::toPCL(depth.header, cloud->header);
+  if (!cloud->header.frame_id.empty() && cloud->header.frame_id[0] == '/') cloud->header.frame_id.erase(0, 1);
+  return cloud;
 }
 }  // namespace kinect_mapping

@@ -33,4 +33,12 @@ sensor_msgs::ImagePtr toImageMessage(const std_msgs::Header& header, const std::
 
 /// The pinhole intrinsics of K (distortion is not modelled: Kinect depth is undistorted enough).
 CameraIntrinsics toIntrinsics(const sensor_msgs::CameraInfo& info);
+
+/// The organized cloud of `depth` through `info`'s intrinsics, in the image's header (its frame id
+/// without a leading slash, which tf2 rejects and the 2011 TUM RGB-D bags still have). Colored
+/// from `color` when it is given and usable, else `color_problem` (when given) says why not. Null
+/// with `error` when the depth image cannot be used.
+Cloud::Ptr toCloud(const sensor_msgs::Image& depth, const sensor_msgs::CameraInfo& info,
+                   const DepthToCloudSettings& settings, const sensor_msgs::Image* color, std::string* error,
+                   std::string* color_problem = nullptr);
 }  // namespace kinect_mapping

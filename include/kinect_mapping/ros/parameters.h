@@ -1,11 +1,15 @@
 #pragma once
 // The nodelets' parameters: a node handle's private namespace as a ParameterSource.
+#include <string>
+#include <vector>
+
 #include <ros/node_handle.h>
 
 #include <kinect_mapping/parameters.h>
 
 namespace kinect_mapping
 {
+/// The parameters under `nh`'s namespace, as the core's parameter readers take them.
 class RosParameters : public ParameterSource
 {
 public:
