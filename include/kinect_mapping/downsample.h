@@ -8,7 +8,7 @@ namespace kinect_mapping
 struct DownsampleSettings
 {
   /// Edge of the voxel grid's cubes (m); the paper compared 0.005, 0.007 and 0.01.
-  double leaf_size = 0.01;
+  double voxel_size = 0.01;
   /// Points whose range (Euclidean distance from the camera centre, m; not depth) is outside
   /// [min_range, max_range] are dropped; Kinect v1 depth noise grows with the square of distance.
   double min_range = 0.3;

@@ -35,7 +35,7 @@ struct IcpSettings
   /// Converged once an update moves less than this (m, rad). Much tighter and sensor noise keeps
   /// the inlier set, and so the estimate, jittering above the bound.
   double translation_tolerance = 5e-4;
-  double rotation_tolerance = 5e-4;
+  double rotation_tolerance_rad = 5e-4;
   /// Weight each source point by the inverse variance of a Kinect's depth noise at its depth (the
   /// source's z axis is the optical axis): noise grows with the square of depth, so far points
   /// would otherwise pull the estimate as hard as near ones.

@@ -59,6 +59,6 @@ std::vector<std::string> readFeatureSettings(const ParameterSource& source, Feat
 std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* settings);
 std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* settings);
 /// The loop-closure bounds; its registration settings keep what they hold (the odometry's in the
-/// pipeline) but for leaf_size and num_threads.
+/// pipeline) but for voxel_size and num_threads.
 std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, LoopClosureSettings* settings);
 }  // namespace kinect_mapping

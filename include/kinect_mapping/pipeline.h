@@ -28,7 +28,7 @@ struct PipelineSettings
   LoopClosureSettings loop_closure;
 };
 
-/// Reads each stage from its section ("downsample/leaf_size", ...), named after the nodelets; loop
+/// Reads each stage from its section ("downsample/voxel_size", ...), named after the nodelets; loop
 /// closure verifies with the registration's ICP, FBR and features settings.
 std::vector<std::string> readPipelineSettings(const ParameterSource& source, PipelineSettings* settings);
 

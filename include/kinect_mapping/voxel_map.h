@@ -15,7 +15,7 @@ namespace kinect_mapping
 struct VoxelMapSettings
 {
   /// Edge of a map voxel (m).
-  double leaf_size = 0.01;
+  double voxel_size = 0.01;
   /// Keyframes that must see a voxel before the map shows it; a voxel seen by fewer is shown only
   /// while the newest keyframe sees it (it cannot have been confirmed yet). 1 shows every voxel.
   int min_hits = 2;

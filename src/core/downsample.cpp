@@ -272,7 +272,7 @@ template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<PointT>& cloud,
                                                      const DownsampleSettings& settings)
 {
-  const float leaf = static_cast<float>(settings.leaf_size);
+  const float leaf = static_cast<float>(settings.voxel_size);
   if (!(leaf > 0.0f)) return toCloud<PointT>({}, settings, false, cloud.header);
   const float inv_leaf = 1.0f / leaf;
   const RangeFilter range(settings);
@@ -325,7 +325,7 @@ float pixelAngle(const Cloud& organized)
 CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNormalSettings& normal_settings,
                                        const DownsampleSettings& settings)
 {
-  const float leaf = static_cast<float>(settings.leaf_size);
+  const float leaf = static_cast<float>(settings.voxel_size);
   if (organized.height <= 1 || !(leaf > 0.0f))
     return toCloud<PointNormal>({}, settings, true, organized.header);
   const float inv_leaf = 1.0f / leaf;

@@ -184,7 +184,7 @@ IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) :
   {
     if (!(voxel > 0.0)) continue;
     DownsampleSettings coarse;
-    coarse.leaf_size = voxel;
+    coarse.voxel_size = voxel;
     coarse.min_range = 0.0;
     coarse.max_range = 1e6;
     levels_.push_back(std::make_unique<Level>(*downsample(*cloud_, coarse), voxel, with_covariances));
@@ -403,7 +403,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     if (level.voxel_size > 0.0)
     {
       DownsampleSettings down;
-      down.leaf_size = level.voxel_size;
+      down.voxel_size = level.voxel_size;
       down.min_range = 0.0;
       down.max_range = 1e6;
       coarse = sourceLevel(*downsample(source, down), settings.max_source_points);
@@ -433,7 +433,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
       T = to_pivot * expSE3(xi) * to_pivot.inverse() * T;
       // The bound shrinks with the iterations, but not below what the estimate still moves.
       distance = std::max(min_distance, std::min(distance, std::max(distance * shrink, 2.0 * std::min(motion, distance))));
-      if (xi.head<3>().norm() < settings.rotation_tolerance && xi.tail<3>().norm() < settings.translation_tolerance)
+      if (xi.head<3>().norm() < settings.rotation_tolerance_rad && xi.tail<3>().norm() < settings.translation_tolerance)
       {
         converged = true;
         break;

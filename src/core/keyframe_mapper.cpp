@@ -91,7 +91,7 @@ bool KeyframeMapper::rebuildNeeded(const VoxelMap& map) const
   const std::vector<MapKeyframe>& kept = map.keyframes();
   if (kept.size() != map_nodes_.size()) return false;
   // Half a map voxel at the keyframe's position or, through its rotation, 3 m in front of it.
-  const double bound = 0.5 * map.settings().leaf_size;
+  const double bound = 0.5 * map.settings().voxel_size;
   for (size_t i = 0; i < kept.size(); ++i)
   {
     const Isometry change = kept[i].T_map_camera.inverse() * loop_closure_.T_map_camera(map_nodes_[i]);

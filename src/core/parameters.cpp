@@ -73,7 +73,7 @@ std::vector<std::string> readDownsampleSettings(const ParameterSource& source, D
 {
   std::vector<std::string> problems;
   const DownsampleSettings before = *s;
-  readRenamed(source, "voxel_size", "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
   read(source, "min_range", &s->min_range, 0.0, kHuge, &problems);
   read(source, "max_range", &s->max_range, 0.0, kHuge, &problems);
   checkRange("min_range", &s->min_range, before.min_range, "max_range", &s->max_range, before.max_range, &problems);
@@ -136,7 +136,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "icp/min_correspondence_distance", &icp.min_correspondence_distance, 1e-4, kHuge, &problems);
   read(source, "icp/max_normal_angle_deg", &icp.max_normal_angle_deg, 0.0, 180.0, &problems);
   read(source, "icp/translation_tolerance", &icp.translation_tolerance, 0.0, 1.0, &problems);
-  readRenamed(source, "icp/rotation_tolerance_rad", "icp/rotation_tolerance", &icp.rotation_tolerance, 0.0, 1.0,
+  readRenamed(source, "icp/rotation_tolerance_rad", "icp/rotation_tolerance", &icp.rotation_tolerance_rad, 0.0, 1.0,
               &problems);
   read(source, "icp/depth_noise_weighting", &icp.depth_noise_weighting);
   read(source, "icp/robust_kernel_scale", &icp.robust_kernel_scale, 0.0, kHuge, &problems);
@@ -174,7 +174,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
 std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, VoxelMapSettings* s)
 {
   std::vector<std::string> problems;
-  readRenamed(source, "voxel_size", "leaf_size", &s->leaf_size, 1e-4, 10.0, &problems);
+  readRenamed(source, "voxel_size", "leaf_size", &s->voxel_size, 1e-4, 10.0, &problems);
   read(source, "min_hits", &s->min_hits, 1, 1000000, &problems);
   read(source, "prune_after_keyframes", &s->prune_after_keyframes, 0, 1000000, &problems);
   read(source, "revisit_radius", &s->revisit_radius, 0.0, kHuge, &problems);

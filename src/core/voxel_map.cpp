@@ -23,8 +23,8 @@ uint8_t channel(float value) { return static_cast<uint8_t>(std::clamp(std::lroun
 
 VoxelMap::VoxelMap(const VoxelMapSettings& settings)
   : settings_(settings),
-    inv_leaf_(1.0f / static_cast<float>(settings.leaf_size)),
-    inv_cell_(1.0f / static_cast<float>(std::max(settings.revisit_cell, settings.leaf_size)))
+    inv_leaf_(1.0f / static_cast<float>(settings.voxel_size)),
+    inv_cell_(1.0f / static_cast<float>(std::max(settings.revisit_cell, settings.voxel_size)))
 {
   if (settings_.prune_after_keyframes > 0 && settings_.min_hits > 1)
     unconfirmed_.resize(static_cast<size_t>(settings_.prune_after_keyframes) + 1);
@@ -249,7 +249,7 @@ Cloud::Ptr VoxelMap::toCloud(double voxel_size) const
   };
 
   auto cloud = std::make_shared<Cloud>();
-  if (!(voxel_size > settings_.leaf_size))
+  if (!(voxel_size > settings_.voxel_size))
   {
     cloud->reserve(size());
     for (const auto& entry : voxels_)

@@ -42,7 +42,7 @@ class DownsampleNodelet : public nodelet::Nodelet
     reconfigure_ = std::make_unique<Reconfigure<DownsampleConfig, Settings>>(
         getPrivateNodeHandle(), &settings_mutex_, &settings_, &DownsampleNodelet::read,
         [](const Settings& settings, DownsampleConfig* config) {
-          config->leaf_size = settings.downsample.leaf_size;
+          config->voxel_size = settings.downsample.voxel_size;
           config->min_range = settings.downsample.min_range;
           config->max_range = settings.downsample.max_range;
           config->min_points_per_voxel = settings.downsample.min_points_per_voxel;

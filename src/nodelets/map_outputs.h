@@ -140,7 +140,7 @@ public:
           Count{"graph_nodes", stats.graph_nodes}, Count{"graph_edges", stats.graph_edges},
           Count{"loop_closure_bytes", stats.loop_closure_bytes}, Count{"keyframes_dropped", stats.keyframes_dropped}})
       value(key, std::to_string(count));
-    value("leaf_size", std::to_string(accumulator.settings().map.leaf_size));
+    value("voxel_size", std::to_string(accumulator.settings().map.voxel_size));
     value("paused", paused ? "true" : "false");
     value("relocalizing", stats.relocalizing ? "true" : "false");
     value("resident_bytes", std::to_string(residentBytes()));

@@ -110,7 +110,7 @@ Options parseOptions(int argc, char** argv)
                     [&](const char* value) { options.init = parseInit(value); }),
        Flag::custom("--voxel", "M",
                     "downsampling voxel edge (m), also the features' and FBR's resolution\n"
-                    "(default: downsample/leaf_size of the config, 0.01)",
+                    "(default: downsample/voxel_size of the config, 0.01)",
                     [&](const char* value) {
                       options.voxel = numberFlag("--voxel", value);
                       if (!(options.voxel >= 1e-4 && options.voxel <= 10.0))
@@ -160,22 +160,12 @@ Settings loadSettings(const Options& options)
     const std::vector<std::string> normal_problems =
         readNormalSettings(SectionParameters(yaml, "downsample"), &settings.normals);
     problems.insert(problems.end(), normal_problems.begin(), normal_problems.end());
-    problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
-    if (!problems.empty())
-    {
-      std::string message = options.config + ": invalid parameters:";
-      for (const std::string& problem : problems) message += "\n  " + problem;
-      throw std::runtime_error(message);
-    }
-    for (const std::string& name : yaml.unusedNames())
-      if (kIgnoredNames.count(name) == 0)
-        std::fprintf(stderr, "register_pair: warning: %s: unknown parameter %s is ignored\n", options.config.c_str(),
-                     name.c_str());
+    checkConfig("register_pair", yaml, options.config, problems, kIgnoredNames);
   }
   PipelineSettings& p = settings.pipeline;
   if (!options.method.empty()) parseRegistrationMethod(options.method, &p.odometry.method);
-  if (options.voxel > 0.0) p.downsample.leaf_size = p.features.voxel_size = p.odometry.fbr.voxel_size = options.voxel;
-  if (!(settings.normals.radius > 0.0)) settings.normals.radius = 2.5 * p.downsample.leaf_size;
+  if (options.voxel > 0.0) p.downsample.voxel_size = p.features.voxel_size = p.odometry.fbr.voxel_size = options.voxel;
+  if (!(settings.normals.radius > 0.0)) settings.normals.radius = 2.5 * p.downsample.voxel_size;
   settings.normals.num_threads = p.odometry.icp.num_threads;
   return settings;
 }
@@ -203,7 +193,7 @@ Prepared prepare(const Cloud& cloud, const Settings& settings, const Options& op
   if (out.cloud->empty())
   {
     char settings_text[160];
-    std::snprintf(settings_text, sizeof(settings_text), "voxel %g m, range [%g, %g] m", p.downsample.leaf_size,
+    std::snprintf(settings_text, sizeof(settings_text), "voxel %g m, range [%g, %g] m", p.downsample.voxel_size,
                   p.downsample.min_range, p.downsample.max_range);
     throw std::runtime_error(path + ": no point with a normal is left after downsampling (" + settings_text + ")");
   }

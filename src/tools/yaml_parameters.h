@@ -1,6 +1,7 @@
 #pragma once
 // The offline tools' parameters: a YAML file with the sections of config/mapping.yaml as a
 // ParameterSource, so a file that configures the nodelets configures the tools the same way.
+#include <cstdio>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -138,4 +139,24 @@ private:
   mutable std::set<std::string> used_;
   mutable std::vector<std::string> problems_;
 };
+
+/// A tool's verdict on its --config file: throws std::runtime_error listing `problems` (the
+/// readers') and the file's own, if any; warns on stderr, as `tool`, of names no reader took but
+/// those in `ignored` (what only the nodelets read).
+inline void checkConfig(const char* tool, const YamlParameters& yaml, const std::string& path,
+                        std::vector<std::string> problems, const std::set<std::string>& ignored)
+{
+  problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
+  // The nodelets would log these and fall back to defaults; a batch run should not silently run
+  // with parameters other than the ones asked for.
+  if (!problems.empty())
+  {
+    std::string message = path + ": invalid parameters:";
+    for (const std::string& problem : problems) message += "\n  " + problem;
+    throw std::runtime_error(message);
+  }
+  for (const std::string& name : yaml.unusedNames())
+    if (ignored.count(name) == 0)
+      std::fprintf(stderr, "%s: warning: %s: unknown parameter %s is ignored\n", tool, path.c_str(), name.c_str());
+}
 }  // namespace kinect_mapping

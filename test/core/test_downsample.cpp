@@ -43,7 +43,7 @@ TEST(Downsample, SameVoxelsAndCentroidsAsPclVoxelGrid)
   for (const double leaf : {0.005, 0.007, 0.01})
   {
     DownsampleSettings settings;
-    settings.leaf_size = leaf;
+    settings.voxel_size = leaf;
     settings.min_range = 0.0;
     settings.max_range = 100.0;
     const Cloud::Ptr ours = downsample(office, settings);
@@ -119,7 +119,7 @@ TEST(Downsample, NanEmptyAndDegenerateInputs)
   nans.points[10].x = std::numeric_limits<float>::infinity();
   EXPECT_TRUE(downsample(nans, settings)->empty());
 
-  settings.leaf_size = 0.0;
+  settings.voxel_size = 0.0;
   EXPECT_TRUE(downsample(loadOffice(), settings)->empty());
 }
 
@@ -199,7 +199,7 @@ TEST(Downsample, PixelStrideKeepsTheSurfacesCovered)
   const CloudNormal::Ptr strided = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
   ASSERT_GT(full->size(), 10000u);
   ASSERT_LT(strided->size(), full->size());
-  const float inv_leaf = static_cast<float>(1.0 / settings.leaf_size);
+  const float inv_leaf = static_cast<float>(1.0 / settings.voxel_size);
   const auto cell = [inv_leaf](const PointNormal& p) {
     return Eigen::Vector3i((p.getVector3fMap() * inv_leaf).array().floor().cast<int>());
   };

@@ -24,7 +24,7 @@ CloudNormal::Ptr loadWithNormals(const std::string& file, double voxel)
   Cloud raw;
   if (pcl::io::loadPCDFile(dataPath(file), raw) != 0) return nullptr;
   DownsampleSettings down;
-  down.leaf_size = voxel;
+  down.voxel_size = voxel;
   down.max_range = 10.0;
   return computeNormals(*downsample(raw, down), NormalSettings());
 }

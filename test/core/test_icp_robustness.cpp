@@ -208,7 +208,7 @@ CloudNormal::Ptr loadWithNormals(const std::string& file, double voxel)
   Cloud raw;
   pcl::copyPointCloud(xyz, raw);
   DownsampleSettings down;
-  down.leaf_size = voxel;
+  down.voxel_size = voxel;
   down.min_range = 0.0;
   down.max_range = 10.0;
   NormalSettings normals;

@@ -62,15 +62,15 @@ TEST(Parameters, RangeEndsAreCheckedAgainstTheOtherEndsNewValue)
 TEST(Parameters, DownsampleRangeWithMinimumAboveMaximumIsRejected)
 {
   DownsampleSettings settings;
-  settings.leaf_size = 0.02;
+  settings.voxel_size = 0.02;
   const auto problems =
-      readDownsampleSettings(Doubles({{"min_range", 3.0}, {"max_range", 1.0}, {"leaf_size", 0.05}}), &settings);
+      readDownsampleSettings(Doubles({{"min_range", 3.0}, {"max_range", 1.0}, {"voxel_size", 0.05}}), &settings);
   ASSERT_EQ(problems.size(), 1u);
   EXPECT_NE(problems[0].find("min_range = 3.000000 and max_range = 1.000000"), std::string::npos) << problems[0];
   EXPECT_DOUBLE_EQ(settings.min_range, 0.3);
   EXPECT_DOUBLE_EQ(settings.max_range, 4.5);
   // The valid value of the same read is kept.
-  EXPECT_DOUBLE_EQ(settings.leaf_size, 0.05);
+  EXPECT_DOUBLE_EQ(settings.voxel_size, 0.05);
 }
 
 TEST(Parameters, AnInvalidEndIsReportedOnItsOwn)

@@ -65,7 +65,7 @@ std::set<std::tuple<int, int, int>> voxelsOf(const Cloud& cloud)
 VoxelMapSettings settings()
 {
   VoxelMapSettings s;
-  s.leaf_size = 0.01;
+  s.voxel_size = 0.01;
   s.min_hits = 3;
   s.prune_after_keyframes = 2;
   return s;

@@ -63,7 +63,7 @@ protected:
   // runs on the same chain.
   void TearDown() override
   {
-    reconfigure("downsample", {{"leaf_size", 0.01}, {"min_range", 0.3}, {"max_range", 4.5}});
+    reconfigure("downsample", {{"voxel_size", 0.01}, {"min_range", 0.3}, {"max_range", 4.5}});
     reconfigure("registration", {{"max_translation", 0.3}, {"min_fitness", 0.3}}, {{"max_lost_frames", 3}});
     reconfigure("depth_to_cloud", {{"min_depth", 0.3}, {"max_depth", 8.0}});
     reconfigure("features", {{"descriptor_radius", 0.0}}, {{"max_keypoints", 0}});
@@ -114,18 +114,18 @@ protected:
 
 TEST_F(RuntimeFaultTest, InvalidParametersAtStartAreReplacedByTheDefaults)
 {
-  // test_faults_runtime.test starts the chain with downsample/leaf_size -0.01 and
+  // test_faults_runtime.test starts the chain with downsample/voxel_size -0.01 and
   // registration/max_lost_frames 0; the values used are put back on the parameter server.
-  double leaf_size = 0.0;
+  double voxel_size = 0.0;
   int max_lost_frames = 0;
-  EXPECT_TRUE(nh_.getParam("downsample/leaf_size", leaf_size));
-  EXPECT_DOUBLE_EQ(leaf_size, 0.01);
+  EXPECT_TRUE(nh_.getParam("downsample/voxel_size", voxel_size));
+  EXPECT_DOUBLE_EQ(voxel_size, 0.01);
   EXPECT_TRUE(nh_.getParam("registration/max_lost_frames", max_lost_frames));
   EXPECT_EQ(max_lost_frames, 3);
 
   // The start's error on /rosout, from a second Downsample loaded now, while this test listens.
   const size_t mark = warningMark();
-  nh_.setParam("/bad_downsample/leaf_size", -1.0);
+  nh_.setParam("/bad_downsample/voxel_size", -1.0);
   nh_.setParam("/bad_downsample/normal_pixel_step", 0);
   nodelet::NodeletLoad load;
   load.request.name = "/bad_downsample";
@@ -133,11 +133,11 @@ TEST_F(RuntimeFaultTest, InvalidParametersAtStartAreReplacedByTheDefaults)
   load.request.remap_source_args = {"/cloud", "/cloud_downsampled"};
   load.request.remap_target_args = {"/bad_downsample/cloud", "/bad_downsample/cloud_downsampled"};
   ASSERT_TRUE(ros::service::call("manager/load_nodelet", load) && load.response.success);
-  EXPECT_TRUE(waitForWarning("parameter leaf_size = -1.000000 is outside", mark)) << warningsSince(mark);
+  EXPECT_TRUE(waitForWarning("parameter voxel_size = -1.000000 is outside", mark)) << warningsSince(mark);
   EXPECT_TRUE(waitForWarning("parameter normal_pixel_step = 0 is outside", mark)) << warningsSince(mark);
   // The nodelet's onInit (and so its dynamic_reconfigure server's first call) is over when load_nodelet answers.
-  EXPECT_TRUE(nh_.getParam("/bad_downsample/leaf_size", leaf_size));
-  EXPECT_DOUBLE_EQ(leaf_size, 0.01);
+  EXPECT_TRUE(nh_.getParam("/bad_downsample/voxel_size", voxel_size));
+  EXPECT_DOUBLE_EQ(voxel_size, 0.01);
   nodelet::NodeletUnload unload;
   unload.request.name = "/bad_downsample";
   EXPECT_TRUE(ros::service::call("manager/unload_nodelet", unload) && unload.response.success);
@@ -192,10 +192,10 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
 
   // Invalid: rejected with a warning, the old value kept (and answered).
   size_t mark = warningMark();
-  dynamic_reconfigure::Config config = reconfigure("downsample", {{"leaf_size", -0.5}, {"max_range", -1.0}});
-  EXPECT_DOUBLE_EQ(valueOf(config, "leaf_size"), 0.01);
+  dynamic_reconfigure::Config config = reconfigure("downsample", {{"voxel_size", -0.5}, {"max_range", -1.0}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "voxel_size"), 0.01);
   EXPECT_DOUBLE_EQ(valueOf(config, "max_range"), 4.5);
-  EXPECT_TRUE(waitForWarning("rejected: parameter leaf_size = -0.500000", mark)) << warningsSince(mark);
+  EXPECT_TRUE(waitForWarning("rejected: parameter voxel_size = -0.500000", mark)) << warningsSince(mark);
   EXPECT_TRUE(waitForWarning("rejected: parameter max_range = -1.000000", mark)) << warningsSince(mark);
   mark = warningMark();
   config = reconfigure("registration", {{"min_fitness", 1.5}, {"max_translation", -0.1}}, {{"max_lost_frames", 0}});
@@ -253,15 +253,15 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
   }
 
   // Valid: a coarser voxel grid from the next frame on.
-  config = reconfigure("downsample", {{"leaf_size", 0.03}});
-  EXPECT_DOUBLE_EQ(valueOf(config, "leaf_size"), 0.03);
+  config = reconfigure("downsample", {{"voxel_size", 0.03}});
+  EXPECT_DOUBLE_EQ(valueOf(config, "voxel_size"), 0.03);
   {
     const auto odom = track(k);
     ASSERT_TRUE(odom);
     EXPECT_LT(downsampledSize(stampAt(k)), fine_points / 3) << "the new leaf size did not take effect";
     ++k;
   }
-  reconfigure("downsample", {{"leaf_size", 0.01}});
+  reconfigure("downsample", {{"voxel_size", 0.01}});
   // A jump threshold below the camera's motion rejects the next frame; restored, tracking goes on.
   config = reconfigure("registration", {{"max_translation", 0.001}});
   EXPECT_DOUBLE_EQ(valueOf(config, "max_translation"), 0.001);

@@ -88,7 +88,7 @@ const CloudNormal::Ptr& Capture::at(double voxel) const
   auto found = prepared.find(voxel);
   if (found != prepared.end()) return found->second;
   DownsampleSettings down;
-  down.leaf_size = voxel;
+  down.voxel_size = voxel;
   CloudNormal::Ptr cloud_normals;
   if (organized)
     cloud_normals = downsampleWithNormals(*cloud, OrganizedNormalSettings(), down);

@@ -52,7 +52,7 @@ SequenceResult runSequence(SimulatedFrames& sim, RegistrationMethod method, bool
     const Cloud::Ptr organized = sim.cloud(index);
     const auto start = Clock::now();
     DownsampleSettings down;
-    down.leaf_size = kMainVoxel;
+    down.voxel_size = kMainVoxel;
     OdometryFrame frame;
     frame.stamp = index / 30.0;
     frame.cloud = downsampleWithNormals(*organized, OrganizedNormalSettings(), down);

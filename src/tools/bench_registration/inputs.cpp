@@ -31,7 +31,7 @@ Isometry motionAbout(const Eigen::Vector3d& pivot, const Eigen::Vector3d& axis, 
 CloudNormal::Ptr prepareOrganized(const Cloud& organized, double voxel)
 {
   DownsampleSettings down;
-  down.leaf_size = voxel;
+  down.voxel_size = voxel;
   return downsampleWithNormals(organized, OrganizedNormalSettings(), down);
 }
 
@@ -39,7 +39,7 @@ CloudNormal::Ptr prepareOrganized(const Cloud& organized, double voxel)
 CloudNormal::Ptr prepareUnorganized(const Cloud& cloud, double voxel)
 {
   DownsampleSettings down;
-  down.leaf_size = voxel;
+  down.voxel_size = voxel;
   down.min_range = 0.0;
   down.max_range = 1e9;
   NormalSettings normals;

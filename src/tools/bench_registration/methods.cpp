@@ -30,7 +30,7 @@ IcpSettings ourSettings(const PairSet& set, IcpVariant variant)
   s.max_iterations = g_max_iterations;
   s.max_correspondence_distance = set.max_correspondence_distance;
   s.translation_tolerance = kTranslationTolerance;
-  s.rotation_tolerance = kRotationTolerance;
+  s.rotation_tolerance_rad = kRotationTolerance;
   s.target_plane_radius = set.target_plane_radius;
   return s;
 }

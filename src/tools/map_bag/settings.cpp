@@ -29,19 +29,7 @@ Settings loadSettings(const Options& options)
     std::vector<std::string> problems = readPipelineSettings(yaml, &settings.pipeline);
     yaml.get("depth_to_cloud/use_color", &settings.use_color);
     yaml.get("depth_to_cloud/max_color_delay", &settings.max_color_delay);
-    problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
-    // The nodelets would log these and fall back to defaults; a batch run should not silently
-    // map with parameters other than the ones asked for.
-    if (!problems.empty())
-    {
-      std::string message = options.config + ": invalid parameters:";
-      for (const std::string& problem : problems) message += "\n  " + problem;
-      throw std::runtime_error(message);
-    }
-    for (const std::string& name : yaml.unusedNames())
-      if (kNodeletOnlyNames.count(name) == 0)
-        std::fprintf(stderr, "map_bag: warning: %s: unknown parameter %s is ignored\n", options.config.c_str(),
-                     name.c_str());
+    checkConfig("map_bag", yaml, options.config, problems, kNodeletOnlyNames);
   }
   if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
   if (options.no_loop_closure) settings.pipeline.loop_closure.enabled = false;
