@@ -1,22 +1,25 @@
 #pragma once
-// depth_to_cloud's inputs: image_transport's CameraSubscriber pairs each depth image with the
-// camera_info of its own stamp, a message_filters cache holds the registered color images, and
-// subscriptions beside the CameraSubscriber's (on the same connections) see every image and
-// camera_info arrive, for the rate on /diagnostics and the warnings about images it dropped.
+// depth_to_cloud's inputs, as image_transport's CameraSubscriber is built: the depth image through
+// an image_transport filter and its camera_info through a message_filters subscriber, paired by
+// stamp in an ExactTime synchronizer. Built here rather than taken whole, for the synchronizer's
+// drop signal: it names every image that went without the camera_info of its stamp (a pair of a
+// later stamp went out first, or more than queue_size wait), which CameraSubscriber drops silently.
+// A message_filters cache holds the registered color images.
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 
-#include <image_transport/camera_common.h>
 #include <image_transport/image_transport.h>
 #include <image_transport/subscriber_filter.h>
 #include <message_filters/cache.h>
+#include <message_filters/subscriber.h>
+#include <message_filters/sync_policies/exact_time.h>
+#include <message_filters/synchronizer.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
-
-#include "unpaired_images.h"
 
 namespace kinect_mapping
 {
@@ -35,62 +38,65 @@ public:
   /// `private_nh` may choose another transport.
   DepthInputs(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh, int queue_size, bool use_color,
               double max_color_delay, Frame frame, Arrival arrival, Lost lost)
-    : nh_(nh), private_nh_(private_nh), queue_size_(std::max(queue_size, 1)), use_color_(use_color),
+    : nh_(nh), private_nh_(private_nh), transport_(nh), queue_size_(std::max(queue_size, 1)), use_color_(use_color),
       max_color_delay_(max_color_delay), frame_(std::move(frame)), arrival_(std::move(arrival)),
-      lost_(std::move(lost)), unpaired_(queue_size_), depth_topic_(nh_.resolveName("depth/image")),
+      lost_(std::move(lost)), depth_topic_(nh_.resolveName("depth/image")),
       info_topic_(nh_.resolveName("depth/camera_info"))
   {
-    // CameraSubscriber takes the camera_info beside the image (the image's namespace/camera_info):
-    // remapping that name to depth/camera_info keeps the two remappable apart, as the launch files do.
-    ros::NodeHandle camera_nh(nh_, "", {{image_transport::getCameraInfoTopic(depth_topic_), info_topic_}});
-    transport_ = std::make_unique<image_transport::ImageTransport>(camera_nh);
+    depth_filter_.registerCallback([this](const sensor_msgs::ImageConstPtr&) { arrival_(); });
+    info_filter_.registerCallback([this](const sensor_msgs::CameraInfoConstPtr& info) {
+      std::lock_guard<std::mutex> lock(info_mutex_);
+      latest_info_ = info->header.stamp;
+      any_info_ = true;
+    });
     colors_.connectInput(color_filter_);
   }
 
   const std::string& depthTopic() const { return depth_topic_; }
   const std::string& infoTopic() const { return info_topic_; }
-  bool subscribed() const { return static_cast<bool>(camera_sub_); }
+  bool subscribed() const { return static_cast<bool>(sync_); }
   bool usesColor() const { return use_color_; }
 
   void subscribe()
   {
     const image_transport::TransportHints hints("raw", ros::TransportHints(), private_nh_);
-    // Before the CameraSubscriber: an image's arrival is seen before its pair, mostly.
-    arrivals_sub_ = nh_.subscribe("depth/image", queue_size_, &DepthInputs::imageArrived, this);
-    info_arrivals_sub_ = nh_.subscribe("depth/camera_info", queue_size_, &DepthInputs::infoArrived, this);
-    camera_sub_ = transport_->subscribeCamera("depth/image", queue_size_, &DepthInputs::paired, this, hints);
-    if (use_color_) color_filter_.subscribe(*transport_, "rgb/image", queue_size_, hints);
+    // A synchronizer of its own each time: the pairs an earlier subscription left waiting go with it.
+    sync_ = std::make_unique<Sync>(Policy(queue_size_), depth_filter_, info_filter_);
+    sync_->registerCallback(&DepthInputs::paired, this);
+    sync_->getPolicy()->registerDropCallback(&DepthInputs::dropped, this);
+    depth_filter_.subscribe(transport_, "depth/image", queue_size_, hints);
+    info_filter_.subscribe(nh_, "depth/camera_info", queue_size_);
+    if (use_color_) color_filter_.subscribe(transport_, "rgb/image", queue_size_, hints);
   }
 
   void shutdown()
   {
-    camera_sub_.shutdown();
-    arrivals_sub_.shutdown();
-    info_arrivals_sub_.shutdown();
+    depth_filter_.unsubscribe();
+    info_filter_.unsubscribe();
     color_filter_.unsubscribe();
-    unpaired_.clear();
+    sync_.reset();
   }
 
 private:
-  void imageArrived(const sensor_msgs::ImageConstPtr& depth)
-  {
-    arrival_();
-    for (const ros::Time& stamp : unpaired_.imageArrived(depth->header.stamp)) warnLost(stamp);
-  }
-
-  void infoArrived(const sensor_msgs::CameraInfoConstPtr& info) { unpaired_.infoArrived(info->header.stamp); }
+  using Policy = message_filters::sync_policies::ExactTime<sensor_msgs::Image, sensor_msgs::CameraInfo>;
+  using Sync = message_filters::Synchronizer<Policy>;
 
   void paired(const sensor_msgs::ImageConstPtr& depth, const sensor_msgs::CameraInfoConstPtr& info)
   {
-    for (const ros::Time& stamp : unpaired_.paired(depth->header.stamp)) warnLost(stamp);
     frame_(depth, info, use_color_ ? colorNear(depth->header.stamp) : nullptr);
   }
 
-  void warnLost(const ros::Time& stamp)
+  // A pair the synchronizer gave up on; only those holding an image are a lost depth image.
+  void dropped(const sensor_msgs::ImageConstPtr& depth, const sensor_msgs::CameraInfoConstPtr&)
   {
-    std::string kind;
-    const std::string reason = unpaired_.reason(stamp, info_topic_, &kind);
-    lost_(kind, reason);
+    if (!depth) return;
+    std::lock_guard<std::mutex> lock(info_mutex_);
+    if (!any_info_)
+      lost_("no camera_info", "No camera_info received yet on " + info_topic_);
+    else
+      lost_("unpaired", "No camera_info on " + info_topic_ + " with the depth image's stamp " +
+                            std::to_string(depth->header.stamp.toSec()) + " s (the latest is stamped " +
+                            std::to_string(latest_info_.toSec()) + " s)");
   }
 
   // The color image nearest in time to `stamp`, if one is within max_color_delay.
@@ -106,17 +112,20 @@ private:
   }
 
   ros::NodeHandle nh_, private_nh_;
+  image_transport::ImageTransport transport_;
   const int queue_size_;
   const bool use_color_;
   const double max_color_delay_;
   Frame frame_;
   Arrival arrival_;
   Lost lost_;
-  UnpairedImages unpaired_;
   const std::string depth_topic_, info_topic_;
-  std::unique_ptr<image_transport::ImageTransport> transport_;
-  image_transport::CameraSubscriber camera_sub_;
-  ros::Subscriber arrivals_sub_, info_arrivals_sub_;
+  image_transport::SubscriberFilter depth_filter_;
+  message_filters::Subscriber<sensor_msgs::CameraInfo> info_filter_;
+  std::unique_ptr<Sync> sync_;
+  std::mutex info_mutex_;
+  ros::Time latest_info_;
+  bool any_info_ = false;
   image_transport::SubscriberFilter color_filter_;
   message_filters::Cache<sensor_msgs::Image> colors_{10};
 };
