@@ -64,8 +64,10 @@ public:
     sync_ = std::make_unique<Sync>(Policy(queue_size_), depth_filter_, info_filter_);
     sync_->registerCallback(&DepthInputs::paired, this);
     sync_->getPolicy()->registerDropCallback(&DepthInputs::dropped, this);
-    depth_filter_.subscribe(transport_, "depth/image", queue_size_, hints);
+    // camera_info first: a publisher that waits for the image's subscriber and then sends a frame
+    // (camera_info, then the image) finds both connected.
     info_filter_.subscribe(nh_, "depth/camera_info", queue_size_);
+    depth_filter_.subscribe(transport_, "depth/image", queue_size_, hints);
     if (use_color_) color_filter_.subscribe(transport_, "rgb/image", queue_size_, hints);
   }
 
