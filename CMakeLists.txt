@@ -47,7 +47,7 @@ add_message_files(FILES Features.msg RegistrationStatus.msg)
 add_service_files(FILES SaveMap.srv SaveTrajectory.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 # Run-time parameters of the nodelets (dynamic_reconfigure); before catkin_package, as it requires.
-generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg/Registration.cfg cfg/Features.cfg)
+generate_dynamic_reconfigure_options(cfg/DepthToCloud.cfg cfg/Downsample.cfg cfg/Odometry.cfg cfg/Features.cfg)
 
 catkin_package(
   INCLUDE_DIRS include

@@ -8,8 +8,11 @@
   <class name="kinect_mapping/Features" type="kinect_mapping::FeaturesNodelet" base_class_type="nodelet::Nodelet">
     <description>Normals for every point, and keypoints with descriptors while someone subscribes to them.</description>
   </class>
+  <class name="kinect_mapping/Odometry" type="kinect_mapping::OdometryNodelet" base_class_type="nodelet::Nodelet">
+    <description>Camera odometry against the last keyframe with ICP, feature-based registration or both; publishes odometry, the registration's status and tf.</description>
+  </class>
   <class name="kinect_mapping/Registration" type="kinect_mapping::RegistrationNodelet" base_class_type="nodelet::Nodelet">
-    <description>Camera odometry against the last keyframe with ICP, feature-based registration or both; publishes odometry, a status message and tf.</description>
+    <description>The former name of kinect_mapping/Odometry, kept for existing launch files.</description>
   </class>
   <class name="kinect_mapping/MapAccumulator" type="kinect_mapping::MapAccumulatorNodelet" base_class_type="nodelet::Nodelet">
     <description>Inserts registered keyframes into a voxel map; publishes the merged cloud and the path.</description>

@@ -5,7 +5,7 @@
 #   map_bag --bag IN.bag --output DIR --config $(rospack find kinect_mapping)/config/handheld.yaml
 #   roslaunch kinect_mapping replay.launch bag:=IN.bag method:=fbr_icp \
 #       config:=$(rospack find kinect_mapping)/config/handheld.yaml
-# (the launch files set registration/method from their method arg: pass method:=fbr_icp there).
+# (the launch files set odometry/method from their method arg: pass method:=fbr_icp there).
 # Each frame takes longer than with the defaults (feature matching with dense keypoints and a long
 # RANSAC): offline or at a low rate, not for a live 30 Hz camera.
 #
@@ -33,7 +33,7 @@ features:
   voxel_size: *voxel_size
   keypoint_radius: 0.03
   descriptor_radius: 0.3
-registration:
+odometry:
   method: fbr_icp
   voxel_size: *voxel_size
   max_translation: 1.0

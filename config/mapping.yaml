@@ -29,7 +29,7 @@ features:
   max_keypoints: 0          # uniform keypoints at most; 0 = derived from the descriptor type
   num_threads: 2
 
-registration:
+odometry:
   method: icp               # icp | fbr | fbr_icp
   voxel_size: *voxel_size   # m; the downsampling resolution (FBR's inlier distance derives from it)
   odom_frame: odom

@@ -1,5 +1,5 @@
 <!-- The chain split across two machines: the camera (kinect_mapping/Capture in a manager of its own)
-     on the robot, machine `robot`; depth_to_cloud, registration, the map and rviz here. Only the
+     on the robot, machine `robot`; depth_to_cloud, the odometry, the map and rviz here. Only the
      camera's images (and tf) cross the network, as plain serialized ROS topics; within each
      manager the nodelets still pass messages by pointer.
 

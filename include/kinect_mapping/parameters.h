@@ -27,26 +27,31 @@ public:
   virtual bool get(const std::string& name, std::vector<double>* value) const = 0;
 };
 
-/// The names under `section/` of another source, read as if they were top-level.
+/// The names under `section/` of another source, read as if they were top-level. A renamed
+/// section gives its former name too: a name not set under `section/` is then read under
+/// `former_section/`, so that configurations written before the rename keep working.
 class SectionParameters : public ParameterSource
 {
 public:
-  SectionParameters(const ParameterSource& source, const std::string& section)
-    : source_(source), prefix_(section + "/")
+  SectionParameters(const ParameterSource& source, const std::string& section, const std::string& former_section = "")
+    : source_(source), prefix_(section + "/"), former_prefix_(former_section.empty() ? "" : former_section + "/")
   {
   }
-  bool get(const std::string& name, double* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, int* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, bool* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::string* value) const override { return source_.get(prefix_ + name, value); }
-  bool get(const std::string& name, std::vector<double>* value) const override
-  {
-    return source_.get(prefix_ + name, value);
-  }
+  bool get(const std::string& name, double* value) const override { return find(name, value); }
+  bool get(const std::string& name, int* value) const override { return find(name, value); }
+  bool get(const std::string& name, bool* value) const override { return find(name, value); }
+  bool get(const std::string& name, std::string* value) const override { return find(name, value); }
+  bool get(const std::string& name, std::vector<double>* value) const override { return find(name, value); }
 
 private:
+  template <typename T>
+  bool find(const std::string& name, T* value) const
+  {
+    return source_.get(prefix_ + name, value) || (!former_prefix_.empty() && source_.get(former_prefix_ + name, value));
+  }
   const ParameterSource& source_;
   std::string prefix_;
+  std::string former_prefix_;
 };
 
 /// Each reader keeps the defaults for unset names and returns one message per invalid value

@@ -1,5 +1,5 @@
 <!-- The mapping chain as nodelets in one manager: depth image to cloud, downsample, features,
-     registration, map; and the static camera frames (camera_frames.launch.xml) unless
+     odometry, map; and the static camera frames (camera_frames.launch.xml) unless
      publish_camera_tf is false. Topics are relative to the namespace that includes this file.
      depth_to_cloud_manager puts depth_to_cloud in another manager (e.g. the camera's): the
      chain is then split after it, its clouds serialized between the two processes. -->
@@ -21,15 +21,15 @@
   <arg name="bond" default="" doc="Pass --no-bond to keep nodelets alive when their loader dies"/>
 
   <rosparam command="load" file="$(arg config)"/>
-  <param name="registration/method" value="$(arg method)"/>
-  <param name="registration/odom_frame" value="$(arg odom_frame)"/>
-  <param name="registration/base_frame" value="$(arg base_frame)"/>
+  <param name="odometry/method" value="$(arg method)"/>
+  <param name="odometry/odom_frame" value="$(arg odom_frame)"/>
+  <param name="odometry/base_frame" value="$(arg base_frame)"/>
   <param name="map_accumulator/map_frame" value="$(arg map_frame)"/>
   <param name="depth_to_cloud/use_color" value="$(arg use_color)"/>
   <group if="$(eval arg('voxel_size') != '')">
     <param name="downsample/voxel_size" value="$(arg voxel_size)"/>
     <param name="features/voxel_size" value="$(arg voxel_size)"/>
-    <param name="registration/voxel_size" value="$(arg voxel_size)"/>
+    <param name="odometry/voxel_size" value="$(arg voxel_size)"/>
     <param name="map_accumulator/voxel_size" value="$(arg voxel_size)"/>
     <param name="map_accumulator/loop_closure/voxel_size" value="$(arg voxel_size)"/>
   </group>
@@ -46,6 +46,6 @@
   </node>
   <node pkg="nodelet" type="nodelet" name="downsample" args="load kinect_mapping/Downsample $(arg manager) $(arg bond)"/>
   <node pkg="nodelet" type="nodelet" name="features" args="load kinect_mapping/Features $(arg manager) $(arg bond)"/>
-  <node pkg="nodelet" type="nodelet" name="registration" args="load kinect_mapping/Registration $(arg manager) $(arg bond)"/>
+  <node pkg="nodelet" type="nodelet" name="odometry" args="load kinect_mapping/Odometry $(arg manager) $(arg bond)"/>
   <node pkg="nodelet" type="nodelet" name="map_accumulator" args="load kinect_mapping/MapAccumulator $(arg manager) $(arg bond)"/>
 </launch>

@@ -34,7 +34,7 @@ std::vector<std::string> readPipelineSettings(const ParameterSource& source, Pip
   append(&problems, readDownsampleSettings(SectionParameters(source, "downsample"), &settings->downsample));
   append(&problems, readOrganizedNormalSettings(SectionParameters(source, "downsample"), &settings->normals));
   append(&problems, readFeatureSettings(SectionParameters(source, "features"), &settings->features));
-  append(&problems, readOdometrySettings(SectionParameters(source, "registration"), &settings->odometry));
+  append(&problems, readOdometrySettings(SectionParameters(source, "odometry", "registration"), &settings->odometry));
   // A recovery by FBR describes frames as the Features nodelet would.
   settings->odometry.features = settings->features;
   append(&problems, readVoxelMapSettings(SectionParameters(source, "map_accumulator"), &settings->map));

@@ -78,7 +78,7 @@ class FeaturesNodelet : public nodelet::Nodelet
       NODELET_WARN_THROTTLE(5, "No keypoint with a descriptor in a cloud of %zu points", cloud->size());
     }
     input_.accepted();
-    // An empty set is still published: registration pairs it with its cloud and reports the failure.
+    // An empty set is still published: the odometry pairs it with its cloud and reports the failure.
     pub_.publish(toMessage(features, cloud->header));
   }
 

@@ -71,7 +71,7 @@ public:
       for (const nav_msgs::OdometryConstPtr& odom : recent_odoms_)
         if (tracked(*odom)) trackedPose(*odom);
     }
-    // The registration nodelet publishes a keyframe's odometry just before its cloud; over a
+    // The odometry nodelet publishes a keyframe's odometry just before its cloud; over a
     // network the cloud may come first and waits here for it.
     unmatched_clouds_.push_back(cloud);
     while (unmatched_clouds_.size() > 5) unmatched_clouds_.pop_front();

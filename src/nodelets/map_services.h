@@ -30,17 +30,17 @@ class MapServices
 {
 public:
   /// Advertises the services in `pnh`'s namespace and starts their thread. ~reset calls
-  /// registration/reset (in `nh`'s namespace), then a copy of `clear` behind everything already on
+  /// odometry/reset (in `nh`'s namespace), then a copy of `clear` behind everything already on
   /// `keyframe_queue`, the nodelet's single-threaded queue. Logs as the nodelet `name`.
   MapServices(ros::NodeHandle& nh, const ros::NodeHandle& pnh, MapAccumulator& accumulator,
               ros::CallbackQueueInterface* keyframe_queue, std::function<void()> clear, std::string name)
     : name_(std::move(name)), accumulator_(accumulator), keyframe_queue_(keyframe_queue), clear_(std::move(clear))
   {
     // A service of another nodelet, called from this one's service thread (see resetService).
-    registration_reset_ = nh.serviceClient<std_srvs::Trigger>("registration/reset");
+    odometry_reset_ = nh.serviceClient<std_srvs::Trigger>("odometry/reset");
 
     // The services on a queue and thread of this nodelet's own, not the manager's: ~reset waits
-    // for the registration nodelet and for this one's single-threaded queue, and the manager's
+    // for the odometry nodelet and for this one's single-threaded queue, and the manager's
     // threads serve those; and a save writes files that may be large.
     ros::NodeHandle services_nh = pnh;
     services_nh.setCallbackQueue(&service_queue_);
@@ -157,18 +157,18 @@ private:
       NODELET_WARN("%s failed: %s", service, result.message.c_str());
   }
 
-  // Resets the odometry first (the registration nodelet's ~reset, which runs between two of its
+  // Resets the odometry first (the odometry nodelet's ~reset, which runs between two of its
   // frames), then clears the map on this nodelet's single-threaded queue, behind every keyframe of
   // the old odometry already delivered to it: none of those reaches the new map, and the first
-  // frame after the reset (published a registration later) is the new map's first keyframe.
+  // frame after the reset (published a frame later) is the new map's first keyframe.
   bool resetService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response)
   {
     std::string odometry = "odometry reset";
     std_srvs::Trigger reset;
-    if (!registration_reset_.waitForExistence(ros::Duration(1.0)))
-      odometry = "odometry NOT reset: " + registration_reset_.getService() + " is not available";
-    else if (!registration_reset_.call(reset) || !reset.response.success)
-      odometry = "odometry NOT reset: " + registration_reset_.getService() + " failed " + reset.response.message;
+    if (!odometry_reset_.waitForExistence(ros::Duration(1.0)))
+      odometry = "odometry NOT reset: " + odometry_reset_.getService() + " is not available";
+    else if (!odometry_reset_.call(reset) || !reset.response.success)
+      odometry = "odometry NOT reset: " + odometry_reset_.getService() + " failed " + reset.response.message;
 
     auto cleared = std::make_shared<std::promise<void>>();
     std::future<void> done = cleared->get_future();
@@ -213,7 +213,7 @@ private:
 
   ros::CallbackQueue service_queue_;
   std::unique_ptr<ros::AsyncSpinner> service_spinner_;
-  ros::ServiceClient registration_reset_;
+  ros::ServiceClient odometry_reset_;
   std::vector<ros::ServiceServer> services_;
 
   std::string autosave_path_;

@@ -1,9 +1,9 @@
 #pragma once
-// The registration nodelet's messages from the core's odometry update, and its dynamic_reconfigure answer.
+// The odometry nodelet's messages from the core's odometry update, and its dynamic_reconfigure answer.
 #include <nav_msgs/Odometry.h>
 #include <tf2_eigen/tf2_eigen.h>
 
-#include <kinect_mapping/RegistrationConfig.h>
+#include <kinect_mapping/OdometryConfig.h>
 #include <kinect_mapping/RegistrationStatus.h>
 #include <kinect_mapping/odometry.h>
 #include <kinect_mapping/twist.h>
@@ -56,7 +56,7 @@ inline kinect_mapping::RegistrationStatusPtr toStatusMessage(const std_msgs::Hea
 }
 
 /// The thresholds in use, as dynamic_reconfigure's answer.
-inline void toConfig(const OdometrySettings& settings, RegistrationConfig* config)
+inline void toConfig(const OdometrySettings& settings, OdometryConfig* config)
 {
   config->keyframe_translation = settings.keyframe_translation;
   config->keyframe_rotation_deg = settings.keyframe_rotation_deg;

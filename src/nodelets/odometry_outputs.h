@@ -1,5 +1,5 @@
 #pragma once
-// The registration nodelet's outputs of a frame: odometry, status, tf odom -> base and the
+// The odometry nodelet's outputs of a frame: odometry, status, tf odom -> base and the
 // registered and key frames' clouds.
 #include <string>
 
@@ -7,6 +7,7 @@
 #include <ros/ros.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include <kinect_mapping/parameters.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
 
 #include "base_odometry.h"
@@ -17,9 +18,11 @@ namespace kinect_mapping
 class OdometryOutputs
 {
 public:
-  /// odom, registration_status, registered_cloud and keyframe_cloud of `nh`; tf when `publish_tf`.
-  OdometryOutputs(ros::NodeHandle nh, bool publish_tf) : publish_tf_(publish_tf)
+  /// odom, registration_status, registered_cloud and keyframe_cloud of `nh`; tf unless the
+  /// parameter publish_tf is false.
+  OdometryOutputs(ros::NodeHandle nh, const ParameterSource& parameters)
   {
+    parameters.get("publish_tf", &publish_tf_);
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 10);
     status_pub_ = nh.advertise<kinect_mapping::RegistrationStatus>("registration_status", 10);
     registered_pub_ = nh.advertise<CloudNormal>("registered_cloud", 2);
@@ -50,7 +53,7 @@ public:
   }
 
 private:
-  bool publish_tf_;
+  bool publish_tf_ = true;
   ros::Publisher odom_pub_, status_pub_, registered_pub_, keyframe_pub_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
 };

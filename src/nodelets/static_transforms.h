@@ -80,18 +80,23 @@ class CameraMount
 public:
   CameraMount(ros::NodeHandle nh, std::string base_frame) : transforms_(nh), base_frame_(std::move(base_frame)) {}
 
-  /// T_base_camera; false (and the identity: the camera is the base) with the reason when there is
-  /// none. `first` tells whether this is the first time it was found.
-  bool lookup(const std::string& camera_frame, Isometry* T_base_camera, bool* first, std::string* error)
+  /// T_base_camera; false (and the identity: the camera is the base) with a warning when there is
+  /// none. The first time it is found, `found` says so (of the odometry in `odom_frame`).
+  bool lookup(const std::string& camera_frame, const std::string& odom_frame, Isometry* T_base_camera,
+              std::string* found, std::string* warning)
   {
-    *first = false;
-    if (transforms_.lookup(base_frame_, camera_frame, T_base_camera, error))
+    std::string error;
+    if (transforms_.lookup(base_frame_, camera_frame, T_base_camera, &error))
     {
-      *first = !found_;
+      if (!found_)
+        *found = "Camera mount " + base_frame_ + " -> " + camera_frame + " found: odometry of " + base_frame_ + " in " +
+                 odom_frame;
       found_ = true;
       return true;
     }
     *T_base_camera = Isometry::Identity();
+    *warning = "No static tf " + base_frame_ + " -> " + camera_frame + " (" + error +
+               "): the camera is the base, odometry of " + camera_frame;
     return false;
   }
 

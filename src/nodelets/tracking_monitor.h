@@ -1,5 +1,5 @@
 #pragma once
-// What the registration nodelet says of its frames: the tracking state on /diagnostics, and the
+// What the odometry nodelet says of its frames: the tracking state on /diagnostics, and the
 // warnings about a frame's stamp and about a frame not tracked.
 #include <algorithm>
 #include <cctype>

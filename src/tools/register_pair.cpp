@@ -47,7 +47,7 @@ const char* const kEpilogue =
 // Names of config/mapping.yaml that the nodelets or map_bag read but a pair of clouds has no use for.
 const std::set<std::string> kIgnoredNames = {
     "depth_to_cloud/queue_size",     "depth_to_cloud/use_color",  "depth_to_cloud/max_color_delay",
-    "registration/odom_frame",       "registration/publish_tf",   "map_accumulator/map_frame",
+    "odometry/odom_frame",       "odometry/publish_tf",   "map_accumulator/map_frame",
     "map_accumulator/publish_rate"};
 
 struct Options
@@ -102,7 +102,7 @@ Options parseOptions(int argc, char** argv)
       {Flag::text("--source", "S.pcd",
                   "cloud to move (XYZ, XYZRGB or XYZRGBA; organized or not; NaNs are skipped)", &options.source),
        Flag::text("--target", "T.pcd", "cloud to align to", &options.target),
-       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: registration/method of the config, icp)",
+       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: odometry/method of the config, icp)",
                   &options.method),
        Flag::custom("--init", "\"16 numbers\"",
                     "initial T_target_source, row-major (default identity); ICP starts from it,\n"

@@ -68,6 +68,9 @@ public:
   /// reads as unset, so the readers keep its default.
   const std::vector<std::string>& problems() const { return problems_; }
 
+  /// Whether the file sets `name`, a value or a section.
+  bool has(const std::string& name) const { return static_cast<bool>(find(name)); }
+
   /// Leaves of the file that nobody asked for: usually a misspelt name.
   std::vector<std::string> unusedNames() const
   {
@@ -146,6 +149,11 @@ private:
 inline void checkConfig(const char* tool, const YamlParameters& yaml, const std::string& path,
                         std::vector<std::string> problems, const std::set<std::string>& ignored)
 {
+  // The odometry section's former name, which SectionParameters still reads.
+  const std::string former = "registration/";
+  if (yaml.has("registration"))
+    std::fprintf(stderr, "%s: note: %s: the section registration is now called odometry; read under its former name\n",
+                 tool, path.c_str());
   problems.insert(problems.end(), yaml.problems().begin(), yaml.problems().end());
   // The nodelets would log these and fall back to defaults; a batch run should not silently run
   // with parameters other than the ones asked for.
@@ -156,7 +164,11 @@ inline void checkConfig(const char* tool, const YamlParameters& yaml, const std:
     throw std::runtime_error(message);
   }
   for (const std::string& name : yaml.unusedNames())
-    if (ignored.count(name) == 0)
+  {
+    const bool former_ignored = name.compare(0, former.size(), former) == 0 &&
+                                ignored.count("odometry/" + name.substr(former.size())) != 0;
+    if (ignored.count(name) == 0 && !former_ignored)
       std::fprintf(stderr, "%s: warning: %s: unknown parameter %s is ignored\n", tool, path.c_str(), name.c_str());
+  }
 }
 }  // namespace kinect_mapping

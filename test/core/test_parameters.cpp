@@ -1,11 +1,13 @@
 // The parameter readers' checks of values that are only invalid together (parameters.h): a range
-// whose minimum is not below its maximum, read at start or as one dynamic_reconfigure request.
+// whose minimum is not below its maximum, read at start or as one dynamic_reconfigure request;
+// and renamed parameters and sections, still read under their former names.
 #include <map>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include <kinect_mapping/parameters.h>
+#include <kinect_mapping/pipeline.h>
 
 using namespace kinect_mapping;
 
@@ -80,6 +82,33 @@ TEST(Parameters, AnInvalidEndIsReportedOnItsOwn)
   ASSERT_EQ(problems.size(), 1u);
   EXPECT_NE(problems[0].find("parameter max_depth = -1.000000 is outside"), std::string::npos) << problems[0];
   EXPECT_DOUBLE_EQ(settings.max_depth, 8.0);
+}
+
+TEST(Parameters, ARenamedSectionIsReadUnderItsFormerNameWhereTheNewOneIsUnset)
+{
+  const Doubles source({{"registration/min_fitness", 0.55},
+                        {"registration/max_translation", 0.9},
+                        {"odometry/max_translation", 0.4},
+                        {"registration/icp/rotation_tolerance", 0.002}});
+  OdometrySettings settings;
+  EXPECT_TRUE(readOdometrySettings(SectionParameters(source, "odometry", "registration"), &settings).empty());
+  EXPECT_DOUBLE_EQ(settings.min_fitness, 0.55);
+  EXPECT_DOUBLE_EQ(settings.max_translation, 0.4);  // the new name wins
+  EXPECT_DOUBLE_EQ(settings.icp.rotation_tolerance_rad, 0.002);  // a former name in a former section
+
+  OdometrySettings without_former;
+  readOdometrySettings(SectionParameters(source, "odometry"), &without_former);
+  EXPECT_DOUBLE_EQ(without_former.min_fitness, OdometrySettings().min_fitness);
+  EXPECT_DOUBLE_EQ(without_former.max_translation, 0.4);
+}
+
+TEST(Parameters, PipelineSettingsReadTheOdometrySectionAndItsFormerName)
+{
+  PipelineSettings current, former;
+  readPipelineSettings(Doubles({{"odometry/min_fitness", 0.61}}), &current);
+  readPipelineSettings(Doubles({{"registration/min_fitness", 0.62}}), &former);
+  EXPECT_DOUBLE_EQ(current.odometry.min_fitness, 0.61);
+  EXPECT_DOUBLE_EQ(former.odometry.min_fitness, 0.62);
 }
 
 int main(int argc, char** argv)

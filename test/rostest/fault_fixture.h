@@ -280,7 +280,7 @@ protected:
     return all;
   }
 
-  /// The map once it holds every keyframe the registration announced since the reset, as the
+  /// The map once it holds every keyframe the odometry announced since the reset, as the
   /// next /diagnostics message (1 Hz) after that reports it (points and keyframes are counted
   /// apart: one message may have caught the one before the other). `settled` says whether it did
   /// within the bound.
@@ -300,7 +300,7 @@ protected:
   {
     nodelet::NodeletList list;
     ASSERT_TRUE(ros::service::call("manager/list", list)) << "the nodelet manager does not answer";
-    for (const std::string name : {"depth_to_cloud", "downsample", "features", "registration", "map_accumulator"})
+    for (const std::string name : {"depth_to_cloud", "downsample", "features", "odometry", "map_accumulator"})
       EXPECT_NE(std::find(list.response.nodelets.begin(), list.response.nodelets.end(), ros::names::resolve(name)),
                 list.response.nodelets.end())
           << name << " is not loaded any more";

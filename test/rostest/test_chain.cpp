@@ -36,7 +36,7 @@ protected:
     info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("camera/depth/camera_info", 5);
     odom_sub_ = nh_.subscribe("odom", 50, &ChainTest::odomCallback, this);
     map_sub_ = nh_.subscribe("map_cloud", 2, &ChainTest::mapCallback, this);
-    // The chain subscribes lazily, from the registration nodelet back to depth_to_cloud.
+    // The chain subscribes lazily, from the odometry nodelet back to depth_to_cloud.
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
     while (depth_pub_.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
     ASSERT_GT(depth_pub_.getNumSubscribers(), 0u) << "depth_to_cloud never subscribed";
@@ -201,7 +201,7 @@ TEST_F(ChainTest, BadInputIsSkippedAndTheNextGoodFrameIsTracked)
     rejected.emplace_back("size mismatch", stamp);
   }
   for (const std::string topic : {"cloud", "cloud_downsampled"})
-  {  // empty clouds straight into downsample and registration
+  {  // empty clouds straight into downsample and odometry
     stamp = next_stamp();
     auto empty = boost::make_shared<CloudNormal>();
     empty->header.frame_id = kCameraFrame;

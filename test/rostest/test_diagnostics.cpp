@@ -1,8 +1,8 @@
 // /diagnostics on simulation.launch: every nodelet of the chain and the simulated camera report
-// OK with the rate of what they receive (send), the registration that it tracks, a lazily
+// OK with the rate of what they receive (send), the odometry that it tracks, a lazily
 // subscribed nodelet that nobody listens to is idle; a depth_to_cloud waiting on a topic that
 // nobody publishes goes WARN naming the topic, and logs the image topics that do exist; one whose
-// every depth image is unusable goes ERROR saying why; a registration that loses track says lost,
+// every depth image is unusable goes ERROR saying why; an odometry that loses track says lost,
 // then relocalizing; a capture without a device is an ERROR.
 #include <map>
 #include <mutex>
@@ -32,7 +32,7 @@ const std::string kCamera = "/camera/simulated_camera: camera";
 const std::string kDepthToCloud = "/mapping/depth_to_cloud: depth images";
 const std::string kDownsample = "/mapping/downsample: clouds";
 const std::string kFeatures = "/mapping/features: clouds";
-const std::string kRegistration = "/mapping/registration: odometry";
+const std::string kOdometry = "/mapping/odometry: tracking";
 const std::string kMap = "/mapping/map_accumulator: map";
 // test_diagnostics.test loads it beside the chain, on a depth topic nobody publishes.
 const std::string kLonely = "/lonely/depth_to_cloud: depth images";
@@ -117,7 +117,7 @@ private:
 };
 }  // namespace
 
-TEST_F(DiagnosticsTest, EveryNodeletIsOkWithItsRateAndTheRegistrationTracks)
+TEST_F(DiagnosticsTest, EveryNodeletIsOkWithItsRateAndTheOdometryTracks)
 {
   // ICP odometry does not subscribe to features: the features nodelet is idle, and that is OK.
   diagnostic_msgs::DiagnosticStatus features;
@@ -131,7 +131,7 @@ TEST_F(DiagnosticsTest, EveryNodeletIsOkWithItsRateAndTheRegistrationTracks)
 
   const std::map<std::string, std::string> rate_keys = {
       {kCamera, "output_rate"}, {kDepthToCloud, "input_rate"}, {kDownsample, "input_rate"},
-      {kFeatures, "input_rate"}, {kRegistration, "input_rate"}, {kMap, "input_rate"}};
+      {kFeatures, "input_rate"}, {kOdometry, "input_rate"}, {kMap, "input_rate"}};
   std::string problems;
   const bool all_ok = waitFor(
       [&] {
@@ -144,7 +144,7 @@ TEST_F(DiagnosticsTest, EveryNodeletIsOkWithItsRateAndTheRegistrationTracks)
           else if (status.level != diagnostic_msgs::DiagnosticStatus::OK || value(status, key).empty() ||
                    std::stod(value(status, key)) <= 0.0 || status.hardware_id.empty())
             problems += "\n  " + describe(status);
-          else if (name == kRegistration && value(status, "tracking") != "tracked")
+          else if (name == kOdometry && value(status, "tracking") != "tracked")
             problems += "\n  " + describe(status);
         }
         return problems.empty();
@@ -249,12 +249,12 @@ boost::shared_ptr<kinect_mapping::CloudNormal> corner(double offset, const ros::
 }
 }  // namespace
 
-// The registration /lost/registration is fed a corner, then the corner 1.5 m away: it loses
+// The odometry /lost/odometry is fed a corner, then the corner 1.5 m away: it loses
 // track; a third frame there restarts the odometry (max_lost_frames 3), and one more is tracked
 // from the restart: relocalizing.
-TEST_F(DiagnosticsTest, ALostRegistrationSaysSoAndThenRelocalizes)
+TEST_F(DiagnosticsTest, ALostOdometrySaysSoAndThenRelocalizes)
 {
-  const std::string name = "/lost/registration: odometry";
+  const std::string name = "/lost/odometry: tracking";
   ros::Publisher cloud_pub = nh_.advertise<kinect_mapping::CloudNormal>("/lost/cloud_downsampled", 10);
   ASSERT_TRUE(waitFor([&] { return cloud_pub.getNumSubscribers() > 0; }, 10));
   const auto publish = [&](double offset) {
@@ -290,6 +290,16 @@ TEST_F(DiagnosticsTest, ALostRegistrationSaysSoAndThenRelocalizes)
   cloud_pub.publish(corner(1.5, stamp));
   EXPECT_TRUE(waitFor([&] { return latest(name, &status) && value(status, "frames_dropped") == "1"; }, 4))
       << describe(status);
+}
+
+// kinect_mapping/Registration loads the odometry nodelet, which reads the parameters of the
+// section's former name beside it (its odom frame is its hardware id).
+TEST_F(DiagnosticsTest, TheOdometryStillLoadsUnderItsFormerNames)
+{
+  diagnostic_msgs::DiagnosticStatus former;
+  ASSERT_TRUE(waitFor([&] { return latest("/former/odometry: tracking", &former); }, 10)) << describeAll();
+  EXPECT_EQ(former.hardware_id, "former_odom") << describe(former);
+  EXPECT_TRUE(ros::service::exists("/former/odometry/reset", false));
 }
 
 TEST_F(DiagnosticsTest, ACaptureWithoutADeviceIsAnError)

@@ -1,6 +1,6 @@
 // Fault injection through the running chain (test_faults.test): the fault bag of make_fault_bag
 // replayed frame by frame, bad clouds published straight into the downsampling and the
-// registration, and repeated faults. Each fault must be rejected (or survived) with a warning on
+// odometry, and repeated faults. Each fault must be rejected (or survived) with a warning on
 // /rosout naming it, leave the map's point count as it was, and the next good frames must be
 // tracked at the ground truth's pose. docs/reliability.md lists them.
 #include <filesystem>
@@ -85,7 +85,7 @@ TEST_F(FaultTest, FaultBagFramesAreRejectedOrSurvivedAsAnnounced)
   // The pose checks: from the odometry's (re)start, or from the previous frame after a teleport.
   bool have_origin = false, absolute = true;
   Isometry origin_estimate, origin_truth, previous_estimate, previous_truth;
-  // The twist is known when the previous frame the registration took was tracked, not long before.
+  // The twist is known when the previous frame the odometry took was tracked, not long before.
   bool previous_tracked = false;
   ros::Time previous_stamp;
   Isometry previous_base_truth;
@@ -247,7 +247,7 @@ TEST_F(FaultTest, BadCloudsAreRejectedAndTheMapIsUnchanged)
   ros::Publisher cloud_pub = nh_.advertise<Cloud>("cloud", 5);
   ros::Publisher downsampled_pub = nh_.advertise<CloudNormal>("cloud_downsampled", 5);
   ASSERT_TRUE(waitUntil([&] { return cloud_pub.getNumSubscribers() > 0 && downsampled_pub.getNumSubscribers() > 0; }))
-      << "downsample or registration did not subscribe to this test's clouds";
+      << "downsample or odometry did not subscribe to this test's clouds";
   double t = 5000.0 + (k - 1) / 15.0;
   const auto send = [&](auto cloud, ros::Publisher& pub, const std::string& warning, bool expect_odometry) {
     SCOPED_TRACE(warning);

@@ -64,7 +64,7 @@ protected:
   void TearDown() override
   {
     reconfigure("downsample", {{"voxel_size", 0.01}, {"min_range", 0.3}, {"max_range", 4.5}});
-    reconfigure("registration", {{"max_translation", 0.3}, {"min_fitness", 0.3}}, {{"max_lost_frames", 3}});
+    reconfigure("odometry", {{"max_translation", 0.3}, {"min_fitness", 0.3}}, {{"max_lost_frames", 3}});
     reconfigure("depth_to_cloud", {{"min_depth", 0.3}, {"max_depth", 8.0}});
     reconfigure("features", {{"descriptor_radius", 0.0}}, {{"max_keypoints", 0}});
     downsampled_sub_.shutdown();
@@ -115,12 +115,12 @@ protected:
 TEST_F(RuntimeFaultTest, InvalidParametersAtStartAreReplacedByTheDefaults)
 {
   // test_faults_runtime.test starts the chain with downsample/voxel_size -0.01 and
-  // registration/max_lost_frames 0; the values used are put back on the parameter server.
+  // odometry/max_lost_frames 0; the values used are put back on the parameter server.
   double voxel_size = 0.0;
   int max_lost_frames = 0;
   EXPECT_TRUE(nh_.getParam("downsample/voxel_size", voxel_size));
   EXPECT_DOUBLE_EQ(voxel_size, 0.01);
-  EXPECT_TRUE(nh_.getParam("registration/max_lost_frames", max_lost_frames));
+  EXPECT_TRUE(nh_.getParam("odometry/max_lost_frames", max_lost_frames));
   EXPECT_EQ(max_lost_frames, 3);
 
   // The start's error on /rosout, from a second Downsample loaded now, while this test listens.
@@ -198,7 +198,7 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
   EXPECT_TRUE(waitForWarning("rejected: parameter voxel_size = -0.500000", mark)) << warningsSince(mark);
   EXPECT_TRUE(waitForWarning("rejected: parameter max_range = -1.000000", mark)) << warningsSince(mark);
   mark = warningMark();
-  config = reconfigure("registration", {{"min_fitness", 1.5}, {"max_translation", -0.1}}, {{"max_lost_frames", 0}});
+  config = reconfigure("odometry", {{"min_fitness", 1.5}, {"max_translation", -0.1}}, {{"max_lost_frames", 0}});
   EXPECT_DOUBLE_EQ(valueOf(config, "min_fitness"), 0.3);
   EXPECT_DOUBLE_EQ(valueOf(config, "max_translation"), 0.3);
   EXPECT_EQ(valueOf(config, "max_lost_frames"), 3);
@@ -263,7 +263,7 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
   }
   reconfigure("downsample", {{"voxel_size", 0.01}});
   // A jump threshold below the camera's motion rejects the next frame; restored, tracking goes on.
-  config = reconfigure("registration", {{"max_translation", 0.001}});
+  config = reconfigure("odometry", {{"max_translation", 0.001}});
   EXPECT_DOUBLE_EQ(valueOf(config, "max_translation"), 0.001);
   {
     const auto odom = track(k++);
@@ -273,7 +273,7 @@ TEST_F(RuntimeFaultTest, DynamicReconfigureRejectsInvalidValuesAndAppliesValidOn
     ASSERT_TRUE(status);
     EXPECT_NE(status->reason.find("jump of"), std::string::npos) << status->reason;
   }
-  reconfigure("registration", {{"max_translation", 0.3}});
+  reconfigure("odometry", {{"max_translation", 0.3}});
   for (int end = k + 2; k < end; ++k)
   {
     const auto odom = track(k);
@@ -288,7 +288,7 @@ TEST_F(RuntimeFaultTest, BurstsFasterThanProcessingDropFramesAndTrackingGoesOn)
 {
   start_ = 15.0;
   base_ = 9000.0;
-  // Frames at the camera's pace first: the registration learns the period (1/15 s) the gaps of
+  // Frames at the camera's pace first: the odometry learns the period (1/15 s) the gaps of
   // the burst are measured against.
   const int paced = 4;
   nav_msgs::OdometryConstPtr first;

@@ -220,7 +220,7 @@ const char* const kBunnyConfig =
     "features:\n"
     "  keypoint_radius: 0.005\n"
     "  descriptor_radius: 0.025\n"
-    "registration:\n"
+    "odometry:\n"
     "  icp:\n"
     "    target_plane_radius: 0.0\n";
 
@@ -323,9 +323,15 @@ TEST_F(RegisterPairTest, BadInputFailsWithAMessageAndNoOutput)
   const ToolRun config = run(pair + " --config " + (dir_ / "missing.yaml").string());
   EXPECT_EQ(config.code, 1);
   const ToolRun invalid = run(pair + " --config " +
-                          writeText("bad.yaml", "registration:\n  icp:\n    max_iterations: -3\n").string());
+                          writeText("bad.yaml", "odometry:\n  icp:\n    max_iterations: -3\n").string());
   EXPECT_EQ(invalid.code, 1);
   EXPECT_NE(invalid.err.find("max_iterations"), std::string::npos) << invalid.err;
+  // The odometry section's former name is still read, and said to be the former one.
+  const ToolRun former = run(pair + " --config " +
+                         writeText("former.yaml", "registration:\n  icp:\n    max_iterations: -3\n").string());
+  EXPECT_EQ(former.code, 1);
+  EXPECT_NE(former.err.find("max_iterations"), std::string::npos) << former.err;
+  EXPECT_NE(former.err.find("now called odometry"), std::string::npos) << former.err;
 }
 }  // namespace
 

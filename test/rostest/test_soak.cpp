@@ -25,11 +25,11 @@ constexpr double kMaxWarmup = 90.0;
 constexpr double kWindow = 60.0;
 constexpr double kSampleInterval = 5.0;  // s
 // Bounds (see docs/benchmarks/memory.md for the numbers measured).
-// Resident memory after the warm-up, MB/min. Measured in session 6 at load 3 to 6: +1.8 to +12.7
-// in 7 runs, the noise of loop closure's short-lived allocations (the interval minima still move
-// by +-20 MB); +28 once, with a second chain soaking beside it, where queues fill as the chain falls
-// behind. Before the map stopped taking the revisits' keyframes, some 100 MB/min; the keyframe
-// bound below catches that sooner.
+// Resident memory after the warm-up, MB/min. Measured with other builds running (load 3 to 6):
+// +1.8 to +12.7 in 7 runs, the noise of loop closure's short-lived allocations (the interval
+// minima still move by +-20 MB); +28 once, with a second chain soaking beside it, where queues
+// fill as the chain falls behind. Before the map stopped taking the revisits' keyframes, some
+// 100 MB/min; the keyframe bound below catches that sooner.
 constexpr double kMaxRssSlope = 40.0;
 // Keyframes the map may still add after the warm-up: views the first loop confirmed too little of.
 constexpr double kMaxNewMapKeyframes = 6.0;

@@ -65,7 +65,7 @@ protected:
         changed_.notify_all();
       });
     }
-    // Both chains subscribe lazily, from their registration nodelet back to depth_to_cloud; the
+    // Both chains subscribe lazily, from their odometry nodelet back to depth_to_cloud; the
     // split one through the other manager.
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(40);
     while (depth_pub_.getNumSubscribers() < 2 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
@@ -73,7 +73,7 @@ protected:
     std::string error;
     ASSERT_TRUE(tf_buffer_.canTransform("base_link", kCameraFrame, ros::Time(0), ros::Duration(10.0), &error)) << error;
     T_base_camera_ = tf2::transformToEigen(tf_buffer_.lookupTransform("base_link", kCameraFrame, ros::Time(0)));
-    // The registration nodelets find the mount on /tf_static too: give them a moment to have it
+    // The odometry nodelets find the mount on /tf_static too: give them a moment to have it
     // before the first frame, whose pose fixes the odom frame.
     ros::WallDuration(1.0).sleep();
   }

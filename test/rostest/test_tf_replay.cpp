@@ -225,8 +225,8 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   EXPECT_LE(unavailable.size(), static_cast<size_t>(2 * loops + 2));
   EXPECT_TRUE(disagreements.empty()) << disagreements.front();
   EXPECT_TRUE(extrapolation.empty()) << extrapolation.front();
-  // Each loop: the registration and the map accumulator say once that time went backwards, the
-  // registration perhaps that it dropped the frames from before the jump.
+  // Each loop: the odometry and the map accumulator say once that time went backwards, the
+  // odometry perhaps that it dropped the frames from before the jump.
   EXPECT_LE(chain_warnings.size(), static_cast<size_t>(3 * loops + 3));
 }
 

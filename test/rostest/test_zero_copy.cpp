@@ -1,7 +1,7 @@
-// The package's nodelets in one manager: registration republishes the very cloud downsample
+// The package's nodelets in one manager: odometry republishes the very cloud downsample
 // published (registered_cloud and keyframe_cloud are no copies), and no nodelet changes a message
 // it received, which every other subscriber in the process shares: depth_to_cloud its depth
-// image, downsample the cloud, registration the downsampled cloud.
+// image, downsample the cloud, odometry the downsampled cloud.
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -103,7 +103,7 @@ private:
   std::map<std::string, std::vector<char>> at_arrival_;
 };
 
-/// depth_to_cloud, downsample and registration in this process, which is their manager, and one
+/// depth_to_cloud, downsample and odometry in this process, which is their manager, and one
 /// frame through them: its first frame starts the odometry, tracked and a keyframe.
 class ZeroCopy : public testing::Test
 {
@@ -136,7 +136,7 @@ protected:
     };
     for (const auto& nodelet : std::map<std::string, std::string>{{"depth_to_cloud", "kinect_mapping/DepthToCloud"},
                                                                   {"downsample", "kinect_mapping/Downsample"},
-                                                                  {"registration", "kinect_mapping/Registration"}})
+                                                                  {"odometry", "kinect_mapping/Odometry"}})
       if (!loader_->load(nh.resolveName(nodelet.first), nodelet.second, nodelet::M_string(), nodelet::V_string()))
         return "cannot load " + nodelet.second;
 
@@ -180,10 +180,10 @@ TEST_F(ZeroCopy, RegistrationRepublishesTheCloudDownsamplePublished)
 
 TEST_F(ZeroCopy, NoNodeletChangesAMessageItReceived)
 {
-  // registration published its outputs, so all three nodelets are done with the frame.
+  // odometry published its outputs, so all three nodelets are done with the frame.
   EXPECT_TRUE(log_->unchanged<sensor_msgs::Image>("depth/image")) << "depth_to_cloud changed its depth image";
   EXPECT_TRUE(log_->unchanged<Cloud>("cloud")) << "downsample changed the cloud it received";
-  EXPECT_TRUE(log_->unchanged<CloudNormal>("cloud_downsampled")) << "registration changed the cloud it received";
+  EXPECT_TRUE(log_->unchanged<CloudNormal>("cloud_downsampled")) << "odometry changed the cloud it received";
   EXPECT_TRUE(log_->unchanged<CloudNormal>("registered_cloud"));
 }
 

@@ -47,7 +47,7 @@ Options parseOptions(int argc, char** argv)
       kUsage,
       {Flag::text("--bag", "IN.bag", "bag to read (required)", &options.bag),
        Flag::text("--output", "DIR", "output directory, created if missing (required)", &options.output),
-       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: registration/method of the config)",
+       Flag::text("--method", "M", "icp | fbr | fbr_icp (default: odometry/method of the config)",
                   &options.method),
        Flag::text("--config", "FILE.yaml", "parameters, the sections of config/mapping.yaml (default: its values)",
                   &options.config),

@@ -16,7 +16,7 @@ namespace
 {
 // Names of config/mapping.yaml that only the nodelets use; reading a file that sets them is fine.
 const std::set<std::string> kNodeletOnlyNames = {
-    "depth_to_cloud/queue_size", "registration/odom_frame", "registration/base_frame", "registration/publish_tf",
+    "depth_to_cloud/queue_size", "odometry/odom_frame", "odometry/base_frame", "odometry/publish_tf",
     "map_accumulator/map_frame", "map_accumulator/publish_rate"};
 }  // namespace
 

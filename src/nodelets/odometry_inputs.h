@@ -1,5 +1,5 @@
 #pragma once
-// The registration nodelet's input: the downsampled clouds alone (icp), or each with the features
+// The odometry nodelet's input: the downsampled clouds alone (icp), or each with the features
 // of its stamp (fbr, fbr_icp).
 #include <functional>
 #include <memory>
@@ -12,18 +12,33 @@
 #include <ros/ros.h>
 
 #include <kinect_mapping/Features.h>
+#include <kinect_mapping/odometry.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
+
+#include "feature_message.h"
 
 namespace kinect_mapping
 {
-class RegistrationInputs
+/// The core's frame of a cloud and its features message (none when null); `error` says why a
+/// message's features were left out.
+inline OdometryFrame toOdometryFrame(const RosConstPtr<CloudNormal>& cloud,
+                                     const kinect_mapping::FeaturesConstPtr& features, std::string* error)
+{
+  OdometryFrame frame;
+  frame.stamp = pcl_conversions::fromPCL(cloud->header.stamp).toSec();
+  frame.cloud = toPcl(cloud);
+  if (features) frame.features = fromMessage(*features, error);
+  return frame;
+}
+
+class OdometryInputs
 {
 public:
   /// A cloud, and its features (null without them).
   using Frame = std::function<void(const RosConstPtr<CloudNormal>&, const kinect_mapping::FeaturesConstPtr&)>;
 
   /// cloud_downsampled of `nh`, paired with features when `with_features`.
-  RegistrationInputs(ros::NodeHandle nh, bool with_features, Frame frame) : frame_(std::move(frame))
+  OdometryInputs(ros::NodeHandle nh, bool with_features, Frame frame) : frame_(std::move(frame))
   {
     topics_ = nh.resolveName("cloud_downsampled");
     if (!with_features)
@@ -37,7 +52,7 @@ public:
     cloud_filter_.subscribe(nh, "cloud_downsampled", 2);
     features_filter_.subscribe(nh, "features", 2);
     sync_ = std::make_unique<message_filters::Synchronizer<SyncPolicy>>(SyncPolicy(5), cloud_filter_, features_filter_);
-    sync_->registerCallback(&RegistrationInputs::paired, this);
+    sync_->registerCallback(&OdometryInputs::paired, this);
   }
 
   /// The input topics, for /diagnostics.
