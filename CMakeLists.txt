@@ -22,6 +22,16 @@ if(KINECT_MAPPING_SANITIZE)
   # too (the libraries' code in the same process relies on it): tell Eigen so here as well.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
+# gold links binaries this heavy in debug info (PCL, Open3D, ROS) many times faster than the
+# default linker: 1.5 s instead of 25 s for bench_fbr, 0.8 s instead of 2.1 s for a test.
+option(KINECT_MAPPING_WITH_GOLD "Link with gold where the compiler takes -fuse-ld=gold" ON)
+if(KINECT_MAPPING_WITH_GOLD AND NOT CMAKE_VERSION VERSION_LESS 3.18)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=gold KINECT_MAPPING_HAVE_GOLD)
+  if(KINECT_MAPPING_HAVE_GOLD)
+    add_link_options(-fuse-ld=gold)
+  endif()
+endif()
 # compile_commands.json for clang-tidy (scripts/tidy.sh).
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
@@ -134,6 +144,7 @@ file(GLOB TOOL_SOURCES CONFIGURE_DEPENDS src/tools/*.cpp)
 # What most tools include, precompiled once for all of them.
 add_library(kinect_mapping_tool_headers OBJECT cmake/precompiled_headers.cpp)
 target_link_libraries(kinect_mapping_tool_headers kinect_mapping_ros ${catkin_LIBRARIES} Boost::program_options)
+target_compile_options(kinect_mapping_tool_headers PRIVATE -g1)
 target_precompile_headers(kinect_mapping_tool_headers PRIVATE <ros/ros.h> <rosbag/bag.h> <rosbag/view.h>
   <tf2_eigen/tf2_eigen.h> <tf2_msgs/TFMessage.h> <sensor_msgs/Image.h> <pcl/point_types.h> <pcl/point_cloud.h>
   <pcl/io/pcd_io.h> <Eigen/Geometry> <boost/program_options.hpp> <algorithm> <fstream> <map> <sstream> <string>
@@ -142,6 +153,10 @@ foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   file(GLOB tool_parts CONFIGURE_DEPENDS src/tools/${tool}/*.cpp)
   add_executable(${tool} ${tool_source} ${tool_parts})
+  # Line tables only (backtraces, profiles and gdb's file:line): the tools' code is PCL and Open3D
+  # templates, whose full debug info is a third of their compile time (bench_fbr's methods.cpp 39 s
+  # with -g, 26 s with -g1). The libraries they call keep theirs.
+  target_compile_options(${tool} PRIVATE -g1)
   list(APPEND TOOL_TARGETS ${tool})
   target_link_libraries(${tool} kinect_mapping_ros kinect_mapping_sim ${catkin_LIBRARIES} Boost::program_options)
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
