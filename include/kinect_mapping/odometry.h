@@ -4,6 +4,7 @@
 #include <string>
 
 #include <kinect_mapping/fbr.h>
+#include <kinect_mapping/frame_stamps.h>
 #include <kinect_mapping/icp.h>
 
 namespace kinect_mapping
@@ -47,6 +48,8 @@ struct OdometrySettings
   /// from the constant-velocity guess instead.
   bool recover_with_fbr = true;
   FeatureSettings features;
+  /// The policy on the frames' stamps (frame_stamps.h), the same in the nodelet and map_bag.
+  FrameStampSettings stamps;
 };
 
 /// Coordinates farther than this from the camera (m) are not a depth camera's: a frame holding
@@ -69,6 +72,12 @@ struct OdometryUpdate
   bool keyframe = false;
   /// Time went backwards (a looping bag): the odometry restarted at the identity.
   bool restarted = false;
+  /// The frame was dropped for its stamp (0, the previous one's, or earlier than the previous
+  /// one by at most stamps.max_reorder): nothing changed, `reason` says why.
+  bool dropped = false;
+  /// What the frame's stamp says; besides the drops, frames missing upstream, a long gap or a
+  /// restart are worth a warning.
+  StampCheck stamp_check;
   /// The first registration failed and the retry (recover_with_fbr) tracked the frame.
   bool recovered = false;
   Isometry T_odom_camera = Isometry::Identity();
@@ -84,8 +93,12 @@ public:
   explicit Odometry(const OdometrySettings& settings);
   ~Odometry();
 
+  /// Registers the frame against the keyframe. Its stamp is checked first (FrameStampMonitor): a
+  /// frame stamped 0, repeated or a little out of order is dropped, time going back further
+  /// restarts the odometry at the identity.
   OdometryUpdate track(const OdometryFrame& frame);
-  /// Forgets the keyframe and the motion; the next frame starts at `T_odom_camera`.
+  /// Forgets the keyframe and the motion; the next frame starts at `T_odom_camera`. The stamps
+  /// seen stay: a frame older than the last one is still out of order.
   void reset(const Isometry& T_odom_camera = Isometry::Identity());
 
   const Isometry& pose() const { return T_odom_camera_; }
@@ -110,7 +123,7 @@ private:
   Isometry T_odom_keyframe_ = Isometry::Identity();
   Isometry T_odom_camera_ = Isometry::Identity();
   Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current
-  double last_stamp_ = 0.0;
+  FrameStampMonitor stamps_;
   bool has_keyframe_ = false;
   int lost_frames_ = 0;
 };

@@ -47,7 +47,8 @@ struct StageTimes
 
 struct PipelineFrameResult
 {
-  /// The frame never reached registration (bad image, no valid point); `reason` says why.
+  /// The frame never reached registration (bad image, no valid point, or dropped for its stamp:
+  /// odometry.dropped); `reason` says why.
   bool skipped = false;
   std::string reason;
   OdometryUpdate odometry;

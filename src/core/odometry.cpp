@@ -59,7 +59,7 @@ std::string toString(RegistrationMethod method)
   return "icp";
 }
 
-Odometry::Odometry(const OdometrySettings& settings) : settings_(settings) {}
+Odometry::Odometry(const OdometrySettings& settings) : settings_(settings), stamps_(settings.stamps) {}
 
 Odometry::~Odometry() = default;
 
@@ -156,11 +156,6 @@ std::string Odometry::rejection(const RegistrationResult& r) const
 OdometryUpdate Odometry::track(const OdometryFrame& frame)
 {
   OdometryUpdate update;
-  if (has_keyframe_ && frame.stamp < last_stamp_)
-  {
-    reset();
-    update.restarted = true;
-  }
   update.T_odom_camera = T_odom_camera_;
   if (!frame.cloud || frame.cloud->empty())
   {
@@ -169,9 +164,22 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   }
   update.reason = invalidPoints(*frame.cloud);
   if (!update.reason.empty()) return update;
+  // After the content checks: a frame that is not used leaves no mark on the stamps.
+  update.stamp_check = stamps_.check(frame.stamp);
+  if (!update.stamp_check.accept)
+  {
+    update.dropped = true;
+    update.reason = update.stamp_check.reason;
+    return update;
+  }
+  if (update.stamp_check.verdict == StampVerdict::Restart && has_keyframe_)
+  {
+    reset();
+    update.restarted = true;
+    update.T_odom_camera = T_odom_camera_;
+  }
   if (!has_keyframe_)
   {
-    last_stamp_ = frame.stamp;
     setKeyframe(frame);
     update.tracked = update.keyframe = true;
     update.registration.converged = true;
@@ -209,7 +217,6 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     // Through a view that cannot constrain every direction (a wall), dead-reckon on the last
     // motion rather than trust a registration that may have slid; the frame is not mapped.
     T_odom_camera_ = predicted;
-    last_stamp_ = frame.stamp;
     update.T_odom_camera = predicted;
     update.reason += "; pose predicted from the last motion";
     return update;
@@ -218,7 +225,6 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   {
     // A lost frame says nothing about the motion; predicting from stale velocity would drift.
     velocity_ = Isometry::Identity();
-    last_stamp_ = frame.stamp;
     if (++lost_frames_ >= settings_.max_lost_frames)
     {
       setKeyframe(frame);
@@ -232,7 +238,6 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
 
   velocity_ = step;
   T_odom_camera_ = T_odom_frame;
-  last_stamp_ = frame.stamp;
   update.tracked = true;
   update.T_odom_camera = T_odom_camera_;
 

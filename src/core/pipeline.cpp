@@ -114,6 +114,7 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
 
   result.odometry = odometry_.track(frame);
   result.times.registration = watch.lap();
+  if (result.odometry.dropped) return skip(result.odometry.reason);
   if (result.odometry.restarted)
   {
     const Trajectory before = corrected(frames_);

@@ -13,6 +13,7 @@
 #include <nodelet/nodelet.h>
 #include <pcl_conversions/pcl_conversions.h>
 
+#include <kinect_mapping/frame_stamps.h>
 #include <kinect_mapping/ros/shared_ptr_bridge.h>
 #include <kinect_mapping/types.h>
 
@@ -45,16 +46,23 @@ public:
   {
   }
 
+  /// The odometry's stamps follow the odometry's own policy (FrameStampMonitor): one stamped 0,
+  /// repeated or a little out of order is dropped, time going back further restarts the map.
   void addOdometry(const nav_msgs::OdometryConstPtr& odom)
   {
-    if (!last_odom_stamp_.isZero() && odom->header.stamp < last_odom_stamp_)
+    const StampCheck check = stamps_.check(odom->header.stamp.toSec());
+    if (!check.accept)
     {
-      NODELET_WARN("Time went backwards (%.3f s after %.3f s): the map, the path and the trajectory restart",
-                   odom->header.stamp.toSec(), last_odom_stamp_.toSec());
+      NODELET_WARN_THROTTLE(5.0, "Dropping the odometry at %.3f s: %s", odom->header.stamp.toSec(), check.reason.c_str());
+      return;
+    }
+    if (check.verdict == StampVerdict::Restart)
+    {
+      NODELET_WARN("Time went backwards (%.3f s, %s): the map, the path and the trajectory restart",
+                   odom->header.stamp.toSec(), check.reason.c_str());
       callbacks_.restarted();
       clear();
     }
-    last_odom_stamp_ = odom->header.stamp;
     recent_odoms_.push_back(odom);
     while (recent_odoms_.size() > 60) recent_odoms_.pop_front();
     if (tracked(*odom)) trackedPose(*odom);
@@ -79,7 +87,7 @@ public:
   }
 
   /// Forgets the odometry and the keyframes not paired yet, and the loss of tracking: the map was
-  /// cleared. The camera's frame and the last stamp stay.
+  /// cleared. The camera's frame and the stamps seen stay.
   void clear()
   {
     recent_odoms_.clear();
@@ -129,7 +137,7 @@ private:
   const std::string name_;
   const Callbacks callbacks_;
   std::string camera_frame_;  // the keyframes' frame: the trajectory is of it
-  ros::Time last_odom_stamp_;
+  FrameStampMonitor stamps_;
   std::deque<nav_msgs::OdometryConstPtr> recent_odoms_;
   std::deque<RosConstPtr<CloudNormal>> unmatched_clouds_;
   // The odometry restarted after losing track since the last keyframe queued.

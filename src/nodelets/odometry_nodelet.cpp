@@ -39,7 +39,9 @@ protected:
     odometry_ = std::make_unique<Odometry>(settings_);
     parameters.get("odom_frame", &odom_frame_);
     parameters.get("base_frame", &base_frame_);
-    mount_ = std::make_unique<CameraMount>(getMTNodeHandle(), base_frame_);
+    mount_ = std::make_unique<CameraMount>(
+        getMTNodeHandle(), base_frame_, odom_frame_, [this](const std::string& found) { NODELET_INFO("%s", found.c_str()); },
+        [this](const std::string& none) { KM_WARN_THROTTLED(warnings_, "mount", none); });
     // On the single-threaded queue, like the frames: a reset or a new threshold never lands in the middle of one.
     reset_service_ = pnh.advertiseService("reset", &OdometryNodelet::resetService, this);
     reconfigure_ = std::make_unique<Reconfigure<OdometryConfig, OdometrySettings>>(
@@ -71,16 +73,6 @@ private:
     return true;
   }
 
-  // The camera's mount on the base, T_base_camera; without one the camera is the base.
-  bool cameraMount(const std::string& camera_frame, Isometry* T_base_camera)
-  {
-    std::string found, warning;
-    const bool mounted = mount_->lookup(camera_frame, odom_frame_, T_base_camera, &found, &warning);
-    if (!found.empty()) NODELET_INFO("%s", found.c_str());
-    if (!warning.empty()) KM_WARN_THROTTLED(warnings_, "mount", warning);
-    return mounted;
-  }
-
   void process(const RosConstPtr<CloudNormal>& cloud, const kinect_mapping::FeaturesConstPtr& features_msg)
   {
     input_.received();
@@ -96,17 +88,22 @@ private:
     }
     const ros::Time stamp = pcl_conversions::fromPCL(cloud->header.stamp);
     std::lock_guard<std::mutex> lock(mutex_);
-    std::string key, warning;
-    const bool accepted = stamps_.check(stamp, &key, &warning);
-    if (!warning.empty()) KM_WARN_THROTTLED(warnings_, key, warning);
-    if (!accepted) return drop("frame dropped for its stamp " + std::to_string(stamp.toSec()) + " s (see the log)");
-    input_.accepted();
-    Isometry T_base_camera;
-    const bool mounted = cameraMount(cloud->header.frame_id, &T_base_camera);
+    std::string warning;
+    if (!beforeTheClock(stamp, &warning))
+    {
+      KM_WARN_THROTTLED(warnings_, "after the clock", warning);
+      return drop(warning);
+    }
     std::string error;
     const OdometryFrame frame = toOdometryFrame(cloud, features_msg, &error);
     if (!error.empty()) KM_WARN_THROTTLED(warnings_, "features", "Ignoring a Features message: " + error);
     const OdometryUpdate update = odometry_->track(frame);
+    warning = stampWarning(update, frame.stamp);
+    if (!warning.empty()) KM_WARN_THROTTLED(warnings_, toString(update.stamp_check.verdict), warning);
+    if (update.dropped) return drop(warning);
+    input_.accepted();
+    Isometry T_base_camera;
+    const bool mounted = mount_->lookup(cloud->header.frame_id, &T_base_camera);
     tracking_.update(update);
     if (update.restarted) NODELET_WARN("Time went backwards (%.3f s): odometry restarted at the identity", frame.stamp);
     const BaseOdometry::Pose pose = base_.update(update, frame.stamp, T_base_camera);
@@ -118,10 +115,9 @@ private:
   // Before the subscribers, whose callbacks use them.
   RateMonitor input_{"input", "cloud"};
   TrackingMonitor tracking_;
-  std::mutex mutex_;  // the odometry, its settings and the stamps: frames, ~reset and reconfigure
+  std::mutex mutex_;  // the odometry and its settings: frames, ~reset and reconfigure
   OdometrySettings settings_;
   std::unique_ptr<Odometry> odometry_;
-  FrameStampGate stamps_;
   BaseOdometry base_;
   std::unique_ptr<Reconfigure<OdometryConfig, OdometrySettings>> reconfigure_;
   ThrottledWarnings warnings_;

@@ -3,6 +3,7 @@
 // that turn camera poses into base poses and back. Only static ones: the odometry moves the base
 // by the camera's motion, which is only right for a camera that does not move on the robot; and a
 // buffer without stamped data has nothing that a bag looping back in time could leave stale.
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string>
@@ -78,31 +79,36 @@ private:
 class CameraMount
 {
 public:
-  CameraMount(ros::NodeHandle nh, std::string base_frame) : transforms_(nh), base_frame_(std::move(base_frame)) {}
+  using Log = std::function<void(const std::string&)>;
+  /// `info` is told when the mount is first found, `warn` each time there is none.
+  CameraMount(ros::NodeHandle nh, std::string base_frame, std::string odom_frame, Log info, Log warn)
+    : transforms_(nh), base_frame_(std::move(base_frame)), odom_frame_(std::move(odom_frame)),
+      info_(std::move(info)), warn_(std::move(warn))
+  {
+  }
 
-  /// T_base_camera; false (and the identity: the camera is the base) with a warning when there is
-  /// none. The first time it is found, `found` says so (of the odometry in `odom_frame`).
-  bool lookup(const std::string& camera_frame, const std::string& odom_frame, Isometry* T_base_camera,
-              std::string* found, std::string* warning)
+  /// T_base_camera; false (and the identity: the camera is the base) when there is none.
+  bool lookup(const std::string& camera_frame, Isometry* T_base_camera)
   {
     std::string error;
     if (transforms_.lookup(base_frame_, camera_frame, T_base_camera, &error))
     {
       if (!found_)
-        *found = "Camera mount " + base_frame_ + " -> " + camera_frame + " found: odometry of " + base_frame_ + " in " +
-                 odom_frame;
+        info_("Camera mount " + base_frame_ + " -> " + camera_frame + " found: odometry of " + base_frame_ + " in " +
+              odom_frame_);
       found_ = true;
       return true;
     }
     *T_base_camera = Isometry::Identity();
-    *warning = "No static tf " + base_frame_ + " -> " + camera_frame + " (" + error +
-               "): the camera is the base, odometry of " + camera_frame;
+    warn_("No static tf " + base_frame_ + " -> " + camera_frame + " (" + error + "): the camera is the base, odometry of " +
+          camera_frame);
     return false;
   }
 
 private:
   StaticTransforms transforms_;
-  std::string base_frame_;
+  std::string base_frame_, odom_frame_;
+  Log info_, warn_;
   bool found_ = false;
 };
 }  // namespace kinect_mapping

@@ -94,36 +94,27 @@ private:
   std::string last_reason_;
 };
 
-/// Whether the frames' stamps let them be tracked (FrameStampMonitor, and the simulated clock).
-class FrameStampGate
+/// Under the simulated clock, whether a frame's stamp is not after the clock. The core's odometry
+/// applies the stamp policy itself (FrameStampMonitor); this is what only a ROS clock can tell.
+inline bool beforeTheClock(const ros::Time& stamp, std::string* warning)
 {
-public:
-  /// Whether the frame at `stamp` is to be tracked; `key` and `warning` say what its stamp says
-  /// (empty when nothing).
-  bool check(const ros::Time& stamp, std::string* key, std::string* warning)
-  {
-    key->clear();
-    warning->clear();
-    // Under the simulated clock, a frame stamped well after the clock is from before a jump back
-    // (a looping bag) that the chain is still working off: its transforms would land in the
-    // listeners' freshly cleared tf buffers, at stamps the new pass reaches again.
-    if (ros::Time::isSimTime() && !ros::Time::now().isZero() && stamp > ros::Time::now() + ros::Duration(0.25))
-    {
-      *key = "after the clock";
-      *warning = "Dropping a frame at " + std::to_string(stamp.toSec()) +
-                 " s, after the clock: from before the clock jumped back";
-      return false;
-    }
-    const StampCheck check = stamps_.check(stamp.toSec());
-    if (check.verdict == StampVerdict::Ok || check.verdict == StampVerdict::Restart) return true;
-    *key = toString(check.verdict);
-    *warning = (check.accept ? "Frame at " : "Dropping the frame at ") + std::to_string(stamp.toSec()) + " s: " + check.reason;
-    return check.accept;
-  }
+  // A frame stamped well after the clock is from before a jump back (a looping bag) that the
+  // chain is still working off: its transforms would land in the listeners' freshly cleared tf
+  // buffers, at stamps the new pass reaches again.
+  if (!ros::Time::isSimTime() || ros::Time::now().isZero() || stamp <= ros::Time::now() + ros::Duration(0.25))
+    return true;
+  *warning = "Dropping a frame at " + std::to_string(stamp.toSec()) + " s, after the clock: from before the clock jumped back";
+  return false;
+}
 
-private:
-  FrameStampMonitor stamps_;
-};
+/// What the frame's stamp said (dropped, frames missing upstream, a long gap), for a warning;
+/// empty when nothing, and for a restart, which is warned of on its own.
+inline std::string stampWarning(const OdometryUpdate& update, double stamp)
+{
+  const StampCheck& check = update.stamp_check;
+  if (check.verdict == StampVerdict::Ok || check.verdict == StampVerdict::Restart) return "";
+  return (check.accept ? "Frame at " : "Dropping the frame at ") + std::to_string(stamp) + " s: " + check.reason;
+}
 
 /// The warnings (kind to throttle by, text) about the odometry's update of the frame at `stamp`.
 inline std::vector<std::pair<std::string, std::string>> trackingWarnings(const OdometryUpdate& update, double stamp,

@@ -14,6 +14,11 @@ using namespace kinect_mapping;
 namespace
 {
 constexpr double kFrameRate = 30.0;
+// Stamps start here: 0 is no stamp (FrameStampMonitor drops it).
+constexpr double kStart = 1.0;
+
+/// The stamp of the path's frame `i`.
+double stampOf(int i) { return kStart + i / kFrameRate; }
 
 double rotationDeg(const Isometry& T) { return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI; }
 
@@ -58,7 +63,7 @@ TEST(Odometry, TracksRenderedFramesWithOrthonormalPoses)
   int keyframes = 0;
   for (int i = 0; i < 60; ++i)
   {
-    const PipelineFrameResult result = replay.process(i, i / kFrameRate);
+    const PipelineFrameResult result = replay.process(i, stampOf(i));
     ASSERT_FALSE(result.skipped) << "frame " << i << ": " << result.reason;
     ASSERT_TRUE(result.odometry.tracked) << "frame " << i << ": " << result.odometry.reason;
     keyframes += result.odometry.keyframe;
@@ -72,17 +77,55 @@ TEST(Odometry, TracksRenderedFramesWithOrthonormalPoses)
   EXPECT_GE(keyframes, 3);
 }
 
-// A looping bag: time jumps back, the odometry restarts at the identity instead of chaining the
-// jump into the trajectory.
+// A looping bag: time jumps back 5 s, the odometry restarts at the identity instead of chaining
+// the jump into the trajectory.
 TEST(Odometry, RestartsWhenTimeGoesBackwards)
 {
   Replay replay;
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(replay.process(i, 10.0 + i / kFrameRate).odometry.tracked);
-  const PipelineFrameResult looped = replay.process(0, 10.0);
+  const PipelineFrameResult looped = replay.process(0, 5.0);
+  EXPECT_FALSE(looped.skipped) << looped.reason;
   EXPECT_TRUE(looped.odometry.restarted);
   EXPECT_TRUE(looped.odometry.keyframe);
   EXPECT_LT(looped.odometry.T_odom_camera.translation().norm(), 1e-9);
   EXPECT_LT(rotationDeg(looped.odometry.T_odom_camera), 1e-6);
+  EXPECT_EQ(replay.pipeline.trajectory().size(), 6u);
+}
+
+// The stamp policy (frame_stamps.h) in the odometry, hence in map_bag's pipeline: a frame stamped
+// 0, with the previous frame's stamp, swapped with the next one or up to max_reorder (1 s) late is
+// dropped without a trace; the odometry neither restarts nor loses track, and the trajectory stays
+// one sequence in time.
+TEST(Odometry, FramesOutOfOrderRepeatedOrStampedZeroAreDroppedWithoutARestart)
+{
+  Replay replay;
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(replay.process(i, stampOf(i)).odometry.tracked) << i;
+  const auto expectDropped = [&](int frame, double stamp, const char* what, const char* reason) {
+    const size_t map_points = replay.pipeline.map().size();
+    const PipelineFrameResult r = replay.process(frame, stamp);
+    EXPECT_TRUE(r.skipped) << what;
+    EXPECT_TRUE(r.odometry.dropped) << what;
+    EXPECT_FALSE(r.odometry.restarted) << what;
+    EXPECT_NE(r.reason.find(reason), std::string::npos) << what << ": " << r.reason;
+    EXPECT_EQ(replay.pipeline.map().size(), map_points) << what;
+  };
+  // Frames 4 and 5 with their stamps swapped: 5 comes first and is tracked, 4 is then late.
+  ASSERT_TRUE(replay.process(5, stampOf(5)).odometry.tracked);
+  expectDropped(4, stampOf(4), "a swap", "out of order");
+  ASSERT_TRUE(replay.process(6, stampOf(6)).odometry.tracked);
+  expectDropped(6, stampOf(6), "a repeated stamp", "previous frame's stamp");
+  expectDropped(6, 0.0, "stamp 0", "stamped 0");
+  ASSERT_TRUE(replay.process(7, stampOf(7)).odometry.tracked);
+  expectDropped(2, stampOf(7) - 0.5, "0.5 s late", "out of order");
+  const PipelineFrameResult next = replay.process(8, stampOf(8));
+  EXPECT_TRUE(next.odometry.tracked) << next.odometry.reason;
+  EXPECT_FALSE(next.odometry.restarted);
+
+  const Trajectory trajectory = replay.pipeline.trajectory();
+  ASSERT_EQ(trajectory.size(), 8u);  // frames 0 to 3 and 5 to 8
+  for (size_t k = 1; k < trajectory.size(); ++k) EXPECT_GT(trajectory[k].timestamp, trajectory[k - 1].timestamp) << k;
+  const Isometry truth = scriptedCameraPose(0.0).inverse() * scriptedCameraPose(8 / kFrameRate);
+  EXPECT_LT((truth.inverse() * next.odometry.T_odom_camera).translation().norm(), 0.02);
 }
 
 // Every 15th frame of the loop (0.5 s apart, up to ~15 cm and ~10 degrees per step): ICP from the
@@ -100,7 +143,7 @@ TEST(Odometry, FbrRecoversFramesThatIcpLoses)
     for (int k = 0; k < kFrames; ++k)
     {
       const int i = k * kGap;
-      const PipelineFrameResult result = replay.process(i, i / kFrameRate);
+      const PipelineFrameResult result = replay.process(i, stampOf(i));
       if (k == 0 || !result.odometry.tracked) continue;
       *recovered += result.odometry.recovered;
       const Isometry truth = T_world_first.inverse() * scriptedCameraPose(i / kFrameRate);
@@ -129,13 +172,13 @@ TEST(Odometry, FbrFailureKeepsThePoseAndTheMap)
     PipelineSettings settings;
     ASSERT_TRUE(parseRegistrationMethod(method, &settings.odometry.method));
     Replay replay(settings);
-    ASSERT_TRUE(replay.process(0, 0.0).odometry.tracked) << method;
-    const PipelineFrameResult good = replay.process(1, 1 / kFrameRate);
+    ASSERT_TRUE(replay.process(0, stampOf(0)).odometry.tracked) << method;
+    const PipelineFrameResult good = replay.process(1, stampOf(1));
     ASSERT_TRUE(good.odometry.tracked) << method << ": " << good.odometry.reason;
     const size_t map_points = replay.pipeline.map().size();
     const Isometry pose = good.odometry.T_odom_camera;
 
-    const PipelineFrameResult wall = replay.processWall(2 / kFrameRate);
+    const PipelineFrameResult wall = replay.processWall(stampOf(2));
     ASSERT_FALSE(wall.skipped) << wall.reason;
     EXPECT_FALSE(wall.odometry.tracked) << method;
     EXPECT_FALSE(wall.odometry.reason.empty()) << method;
@@ -148,7 +191,7 @@ TEST(Odometry, FbrFailureKeepsThePoseAndTheMap)
     }
     EXPECT_EQ(replay.pipeline.map().size(), map_points) << method;
 
-    const PipelineFrameResult after = replay.process(3, 3 / kFrameRate);
+    const PipelineFrameResult after = replay.process(3, stampOf(3));
     EXPECT_TRUE(after.odometry.tracked) << method << ": " << after.odometry.reason;
   }
 }

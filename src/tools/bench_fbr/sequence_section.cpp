@@ -54,7 +54,7 @@ SequenceResult runSequence(SimulatedFrames& sim, RegistrationMethod method, bool
     DownsampleSettings down;
     down.voxel_size = kMainVoxel;
     OdometryFrame frame;
-    frame.stamp = index / 30.0;
+    frame.stamp = 1.0 + index / 30.0;  // 0 is no stamp
     frame.cloud = downsampleWithNormals(*organized, OrganizedNormalSettings(), down);
     if (method != RegistrationMethod::Icp)
       frame.features = std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, features));

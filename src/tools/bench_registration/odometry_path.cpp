@@ -32,7 +32,7 @@ OdometryStageTimes odometryPath(SimulatedFrames& sim, int frames, const Pipeline
     const DepthImageView view{reinterpret_cast<const uint8_t*>(sim.frame.depth_mm.data()), sim.frame.width,
                               sim.frame.height, 2 * sim.frame.width, DepthEncoding::Millimetres16};
     const double cpu_start = processCpuMs();
-    const PipelineFrameResult result = pipeline.process(view, sim.camera.intrinsics, nullptr, i / 30.0);
+    const PipelineFrameResult result = pipeline.process(view, sim.camera.intrinsics, nullptr, 1.0 + i / 30.0);
     t.cpu.push_back(processCpuMs() - cpu_start);
     if (result.skipped) throw std::runtime_error("simulated frame " + std::to_string(i) + ": " + result.reason);
     ++t.frames;
