@@ -42,6 +42,7 @@ odometry:
   max_rotation_deg: 30.0       # per frame
   min_fitness: 0.3             # a registration with less is rejected
   constant_velocity: true
+  max_prediction_seconds: 1.0  # the last motion is carried over at most this long a gap
   max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
   recover_with_fbr: true       # a frame ICP fails is retried with FBR against the keyframe
   num_threads: 2

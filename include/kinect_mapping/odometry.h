@@ -37,8 +37,10 @@ struct OdometrySettings
   double max_rotation_deg = 30.0;
   /// A registration with a lower fitness is rejected.
   double min_fitness = 0.3;
-  /// Predict each frame from the previous frame's motion.
+  /// Predict each frame from the previous frame's motion, per second, carried over the time since
+  /// the last pose but at most `max_prediction_seconds` (s).
   bool constant_velocity = true;
+  double max_prediction_seconds = 1.0;
   /// After this many frames in a row fail against the keyframe, the current frame becomes the
   /// keyframe at the last good pose, so that tracking resumes (with a jump) instead of staying lost.
   int max_lost_frames = 3;
@@ -115,6 +117,8 @@ private:
   RegistrationResult recover(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
   /// Why `r` cannot be trusted as this frame's pose; empty when it can.
   std::string rejection(const RegistrationResult& r) const;
+  /// The constant-velocity pose at `stamp`.
+  Isometry predict(double stamp) const;
 
   OdometrySettings settings_;
   std::unique_ptr<IcpTarget> keyframe_target_;
@@ -123,6 +127,8 @@ private:
   Isometry T_odom_keyframe_ = Isometry::Identity();
   Isometry T_odom_camera_ = Isometry::Identity();
   Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current
+  double velocity_seconds_ = 0.0;              // the time that motion took; 0 = unknown
+  double pose_stamp_ = 0.0;                    // stamp of T_odom_camera_
   FrameStampMonitor stamps_;
   bool has_keyframe_ = false;
   int lost_frames_ = 0;

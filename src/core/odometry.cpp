@@ -1,5 +1,6 @@
 #include <kinect_mapping/odometry.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -83,6 +84,7 @@ void Odometry::reset(const Isometry& T_odom_camera)
   keyframe_features_.reset();
   has_keyframe_ = false;
   velocity_ = Isometry::Identity();
+  velocity_seconds_ = 0.0;
   lost_frames_ = 0;
   T_odom_camera_ = T_odom_camera;
   T_odom_keyframe_ = T_odom_camera;
@@ -95,6 +97,21 @@ void Odometry::setKeyframe(const OdometryFrame& frame)
   keyframe_features_ = frame.features;
   T_odom_keyframe_ = T_odom_camera_;
   has_keyframe_ = true;
+}
+
+Isometry Odometry::predict(double stamp) const
+{
+  if (!settings_.constant_velocity || !(velocity_seconds_ > 0.0)) return T_odom_camera_;
+  // The last motion per second, over the time since the last pose: frames dropped upstream or a
+  // gap without usable depth leave more motion to predict than one frame's.
+  const double seconds = std::clamp(stamp - pose_stamp_, 0.0, settings_.max_prediction_seconds);
+  const double scale = seconds / velocity_seconds_;
+  Eigen::AngleAxisd rotation(velocity_.linear());
+  rotation.angle() *= scale;
+  Isometry motion = Isometry::Identity();
+  motion.linear() = rotation.toRotationMatrix();
+  motion.translation() = scale * velocity_.translation();
+  return orthonormalized(T_odom_camera_ * motion);
 }
 
 RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, const Isometry& guess)
@@ -180,6 +197,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   }
   if (!has_keyframe_)
   {
+    pose_stamp_ = frame.stamp;
     setKeyframe(frame);
     update.tracked = update.keyframe = true;
     update.registration.converged = true;
@@ -187,8 +205,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     return update;
   }
 
-  const Isometry predicted =
-      orthonormalized(settings_.constant_velocity ? T_odom_camera_ * velocity_ : T_odom_camera_);
+  const Isometry predicted = predict(frame.stamp);
   const Isometry guess = orthonormalized(T_odom_keyframe_.inverse() * predicted);
   update.registration = registerToKeyframe(frame, guess);
   update.reason = rejection(update.registration);
@@ -217,6 +234,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     // Through a view that cannot constrain every direction (a wall), dead-reckon on the last
     // motion rather than trust a registration that may have slid; the frame is not mapped.
     T_odom_camera_ = predicted;
+    pose_stamp_ = frame.stamp;
     update.T_odom_camera = predicted;
     update.reason += "; pose predicted from the last motion";
     return update;
@@ -225,6 +243,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   {
     // A lost frame says nothing about the motion; predicting from stale velocity would drift.
     velocity_ = Isometry::Identity();
+    velocity_seconds_ = 0.0;
     if (++lost_frames_ >= settings_.max_lost_frames)
     {
       setKeyframe(frame);
@@ -237,7 +256,9 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
   lost_frames_ = 0;
 
   velocity_ = step;
+  velocity_seconds_ = frame.stamp - pose_stamp_;
   T_odom_camera_ = T_odom_frame;
+  pose_stamp_ = frame.stamp;
   update.tracked = true;
   update.T_odom_camera = T_odom_camera_;
 

@@ -126,6 +126,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "max_rotation_deg", &s->max_rotation_deg, 0.0, 360.0, &problems);
   read(source, "min_fitness", &s->min_fitness, 0.0, 1.0, &problems);
   read(source, "constant_velocity", &s->constant_velocity);
+  read(source, "max_prediction_seconds", &s->max_prediction_seconds, 0.0, 60.0, &problems);
   read(source, "max_lost_frames", &s->max_lost_frames, 1, 1000000, &problems);
   read(source, "recover_with_fbr", &s->recover_with_fbr);
 

@@ -128,6 +128,36 @@ TEST(Odometry, FramesOutOfOrderRepeatedOrStampedZeroAreDroppedWithoutARestart)
   EXPECT_LT((truth.inverse() * next.odometry.T_odom_camera).translation().norm(), 0.02);
 }
 
+// Frames missing for a while (no usable depth, frames dropped upstream): the prediction carries
+// the last motion, per second, over the gap, so ICP starts near the pose instead of a frame's
+// motion away from the last one, and needs no FBR retry. Without it (max_prediction_seconds 0:
+// the last pose as the guess) the same frame is lost (measured: 104 mm off, not tracked).
+TEST(Odometry, AfterAGapTheMotionIsPredictedOverTheGap)
+{
+  const auto errorAfterGap = [](int gap_frames, double max_prediction_seconds, bool* tracked) {
+    PipelineSettings settings;
+    settings.odometry.recover_with_fbr = false;
+    settings.odometry.max_prediction_seconds = max_prediction_seconds;
+    Replay replay(settings);
+    for (int i = 0; i <= 10; ++i) EXPECT_TRUE(replay.process(i, stampOf(i)).odometry.tracked) << i;
+    const int after = 10 + gap_frames;
+    const PipelineFrameResult next = replay.process(after, stampOf(after));
+    *tracked = next.odometry.tracked;
+    const Isometry truth = scriptedCameraPose(0.0).inverse() * scriptedCameraPose(after / kFrameRate);
+    return (truth.inverse() * next.odometry.T_odom_camera).translation().norm();
+  };
+  // Half a second: about 12 cm and 5 degrees of the path.
+  constexpr int kGap = 15;
+  bool tracked_with = false, tracked_without = false;
+  const double with = errorAfterGap(kGap, 1.0, &tracked_with);
+  const double without = errorAfterGap(kGap, 0.0, &tracked_without);
+  std::printf("after %d frames missing: predicted over the gap %s, %.1f mm off; from the last pose %s, %.1f mm off\n",
+              kGap, tracked_with ? "tracked" : "lost", 1000 * with, tracked_without ? "tracked" : "lost",
+              1000 * without);
+  EXPECT_TRUE(tracked_with);
+  EXPECT_LT(with, 0.01);
+}
+
 // Every 15th frame of the loop (0.5 s apart, up to ~15 cm and ~10 degrees per step): ICP from the
 // constant-velocity guess loses most of them; retrying with FBR against the keyframe keeps them.
 TEST(Odometry, FbrRecoversFramesThatIcpLoses)
