@@ -72,6 +72,14 @@ public:
   bool maps(bool after_tracking_loss) const;
   /// Relocalizing: keyframes since a loss of tracking join only the pose graph.
   bool relocalizing() const { return relocalizing_keyframes_ > 0; }
+  /// The trajectory segment of keyframe `i`: 0 for the first keyframe and every keyframe placed
+  /// with it; a keyframe after a loss of tracking starts a new segment, which a loop closed from
+  /// it to a keyframe of another segment joins to that one (its keyframes placed by the loop).
+  int segment(size_t i) const { return i < segments_.size() ? segments_[i] : 0; }
+  /// The segment the newest keyframe belongs to (0 before the first).
+  int currentSegment() const { return segments_.empty() ? 0 : segments_.back(); }
+  /// The segment the next keyframe after a loss of tracking will start.
+  int nextSegment() const { return next_segment_; }
   /// Whether `map` (holding this mapper's map keyframes, in the same order) has a keyframe that
   /// the corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
   bool rebuildNeeded(const VoxelMap& map) const;
@@ -115,6 +123,8 @@ private:
   bool relocalizes() const;
 
   std::vector<size_t> map_nodes_;  // the keyframe (graph node) of each map keyframe
+  std::vector<int> segments_;      // the trajectory segment of each keyframe
+  int next_segment_ = 1;
   // Keyframes since a loss of tracking without a loop closed (counting the one after the loss);
   // 0: mapping.
   int relocalizing_keyframes_ = 0;

@@ -1,6 +1,7 @@
 #pragma once
 /// The whole mapping chain in one object, for offline tools: the same core calls, in the same
 /// order and with the same settings, as the nodelets make.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -70,12 +71,19 @@ public:
   const KeyframeMapper& mapper() const { return mapper_; }
   const Odometry& odometry() const { return odometry_; }
   const PipelineSettings& settings() const { return settings_; }
-  /// Every tracked frame's camera pose in the map frame, loop-closure corrected: a frame moves with
-  /// the correction of the keyframe it was tracked against. Frames before an odometry restart keep
-  /// the corrections they had then.
+  /// The camera pose of every tracked frame of the main trajectory segment in the map frame,
+  /// loop-closure corrected: a frame moves with the correction of the keyframe it was tracked
+  /// against. The main segment is the first keyframe's and every segment a loop joined to it
+  /// (KeyframeMapper::segment); frames after a loss of tracking that no loop placed, and after
+  /// time went back (a new pass), are in other segments.
   Trajectory trajectory() const;
   /// The same frames at their odometry poses, as without loop closure.
   Trajectory odometryTrajectory() const;
+  /// The other segments' poses, by segment number (increasing from 1), each in the frame that
+  /// its odometry guessed: they cannot be compared with the main segment's.
+  std::map<int, Trajectory> otherSegments() const;
+  /// Segments with at least one tracked frame, the main one included.
+  size_t segmentCount() const;
   /// Loops closed over the whole run, restarts included.
   size_t loopsClosed() const { return loops_before_restart_ + mapper_.loopsClosed(); }
 
@@ -84,16 +92,25 @@ private:
   {
     double stamp;
     Isometry T_odom_camera;
-    long keyframe;  // index in mapper_ of the newest keyframe at the frame, -1 before the first
+    long keyframe;    // index in mapper_ of the newest keyframe at the frame, -1 before the first
+    bool after_loss;  // tracked after a loss of tracking, before the next keyframe was inserted
   };
-  Trajectory corrected(const std::vector<TrackedFrame>& frames) const;
+  struct SegmentPose
+  {
+    int segment;
+    StampedPose corrected, odometry;
+  };
+  /// The frames since the last restart with their segments and poses.
+  std::vector<SegmentPose> segmented() const;
 
   PipelineSettings settings_;
   Odometry odometry_;
   VoxelMap map_;
   KeyframeMapper mapper_;
   std::vector<TrackedFrame> frames_;  // since the last restart
-  Trajectory trajectory_before_restart_, odometry_before_restart_;
+  std::vector<SegmentPose> before_restart_;
+  // Added to the mapper's segment numbers: those of the passes before the last restart come first.
+  int segment_offset_ = 0;
   size_t loops_before_restart_ = 0;
   // The odometry restarted after losing track since the last keyframe inserted.
   bool lost_since_keyframe_ = false;

@@ -12,6 +12,8 @@ void KeyframeMapper::clear()
 {
   loop_closure_.clear();
   std::vector<size_t>().swap(map_nodes_);
+  std::vector<int>().swap(segments_);
+  next_segment_ = 1;
   relocalizing_keyframes_ = 0;
 }
 
@@ -56,6 +58,14 @@ LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const
                                                        in_map, after_loss);
   if (!update.added) return update;
   if (in_map) map_nodes_.push_back(node);
+  segments_.push_back(after_loss ? next_segment_++ : currentSegment());
+  for (const LoopCheck& check : update.checks)
+  {
+    // A loop to another segment places this one against it: the two become one.
+    const int joined = segments_[check.candidate], own = segments_[node];
+    if (!check.accepted || check.query != node || joined == own) continue;
+    std::replace(segments_.begin(), segments_.end(), std::max(own, joined), std::min(own, joined));
+  }
   if (after_loss && relocalizes())
     relocalizing_keyframes_ = 1;
   else if (relocalizing_keyframes_ > 0)

@@ -1,5 +1,6 @@
 #include <kinect_mapping/pipeline.h>
 
+#include <algorithm>
 #include <chrono>
 
 namespace kinect_mapping
@@ -52,31 +53,66 @@ MappingPipeline::MappingPipeline(const PipelineSettings& settings)
 {
 }
 
-Trajectory MappingPipeline::corrected(const std::vector<TrackedFrame>& frames) const
+std::vector<MappingPipeline::SegmentPose> MappingPipeline::segmented() const
 {
-  Trajectory trajectory;
-  trajectory.reserve(frames.size());
-  for (const TrackedFrame& frame : frames)
+  std::vector<SegmentPose> poses;
+  poses.reserve(frames_.size());
+  for (const TrackedFrame& frame : frames_)
   {
+    // A frame after a loss belongs with the keyframe inserted after it, which started its segment;
+    // until that one comes, with the segment it will start.
+    const long owner = frame.after_loss ? frame.keyframe + 1 : frame.keyframe;
+    const int segment = owner < 0                                     ? 0
+                        : owner < static_cast<long>(mapper_.size()) ? mapper_.segment(owner)
+                                                                      : mapper_.nextSegment();
     const Isometry correction = frame.keyframe >= 0 ? mapper_.correction(frame.keyframe) : Isometry::Identity();
-    trajectory.push_back({frame.stamp, orthonormalized(correction * frame.T_odom_camera)});
+    poses.push_back({segment_offset_ + segment, {frame.stamp, orthonormalized(correction * frame.T_odom_camera)},
+                     {frame.stamp, frame.T_odom_camera}});
   }
-  return trajectory;
+  return poses;
 }
+
+namespace
+{
+// Every pose of the parts, in order.
+template <typename Pose, typename Take>
+void forEach(const std::vector<Pose>& before, const std::vector<Pose>& now, Take take)
+{
+  for (const Pose& pose : before) take(pose);
+  for (const Pose& pose : now) take(pose);
+}
+}  // namespace
 
 Trajectory MappingPipeline::trajectory() const
 {
-  Trajectory trajectory = trajectory_before_restart_;
-  const Trajectory now = corrected(frames_);
-  trajectory.insert(trajectory.end(), now.begin(), now.end());
+  Trajectory trajectory;
+  forEach(before_restart_, segmented(), [&](const SegmentPose& p) {
+    if (p.segment == 0) trajectory.push_back(p.corrected);
+  });
   return trajectory;
 }
 
 Trajectory MappingPipeline::odometryTrajectory() const
 {
-  Trajectory trajectory = odometry_before_restart_;
-  for (const TrackedFrame& frame : frames_) trajectory.push_back({frame.stamp, frame.T_odom_camera});
+  Trajectory trajectory;
+  forEach(before_restart_, segmented(), [&](const SegmentPose& p) {
+    if (p.segment == 0) trajectory.push_back(p.odometry);
+  });
   return trajectory;
+}
+
+std::map<int, Trajectory> MappingPipeline::otherSegments() const
+{
+  std::map<int, Trajectory> segments;
+  forEach(before_restart_, segmented(), [&](const SegmentPose& p) {
+    if (p.segment != 0) segments[p.segment].push_back(p.corrected);
+  });
+  return segments;
+}
+
+size_t MappingPipeline::segmentCount() const
+{
+  return otherSegments().size() + (trajectory().empty() ? 0 : 1);
 }
 
 PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
@@ -117,9 +153,10 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   if (result.odometry.dropped) return skip(result.odometry.reason);
   if (result.odometry.restarted)
   {
-    const Trajectory before = corrected(frames_);
-    trajectory_before_restart_.insert(trajectory_before_restart_.end(), before.begin(), before.end());
-    for (const TrackedFrame& old : frames_) odometry_before_restart_.push_back({old.stamp, old.T_odom_camera});
+    // A new pass: its frames are in segments of their own, after the earlier passes'.
+    const std::vector<SegmentPose> before = segmented();
+    before_restart_.insert(before_restart_.end(), before.begin(), before.end());
+    for (const SegmentPose& pose : before_restart_) segment_offset_ = std::max(segment_offset_, pose.segment + 1);
     frames_.clear();
     loops_before_restart_ += mapper_.loopsClosed();
     mapper_.clear();
@@ -135,7 +172,8 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
     lost_since_keyframe_ = false;
   }
   if (result.odometry.tracked)
-    frames_.push_back({stamp, result.odometry.T_odom_camera, static_cast<long>(mapper_.size()) - 1});
+    frames_.push_back(
+        {stamp, result.odometry.T_odom_camera, static_cast<long>(mapper_.size()) - 1, lost_since_keyframe_});
   result.times.map = watch.lap();
   finish();
   return result;

@@ -9,7 +9,11 @@
 // Output, each written as NAME.tmp and renamed, so a reader never sees half a file:
 //   DIR/map.pcd         the voxel map, binary PCD, PointXYZRGB in the map frame
 //   DIR/trajectory.txt  TUM format: depth image stamp and camera pose, one line per tracked frame,
-//                       corrected by loop closure (each frame by the keyframe it was tracked against)
+//                       corrected by loop closure (each frame by the keyframe it was tracked against);
+//                       one segment, which never restarts: frames after a loss of tracking that no
+//                       loop placed, and a second pass after time went back, go to
+//   DIR/trajectory_segments/NN.txt  one TUM file per other segment (01, 02, ...), each in the frame
+//                       its odometry guessed; the folder is absent when there are none
 //   DIR/stats.csv       stamp,time_ms,inliers,fitness,converged,map_points for every frame
 //   DIR/summary.json    counts, timing statistics, per-stage medians, loops closed, and the ATE
 //                       when the bag carries ground truth (simulate_bag, tum_to_bag) or --groundtruth
@@ -88,6 +92,7 @@ int main(int argc, char** argv)
     writeAtomically(dir + "map.pcd", [&](const std::string& path) { writeMap(path, map, run.T_map_first_camera); });
     writeAtomically(dir + "trajectory.txt",
                     [&](const std::string& path) { writeTumTrajectory(path, run.trajectory); });
+    writeSegments(dir + "trajectory_segments", run.other_segments);
     writeAtomically(dir + "stats.csv", [&](const std::string& path) { writeText(path, statsCsv(run.frames)); });
     writeAtomically(dir + "summary.json", [&](const std::string& path) {
       writeText(path, summaryJson(options, settings, run, summary, map, accuracy));

@@ -200,6 +200,8 @@ struct LossRun
   size_t first_loop_keyframes = 0, map_keyframes = 0, first_loop_voxels = 0, voxels = 0;
   bool relocalizing_after_loss = false, relocalizing_at_end = false;
   size_t loops_closed_after_loss = 0;
+  // The trajectory segment of the keyframe at the loss, and of the last keyframe, at the end.
+  int segment_at_loss = 0, segment_at_end = 0;
   Isometry T_map_last, truth_last;
   double errorMm() const { return 1e3 * (T_map_last.translation() - truth_last.translation()).norm(); }
   double errorDeg() const { return Eigen::AngleAxisd((T_map_last.inverse() * truth_last).linear()).angle() * 180.0 / M_PI; }
@@ -239,6 +241,8 @@ LossRun mapAcrossALoss(const Isometry& missed, const LoopClosureSettings& settin
   result.T_map_last = mapper.poses().back();
   result.truth_last = T_odom_world * keyframes[end - 1].T_world_camera;
   result.relocalizing_at_end = mapper.relocalizing();
+  result.segment_at_loss = mapper.segment(loss);
+  result.segment_at_end = mapper.segment(end - 1);
   return result;
 }
 
@@ -264,6 +268,9 @@ TEST(KeyframeMapper, AfterALossOfTrackingTheMapWaitsForALoopClosure)
   print("loss not told", untold);
   EXPECT_TRUE(told.relocalizing_after_loss);
   EXPECT_FALSE(told.relocalizing_at_end) << "never relocalized on a loop through the mapped room";
+  // Placed by the loops: one trajectory segment.
+  EXPECT_EQ(told.segment_at_loss, 0);
+  EXPECT_EQ(told.segment_at_end, 0);
   EXPECT_LE(told.map_keyframes, told.first_loop_keyframes + 3);
   EXPECT_LT(told.voxels, told.first_loop_voxels * 115 / 100);
   EXPECT_LT(told.errorMm(), 20.0);
@@ -292,6 +299,11 @@ TEST(KeyframeMapper, AFarLossIsRelocalizedWithinTheRelocalizationBounds)
   EXPECT_LE(relocalized.map_keyframes, relocalized.first_loop_keyframes + 3);
   EXPECT_TRUE(waiting.relocalizing_at_end) << "the loss was within the loop bounds: the test shows nothing";
   EXPECT_GT(waiting.errorMm(), 100.0);
+  // Placed by the relocalization's loops, one segment; not placed, the keyframes from the loss on
+  // are a segment of their own.
+  EXPECT_EQ(relocalized.segment_at_end, 0);
+  EXPECT_EQ(waiting.segment_at_loss, 1);
+  EXPECT_EQ(waiting.segment_at_end, 1);
 }
 
 // With revisit_loop_interval 4 a revisit is verified only 4 keyframes after the last one that

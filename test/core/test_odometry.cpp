@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -89,7 +90,12 @@ TEST(Odometry, RestartsWhenTimeGoesBackwards)
   EXPECT_TRUE(looped.odometry.keyframe);
   EXPECT_LT(looped.odometry.T_odom_camera.translation().norm(), 1e-9);
   EXPECT_LT(rotationDeg(looped.odometry.T_odom_camera), 1e-6);
-  EXPECT_EQ(replay.pipeline.trajectory().size(), 6u);
+  // The new pass is a trajectory segment of its own: trajectory() never restarts mid-way.
+  EXPECT_EQ(replay.pipeline.trajectory().size(), 5u);
+  const std::map<int, Trajectory> others = replay.pipeline.otherSegments();
+  ASSERT_EQ(others.size(), 1u);
+  EXPECT_EQ(others.begin()->second.size(), 1u);
+  EXPECT_EQ(replay.pipeline.segmentCount(), 2u);
 }
 
 // The stamp policy (frame_stamps.h) in the odometry, hence in map_bag's pipeline: a frame stamped

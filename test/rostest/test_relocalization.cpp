@@ -3,7 +3,8 @@
 // good pose, off by the motion it missed. The map accumulator must relocalize: /diagnostics says
 // relocalizing, then not, with more loops closed; the room is not mapped a second time (the map's
 // keyframes stay those of the first loop), and the corrected camera pose at the end, tf map ->
-// camera, agrees with the ground truth.
+// camera, agrees with the ground truth. map_bag on the same bag keeps one trajectory segment when
+// relocalized, and writes the frames no loop placed to a segment of their own when not.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -93,8 +94,6 @@ TEST(Relocalization, LostTrackingIsRelocalizedByLoopClosure)
   std::string bag;
   ASSERT_TRUE(nh.getParam("/test_relocalization_bag", bag)) << "test_relocalization.test sets /test_relocalization_bag";
   ASSERT_TRUE(fs::exists(bag)) << bag;
-  // The bag is this run's alone ($(anon) in its name); the player has it open, so removing it is safe.
-  const RemoveOnExit remove_bag{bag}, remove_truth{groundTruthPath(bag)};
   const Trajectory truth = readTumTrajectory(groundTruthPath(bag));
   ASSERT_FALSE(truth.empty());
 
@@ -263,6 +262,69 @@ TEST(Relocalization, LostTrackingIsRelocalizedByLoopClosure)
   EXPECT_LE(rotation, 3.0);
 }
 
+namespace
+{
+// The stamps of a TUM trajectory file.
+std::vector<double> stampsOf(const fs::path& path)
+{
+  std::vector<double> stamps;
+  for (const StampedPose& pose : readTumTrajectory(path.string())) stamps.push_back(pose.timestamp);
+  return stamps;
+}
+}  // namespace
+
+TEST(Relocalization, MapBagKeepsOneSegmentWhenRelocalizedAndSplitsOffWhatNoLoopPlaced)
+{
+  ros::NodeHandle nh;
+  std::string bag;
+  ASSERT_TRUE(nh.getParam("/test_relocalization_bag", bag));
+  ASSERT_TRUE(fs::exists(bag)) << bag;
+  const fs::path dir = fs::path(bag).replace_extension("map_bag");
+  struct RemoveDir
+  {
+    fs::path path;
+    ~RemoveDir() { fs::remove_all(path); }
+  } remove_dir{dir};
+  const auto mapBag = [&](const std::string& name, const std::string& config) {
+    std::string arguments = " --bag " + bag + " --output " + (dir / name).string();
+    if (!config.empty())
+    {
+      writeText(dir / (name + ".yaml"), config);
+      arguments += " --config " + (dir / (name + ".yaml")).string();
+    }
+    fs::create_directories(dir);
+    const int status = runCommand(toolPath("map_bag") + arguments, dir / (name + ".log"));
+    EXPECT_EQ(status, 0) << readText(dir / (name + ".log"));
+    return readText(dir / name / "summary.json");
+  };
+
+  const std::string relocalized = mapBag("relocalized", "");
+  EXPECT_NE(relocalized.find("\"segments\": 1,"), std::string::npos) << relocalized;
+  EXPECT_FALSE(fs::exists(dir / "relocalized" / "trajectory_segments"));
+  const std::vector<double> placed = stampsOf(dir / "relocalized" / "trajectory.txt");
+  ASSERT_FALSE(placed.empty());
+  EXPECT_GE(placed.back(), kLastStamp - 0.5) << "the frames after the loss are not in trajectory.txt";
+
+  // Without the relocalization bounds no loop places the keyframes after the loss (see
+  // test_keyframe_mapper AFarLossIsRelocalizedWithinTheRelocalizationBounds).
+  const std::string waiting = mapBag("waiting",
+                                     "map_accumulator:\n"
+                                     "  loop_closure:\n"
+                                     "    relocalization_radius: 0.0\n"
+                                     "    relocalization_max_angle_deg: 0.0\n"
+                                     "    relocalization_max_candidates: 0\n");
+  EXPECT_NE(waiting.find("\"segments\": 2,"), std::string::npos) << waiting;
+  const std::vector<double> main = stampsOf(dir / "waiting" / "trajectory.txt");
+  const std::vector<double> after_loss = stampsOf(dir / "waiting" / "trajectory_segments" / "01.txt");
+  ASSERT_FALSE(main.empty());
+  ASSERT_FALSE(after_loss.empty()) << "no trajectory_segments/01.txt";
+  EXPECT_LT(main.back(), kSkipEnd) << "frames after the loss were mixed into trajectory.txt";
+  EXPECT_GE(after_loss.front(), kSkipEnd - 1e-6);
+  EXPECT_GE(after_loss.back(), kLastStamp - 0.5);
+  std::printf("relocalization: map_bag: %zu poses in one segment when relocalized; %zu + %zu in two when not\n",
+              placed.size(), main.size(), after_loss.size());
+}
+
 int main(int argc, char** argv)
 {
   if (argc == 3 && std::string(argv[1]) == "--prepare-bag") return prepareBag(argv[2]);
@@ -270,5 +332,13 @@ int main(int argc, char** argv)
   ros::init(argc, argv, "test_relocalization");
   ros::AsyncSpinner spinner(2);
   spinner.start();
-  return RUN_ALL_TESTS();
+  const int status = RUN_ALL_TESTS();
+  // The bag is this run's alone ($(anon) in its name); the player has it open, so removing it is safe.
+  std::string bag;
+  if (ros::param::get("/test_relocalization_bag", bag))
+  {
+    fs::remove(bag);
+    fs::remove(groundTruthPath(bag));
+  }
+  return status;
 }

@@ -153,6 +153,7 @@ RunResult BagMapper::run()
   result_.interrupted = g_interrupted != 0;
   result_.trajectory = inMapFrame(pipeline_.trajectory());
   result_.odometry_trajectory = inMapFrame(pipeline_.odometryTrajectory());
+  for (const auto& segment : pipeline_.otherSegments()) result_.other_segments.push_back(inMapFrame(segment.second));
   result_.loops.loops_closed = pipeline_.loopsClosed();
   result_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!result_.frames.empty()) recordMemory(result_.frames.back().stamp);

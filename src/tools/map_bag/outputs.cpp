@@ -1,8 +1,10 @@
 #include "outputs.h"
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -19,6 +21,31 @@ namespace kinect_mapping
 {
 namespace map_bag
 {
+void writeSegments(const std::string& dir, const std::vector<Trajectory>& segments)
+{
+  namespace fs = std::filesystem;
+  std::error_code error;
+  if (fs::is_directory(dir, error))
+    for (const fs::directory_entry& entry : fs::directory_iterator(dir))
+    {
+      const std::string name = entry.path().filename().string();
+      if (name.size() == 6 && std::isdigit(name[0]) && std::isdigit(name[1]) && name.substr(2) == ".txt")
+        fs::remove(entry.path());
+    }
+  if (segments.empty())
+  {
+    if (fs::is_directory(dir, error) && fs::is_empty(dir, error)) fs::remove(dir, error);
+    return;
+  }
+  makeDirectories(dir);
+  for (size_t i = 0; i < segments.size(); ++i)
+  {
+    char name[16];
+    std::snprintf(name, sizeof(name), "/%02zu.txt", i + 1);
+    writeAtomically(dir + name, [&](const std::string& path) { writeTumTrajectory(path, segments[i]); });
+  }
+}
+
 void makeDirectories(const std::string& path)
 {
   for (size_t slash = path.find('/', 1);; slash = path.find('/', slash + 1))
@@ -148,7 +175,8 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
     json << "\n  ],\n";
   }
   const LoopStats& loops = run.loops;
-  json << "  \"loop_closure\": " << (settings.pipeline.loop_closure.enabled ? "true" : "false") << ",\n"
+  json << "  \"segments\": " << (run.trajectory.empty() ? 0 : 1) + run.other_segments.size() << ",\n"
+       << "  \"loop_closure\": " << (settings.pipeline.loop_closure.enabled ? "true" : "false") << ",\n"
        << "  \"loops_closed\": " << loops.loops_closed << ",\n"
        << "  \"loop_checks\": " << loops.check_ms.size() << ",\n"
        << "  \"loop_check_ms_mean\": " << mean(loops.check_ms) << ",\n"

@@ -27,6 +27,10 @@ void writeText(const std::string& path, const std::string& text);
 /// The voxel map as binary PCD, moved into the map frame.
 void writeMap(const std::string& path, const VoxelMap& map, const Isometry& T_map_first_camera);
 
+/// The other trajectory segments as `dir`/01.txt, 02.txt, ... (TUM), replacing those of an
+/// earlier run; `dir` is removed when there are none and it holds nothing else.
+void writeSegments(const std::string& dir, const std::vector<Trajectory>& segments);
+
 /// stamp,time_ms,inliers,fitness,converged,map_points, one line a frame.
 std::string statsCsv(const std::vector<FrameStats>& frames);
 

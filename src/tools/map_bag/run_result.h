@@ -55,8 +55,10 @@ struct RunResult
   std::vector<MemorySample> memory;
   size_t total = 0;  // depth images in the selected time range
   std::vector<FrameStats> frames;
-  Trajectory trajectory;           // loop-closure corrected
+  Trajectory trajectory;           // loop-closure corrected, the main segment
   Trajectory odometry_trajectory;  // the odometry's poses of the same frames
+  // The other segments (MappingPipeline::otherSegments), in order: not placed with the main one.
+  std::vector<Trajectory> other_segments;
   Trajectory groundtruth;
   std::string groundtruth_source;
   LoopStats loops;
