@@ -43,6 +43,8 @@ struct OdometrySettings
   double max_prediction_seconds = 1.0;
   /// After this many frames in a row fail against the keyframe, the current frame becomes the
   /// keyframe at the last good pose, so that tracking resumes (with a jump) instead of staying lost.
+  /// (A frame that does not constrain every direction, constrainsEveryDirection, never becomes
+  /// that keyframe: a blank wall would be one the next frames slide on.)
   int max_lost_frames = 3;
   /// When ICP fails a frame (no convergence, degenerate, a jump, too little overlap), retry with
   /// FBR against the keyframe and ICP from its result before giving up on the frame. With method
@@ -53,6 +55,10 @@ struct OdometrySettings
   /// The policy on the frames' stamps (frame_stamps.h), the same in the nodelet and map_bag.
   FrameStampSettings stamps;
 };
+
+/// Whether ICP against this view can fix all six directions of a pose (its own normal matrix is
+/// not degenerate by settings.degeneracy_threshold): not so for a blank wall or a bare floor.
+bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSettings& settings);
 
 /// Coordinates farther than this from the camera (m) are not a depth camera's: a frame holding
 /// one (or a non-finite point or normal) is rejected before it reaches the registration.

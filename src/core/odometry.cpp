@@ -40,6 +40,13 @@ std::string invalidPoints(const CloudNormal& cloud)
 }
 }  // namespace
 
+bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSettings& settings)
+{
+  // Registered to itself from the identity, ICP stops at once; its normal matrix there is the
+  // view's own: a blank wall leaves three directions free, whatever the noise on its normals.
+  return !alignIcp(cloud, *cloud, Isometry::Identity(), settings).degenerate;
+}
+
 bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method)
 {
   if (name == "icp") *method = RegistrationMethod::Icp;
@@ -244,7 +251,9 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     // A lost frame says nothing about the motion; predicting from stale velocity would drift.
     velocity_ = Isometry::Identity();
     velocity_seconds_ = 0.0;
-    if (++lost_frames_ >= settings_.max_lost_frames)
+    // A view that cannot fix every direction (a blank wall) would be a keyframe the next frames
+    // slide on: the odometry stays lost until a frame that can.
+    if (++lost_frames_ >= settings_.max_lost_frames && constrainsEveryDirection(frame.cloud, settings_.icp))
     {
       setKeyframe(frame);
       update.keyframe = true;

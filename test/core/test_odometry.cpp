@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -162,6 +163,34 @@ TEST(Odometry, AfterAGapTheMotionIsPredictedOverTheGap)
               1000 * without);
   EXPECT_TRUE(tracked_with);
   EXPECT_LT(with, 0.01);
+}
+
+// A blank wall leaves ICP three directions free, noisy normals or not; the room's views do not.
+TEST(Odometry, ABlankWallDoesNotConstrainEveryDirectionTheRoomsViewsDo)
+{
+  const PipelineSettings settings;
+  SimulatedScene scene = makeIndoorRoom(1);
+  SimulatedCameraSettings camera;
+  const auto cloudOf = [&](const std::vector<uint16_t>& depth_mm) {
+    const DepthImageView depth{reinterpret_cast<const uint8_t*>(depth_mm.data()), 640, 480, 2 * 640};
+    std::string error;
+    const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, settings.depth_to_cloud, nullptr, &error);
+    return CloudNormal::ConstPtr(downsampleWithNormals(*organized, settings.normals, settings.downsample));
+  };
+  int room_views = 0, constrained = 0;
+  for (int i = 0; i < 900; i += 60, ++room_views)
+    constrained += constrainsEveryDirection(
+        cloudOf(renderFrame(scene, scriptedCameraPose(i / kFrameRate), camera, i).depth_mm), settings.odometry.icp);
+  // The wall 1.5 m ahead with the Kinect's depth noise there (about 4 mm).
+  std::vector<uint16_t> wall(640 * 480);
+  unsigned state = 1;
+  for (uint16_t& depth : wall)
+  {
+    state = state * 1664525u + 1013904223u;
+    depth = static_cast<uint16_t>(1500 + ((state >> 16) % 15) - 7);
+  }
+  EXPECT_FALSE(constrainsEveryDirection(cloudOf(wall), settings.odometry.icp));
+  EXPECT_EQ(constrained, room_views);
 }
 
 // Every 15th frame of the loop (0.5 s apart, up to ~15 cm and ~10 degrees per step): ICP from the
