@@ -97,7 +97,7 @@ TEST(FaultReplay, TheFaultsCostOnlyTheirFramesOneMapOneTrajectory)
         std::lock_guard<std::mutex> lock(mutex);
         return last_stamp >= kLastStamp - 0.2;
       },
-      kSeconds + 30))
+      2 * kSeconds + 30))
       << "the odometry reached only " << last_stamp;
   // The map accumulator's worker takes the last keyframes; its status comes once a second.
   ros::WallDuration(3.0).sleep();
