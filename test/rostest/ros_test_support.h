@@ -23,6 +23,15 @@ inline bool hasSubscriber(const std::string& topic)
   return false;
 }
 
+/// Whether the master knows a service of that name (without connecting to it).
+inline bool hasService(const std::string& service)
+{
+  XmlRpc::XmlRpcValue request, response, payload;
+  request[0] = ros::this_node::getName();
+  request[1] = service;
+  return ros::master::execute("lookupService", request, response, payload, false);
+}
+
 /// Polls `condition` until it holds or `seconds` of wall-clock time have passed.
 template <typename Condition>
 bool waitFor(Condition condition, double seconds)

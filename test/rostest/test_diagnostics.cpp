@@ -299,7 +299,7 @@ TEST_F(DiagnosticsTest, TheOdometryStillLoadsUnderItsFormerNames)
   diagnostic_msgs::DiagnosticStatus former;
   ASSERT_TRUE(waitFor([&] { return latest("/former/odometry: tracking", &former); }, 10)) << describeAll();
   EXPECT_EQ(former.hardware_id, "former_odom") << describe(former);
-  EXPECT_TRUE(ros::service::exists("/former/odometry/reset", false));
+  EXPECT_TRUE(kinect_mapping::test::hasService("/former/odometry/reset"));
 }
 
 TEST_F(DiagnosticsTest, ACaptureWithoutADeviceIsAnError)
