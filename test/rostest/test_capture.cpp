@@ -69,11 +69,12 @@ public:
   }
 
 private:
-  ros::Subscriber subscriber_;
   std::mutex mutex_;
   std::condition_variable changed_;
   boost::shared_ptr<const M> last_;
   int count_ = 0;
+  // After what their callbacks use, so destroyed before it: no callback runs on members already gone.
+  ros::Subscriber subscriber_;
 };
 
 // What the nodes said on /rosout.
@@ -108,10 +109,11 @@ public:
   }
 
 private:
-  ros::Subscriber subscriber_;
   std::mutex mutex_;
   std::condition_variable changed_;
   std::vector<rosgraph_msgs::LogConstPtr> logs_;
+  // After what their callbacks use, so destroyed before it: no callback runs on members already gone.
+  ros::Subscriber subscriber_;
 };
 
 RosoutLog& rosout()

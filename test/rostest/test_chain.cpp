@@ -105,12 +105,13 @@ protected:
   tf2_ros::TransformListener tf_listener_{tf_buffer_};
   Isometry T_base_camera_ = Isometry::Identity();
   ros::Publisher depth_pub_, info_pub_;
-  ros::Subscriber odom_sub_, map_sub_;
   std::mutex mutex_;
   std::condition_variable changed_;
   std::map<ros::Time, nav_msgs::OdometryConstPtr> odoms_;
   size_t map_points_ = 0;
   int map_messages_ = 0;
+  // After what their callbacks use, so destroyed before it: no callback runs on members already gone.
+  ros::Subscriber odom_sub_, map_sub_;
 
   SimulatedScene scene_ = makeIndoorRoom(1);
   SimulatedCameraSettings camera_;

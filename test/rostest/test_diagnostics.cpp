@@ -110,10 +110,11 @@ private:
     warnings_.push_back(log->msg);
   }
 
-  ros::Subscriber diagnostics_sub_, rosout_sub_;
   std::mutex mutex_;
   std::map<std::string, diagnostic_msgs::DiagnosticStatus> statuses_;
   std::vector<std::string> warnings_;
+  // After what their callbacks use, so destroyed before it: no callback runs on members already gone.
+  ros::Subscriber diagnostics_sub_, rosout_sub_;
 };
 }  // namespace
 
