@@ -56,8 +56,9 @@ struct OdometrySettings
   FrameStampSettings stamps;
 };
 
-/// Whether ICP against this view can fix all six directions of a pose (its own normal matrix is
-/// not degenerate by settings.degeneracy_threshold): not so for a blank wall or a bare floor.
+/// Whether ICP against this view can fix all six directions of a pose: not when nine tenths of its
+/// points lie on one plane (a blank wall, a bare floor) or its own normal matrix is degenerate by
+/// settings.degeneracy_threshold (a corridor).
 bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSettings& settings);
 
 /// Coordinates farther than this from the camera (m) are not a depth camera's: a frame holding

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 namespace kinect_mapping
 {
 namespace
@@ -38,12 +40,31 @@ std::string invalidPoints(const CloudNormal& cloud)
   add(normals, "with a non-finite normal");
   return reason;
 }
+// A view is one plane when this fraction of its points lies within kPlaneThickness (m) of it.
+constexpr double kMaxOnOnePlane = 0.9;
+constexpr double kPlaneThickness = 0.05;
 }  // namespace
 
 bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSettings& settings)
 {
+  // One plane holding nearly every point (a wall, a floor) fixes three directions at most; noise
+  // on its normals can hide that from the normal matrix, not from the points' own spread.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const PointNormal& p : cloud->points) mean += p.getVector3fMap().cast<double>();
+  mean /= std::max<size_t>(cloud->size(), 1);
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const PointNormal& p : cloud->points)
+  {
+    const Eigen::Vector3d d = p.getVector3fMap().cast<double>() - mean;
+    covariance += d * d.transpose();
+  }
+  const Eigen::Vector3d normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().col(0);
+  size_t on_plane = 0;
+  for (const PointNormal& p : cloud->points)
+    on_plane += std::abs(normal.dot(p.getVector3fMap().cast<double>() - mean)) < kPlaneThickness;
+  if (on_plane > kMaxOnOnePlane * cloud->size()) return false;
   // Registered to itself from the identity, ICP stops at once; its normal matrix there is the
-  // view's own: a blank wall leaves three directions free, whatever the noise on its normals.
+  // view's own: a corridor leaves a direction free.
   return !alignIcp(cloud, *cloud, Isometry::Identity(), settings).degenerate;
 }
 

@@ -295,6 +295,19 @@ TEST_F(FaultBagFaultsTest, MapBagSkipsTheFaultsAndTracksTheRest)
 }
 
 // A pause keeps the camera moving: the frames after it come later, at the path time they show.
+// A second of blank wall (15 frames, noisy as the Kinect's): no wall frame becomes the keyframe
+// the odometry restarts from, so every room frame after it is tracked in the one segment.
+TEST_F(FaultBagFaultsTest, ASecondOfWallLeavesOneSegment)
+{
+  const fs::path bag_path = dir_ / "wall.bag", out = dir_ / "wall";
+  ASSERT_EQ(run("make_fault_bag", "--output " + bag_path.string() + " --seconds 12 --wall 60:15"), 0);
+  ASSERT_EQ(run("map_bag", "--bag " + bag_path.string() + " --output " + out.string() + " --method icp"), 0);
+  const std::string summary = readFile((out / "summary.json").string());
+  EXPECT_EQ(jsonNumber(summary, "segments"), 1) << summary;
+  EXPECT_EQ(jsonNumber(summary, "tracked"), 165) << summary;  // the 180 path frames but the wall's
+  EXPECT_LT(jsonNumber(summary, "ate_rmse"), 0.005) << summary;
+}
+
 TEST_F(FaultBagFaultsTest, APauseDelaysTheFramesAfterIt)
 {
   const fs::path bag_path = dir_ / "pause.bag";
