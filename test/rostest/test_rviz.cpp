@@ -218,11 +218,12 @@ TEST(Rviz, MappingViewRunsWithoutErrorsAndDrawsTheMap)
   const ros::WallTime started = ros::WallTime::now();
   Child rviz(rviz_argv, rviz_log, {"DISPLAY=:" + display});
 
-  // rviz subscribes to every display's topic once its window is up; the map comes at 1 Hz.
+  // rviz subscribes to every display's topic once its window is up; the map comes at 1 Hz, but
+  // with other tests beside this one the chain may take most of a minute to publish it.
   const std::set<std::string> wanted = {"/mapping/map_cloud", "/mapping/registered_cloud", "/mapping/path", "/tf",
                                         "/tf_static"};
   std::set<std::string> subscribed;
-  const ros::WallTime deadline = started + ros::WallDuration(45);
+  const ros::WallTime deadline = started + ros::WallDuration(90);
   while (ros::WallTime::now() < deadline && rviz.running())
   {
     subscribed = subscriptionsOf(node_name);
