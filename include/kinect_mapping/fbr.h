@@ -1,5 +1,7 @@
 #pragma once
 /// Feature-based registration: descriptor correspondences, RANSAC, then a least-squares fit on the inliers.
+#include <vector>
+
 #include <kinect_mapping/features.h>
 #include <kinect_mapping/registration_result.h>
 
@@ -28,11 +30,21 @@ struct FbrSettings
   /// on the milk carton with dense keypoints this cut the rotation error from 2.3 to 0.6 degrees, and
   /// it registered 6 of 6 consecutive room pairs instead of 5. 0 = off.
   int refine_iterations = 10;
+  /// Distinct RANSAC answers (more than kDistinctRotationDeg / kDistinctTranslation apart) kept by
+  /// alignFeatureHypotheses: the second best tells a repeated or symmetric scene from a unique fit.
+  int hypotheses = 4;
   /// Fewer RANSAC inliers than this is a failure.
   int min_inliers = 10;
   int num_threads = 2;
   unsigned seed = 42;
 };
+
+/// Two poses closer than this are one answer, not two hypotheses.
+constexpr double kDistinctRotationDeg = 5.0;
+constexpr double kDistinctTranslation = 0.10;
+
+/// Whether `a` and `b` differ by less than kDistinctRotationDeg and kDistinctTranslation.
+bool samePose(const Isometry& a, const Isometry& b);
 
 /// The inlier distance actually used for `settings`.
 double inlierDistance(const FbrSettings& settings);
@@ -41,4 +53,9 @@ double inlierDistance(const FbrSettings& settings);
 /// (Umeyama) on the inliers. Deterministic for a given seed, whatever the number of threads. When not
 /// converged, T_target_source is the identity and `reason` says why.
 RegistrationResult alignFeatures(const FeatureSet& target, const FeatureSet& source, const FbrSettings& settings);
+
+/// The same, keeping up to `settings.hypotheses` distinct answers, most inliers first: every one
+/// converged, or a single failure when none is. alignFeatures returns the first.
+std::vector<RegistrationResult> alignFeatureHypotheses(const FeatureSet& target, const FeatureSet& source,
+                                                       const FbrSettings& settings);
 }  // namespace kinect_mapping

@@ -15,6 +15,7 @@
 #include <kinect_mapping/icp.h>
 #include <kinect_mapping/pose_graph.h>
 #include <kinect_mapping/types.h>
+#include <kinect_mapping/verified_registration.h>
 
 namespace kinect_mapping
 {
@@ -75,6 +76,8 @@ struct LoopClosureSettings
   FeatureSettings features;
   FbrSettings fbr;
   IcpSettings icp;
+  /// Every loop passes this check against both keyframes' clouds, ambiguity included.
+  VerificationSettings verification;
 };
 
 /// The verification of one candidate.
@@ -174,7 +177,7 @@ private:
   PoseGraph graph_;
   std::vector<std::pair<size_t, size_t>> loops_;
   // The newest query's ICP target, built once for all its candidates.
-  std::unique_ptr<IcpTarget> query_target_;
+  std::unique_ptr<RegistrationTarget> query_target_;
   size_t query_target_index_ = 0;
   bool relocalizing_ = false;
   // The newest keyframe that closed a loop, -1 before any.

@@ -6,25 +6,17 @@
 #include <kinect_mapping/fbr.h>
 #include <kinect_mapping/frame_stamps.h>
 #include <kinect_mapping/icp.h>
+#include <kinect_mapping/verified_registration.h>
 
 namespace kinect_mapping
 {
-enum class RegistrationMethod
-{
-  Icp,     ///< ICP from a constant-velocity guess
-  Fbr,     ///< feature-based registration alone
-  FbrIcp   ///< FBR gives the initial guess, ICP refines it
-};
-
-/// "icp" | "fbr" | "fbr_icp".
-bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method);
-std::string toString(RegistrationMethod method);
-
 struct OdometrySettings
 {
   RegistrationMethod method = RegistrationMethod::Icp;
   IcpSettings icp;
   FbrSettings fbr;
+  /// The check every registration passes before the frame counts as tracked.
+  VerificationSettings verification;
   /// A frame becomes the new keyframe once it is this far from the current one (m, deg) or
   /// overlaps it less than this (ICP fitness).
   /// Far apart: every keyframe change adds its registration error to the trajectory (on the
@@ -128,9 +120,7 @@ private:
   Isometry predict(double stamp) const;
 
   OdometrySettings settings_;
-  std::unique_ptr<IcpTarget> keyframe_target_;
-  CloudNormal::ConstPtr keyframe_cloud_;
-  std::shared_ptr<const FeatureSet> keyframe_features_;
+  std::unique_ptr<RegistrationTarget> keyframe_;
   Isometry T_odom_keyframe_ = Isometry::Identity();
   Isometry T_odom_camera_ = Isometry::Identity();
   Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current

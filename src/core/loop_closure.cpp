@@ -271,18 +271,20 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
   const FeatureSet& query_features = features(query);
   const FeatureSet& candidate_features = features(candidate);
   if (query_features.empty() || candidate_features.empty()) return reject("no features to match");
-  check.fbr = alignFeatures(query_features, candidate_features, settings_.fbr);
+  if (!query_target_ || query_target_index_ != query)
+  {
+    query_target_ = std::make_unique<RegistrationTarget>(icpCloud(query), keyframes_[query].features, settings_.icp,
+                                                         settings_.verification);
+    query_target_index_ = query;
+  }
+  // No fallback guess: a loop comes from the features or not at all.
+  check.icp = registerVerified(*query_target_, *icpCloud(candidate), &candidate_features, Isometry::Identity(),
+                               RegistrationMethod::FbrIcp, settings_.icp, settings_.fbr, settings_.verification,
+                               &check.fbr);
   if (!check.fbr.converged) return reject("FBR: " + check.fbr.reason);
   if (check.fbr.inliers < settings_.min_fbr_inliers)
     return reject("FBR: " + std::to_string(check.fbr.inliers) + " inliers < " +
                   std::to_string(settings_.min_fbr_inliers));
-
-  if (!query_target_ || query_target_index_ != query)
-  {
-    query_target_ = std::make_unique<IcpTarget>(icpCloud(query), settings_.icp);
-    query_target_index_ = query;
-  }
-  check.icp = alignIcp(*query_target_, *icpCloud(candidate), check.fbr.T_target_source, settings_.icp);
   const RegistrationResult& icp = check.icp;
   if (!icp.converged) return reject("ICP: " + icp.reason);
   if (icp.degenerate) return reject("ICP: degenerate");

@@ -68,26 +68,6 @@ bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSetti
   return !alignIcp(cloud, *cloud, Isometry::Identity(), settings).degenerate;
 }
 
-bool parseRegistrationMethod(const std::string& name, RegistrationMethod* method)
-{
-  if (name == "icp") *method = RegistrationMethod::Icp;
-  else if (name == "fbr") *method = RegistrationMethod::Fbr;
-  else if (name == "fbr_icp") *method = RegistrationMethod::FbrIcp;
-  else return false;
-  return true;
-}
-
-std::string toString(RegistrationMethod method)
-{
-  switch (method)
-  {
-    case RegistrationMethod::Icp: return "icp";
-    case RegistrationMethod::Fbr: return "fbr";
-    case RegistrationMethod::FbrIcp: return "fbr_icp";
-  }
-  return "icp";
-}
-
 Odometry::Odometry(const OdometrySettings& settings) : settings_(settings), stamps_(settings.stamps) {}
 
 Odometry::~Odometry() = default;
@@ -107,9 +87,7 @@ void Odometry::setThresholds(const OdometrySettings& s)
 
 void Odometry::reset(const Isometry& T_odom_camera)
 {
-  keyframe_target_.reset();
-  keyframe_cloud_.reset();
-  keyframe_features_.reset();
+  keyframe_.reset();
   has_keyframe_ = false;
   velocity_ = Isometry::Identity();
   velocity_seconds_ = 0.0;
@@ -120,9 +98,7 @@ void Odometry::reset(const Isometry& T_odom_camera)
 
 void Odometry::setKeyframe(const OdometryFrame& frame)
 {
-  keyframe_target_ = std::make_unique<IcpTarget>(frame.cloud, settings_.icp);
-  keyframe_cloud_ = frame.cloud;
-  keyframe_features_ = frame.features;
+  keyframe_ = std::make_unique<RegistrationTarget>(frame.cloud, frame.features, settings_.icp, settings_.verification);
   T_odom_keyframe_ = T_odom_camera_;
   has_keyframe_ = true;
 }
@@ -144,43 +120,32 @@ Isometry Odometry::predict(double stamp) const
 
 RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, const Isometry& guess)
 {
-  const bool needs_features = settings_.method != RegistrationMethod::Icp;
-  if (needs_features && (!frame.features || !keyframe_features_))
+  if (settings_.method != RegistrationMethod::Icp && (!frame.features || !keyframe_->features))
   {
     RegistrationResult missing;
     missing.reason = "no features for " + toString(settings_.method);
     return missing;
   }
-  if (settings_.method == RegistrationMethod::Icp)
-    return alignIcp(*keyframe_target_, *frame.cloud, guess, settings_.icp);
-
-  RegistrationResult fbr = alignFeatures(*keyframe_features_, *frame.features, settings_.fbr);
-  if (settings_.method == RegistrationMethod::Fbr) return fbr;
-
-  // A failed FBR still leaves ICP its constant-velocity guess.
-  RegistrationResult refined =
-      alignIcp(*keyframe_target_, *frame.cloud, fbr.converged ? fbr.T_target_source : guess, settings_.icp);
-  refined.time_ms += fbr.time_ms;
-  return refined;
+  return registerVerified(*keyframe_, *frame.cloud, frame.features.get(), guess, settings_.method, settings_.icp,
+                          settings_.fbr, settings_.verification);
 }
 
 RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry& guess)
 {
+  // fbr_icp's guesses failed ICP; the motion model's may not.
   if (settings_.method == RegistrationMethod::FbrIcp)
-  {
-    // FBR's guess failed ICP; the motion model's may not.
-    return alignIcp(*keyframe_target_, *frame.cloud, guess, settings_.icp);
-  }
+    return registerVerified(*keyframe_, *frame.cloud, nullptr, guess, RegistrationMethod::Icp, settings_.icp,
+                            settings_.fbr, settings_.verification);
   const auto start = std::chrono::steady_clock::now();
-  if (!keyframe_features_)
-    keyframe_features_ = std::make_shared<FeatureSet>(computeFeatures(*keyframe_cloud_, settings_.features));
+  if (!keyframe_->features)
+    keyframe_->features = std::make_shared<FeatureSet>(computeFeatures(*keyframe_->icp.cloud(), settings_.features));
   const std::shared_ptr<const FeatureSet> features =
       frame.features ? frame.features : std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, settings_.features));
   const double features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  RegistrationResult fbr = alignFeatures(*keyframe_features_, *features, settings_.fbr);
-  if (!fbr.converged) return fbr;
-  RegistrationResult refined = alignIcp(*keyframe_target_, *frame.cloud, fbr.T_target_source, settings_.icp);
-  refined.time_ms += fbr.time_ms + features_ms;
+  RegistrationResult refined = registerVerified(*keyframe_, *frame.cloud, features.get(), guess,
+                                                RegistrationMethod::FbrIcp, settings_.icp, settings_.fbr,
+                                                settings_.verification);
+  refined.time_ms += features_ms;
   return refined;
 }
 

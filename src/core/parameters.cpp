@@ -164,8 +164,18 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "fbr/edge_length_similarity", &fbr.edge_length_similarity, 0.0, 1.0, &problems);
   read(source, "fbr/min_inliers", &fbr.min_inliers, 3, 100000000, &problems);
   read(source, "fbr/refine_iterations", &fbr.refine_iterations, 0, 1000, &problems);
+  read(source, "fbr/hypotheses", &fbr.hypotheses, 1, 100, &problems);
   readRenamed(source, "voxel_size", "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
   fbr.num_threads = icp.num_threads;
+
+  VerificationSettings& verification = s->verification;
+  read(source, "verification/enabled", &verification.enabled);
+  read(source, "verification/overlap_distance", &verification.overlap_distance, 1e-4, 10.0, &problems);
+  read(source, "verification/min_overlap", &verification.min_overlap, 0.0, 1.0, &problems);
+  read(source, "verification/free_space_margin", &verification.free_space_margin, 0.0, 10.0, &problems);
+  read(source, "verification/max_free_space", &verification.max_free_space, 0.0, 1.0, &problems);
+  read(source, "verification/min_visible_points", &verification.min_visible_points, 0, 100000000, &problems);
+  read(source, "verification/ambiguity_ratio", &verification.ambiguity_ratio, 0.0, 1.0, &problems);
   // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
   s->features.voxel_size = fbr.voxel_size;
   s->features.num_threads = icp.num_threads;

@@ -42,6 +42,7 @@ std::vector<std::string> readPipelineSettings(const ParameterSource& source, Pip
   settings->loop_closure.features = settings->features;
   settings->loop_closure.fbr = settings->odometry.fbr;
   settings->loop_closure.icp = settings->odometry.icp;
+  settings->loop_closure.verification = settings->odometry.verification;
   // Loop closure runs in the map accumulator: its parameters are that nodelet's ~loop_closure/...
   append(&problems, readLoopClosureSettings(SectionParameters(source, "map_accumulator/loop_closure"),
                                             &settings->loop_closure));

@@ -23,6 +23,7 @@
 #include "bench_fbr/paper_tables.h"
 #include "bench_fbr/sequence_section.h"
 #include "bench_fbr/timing_section.h"
+#include "bench_fbr/wide_baseline_section.h"
 #include "command_line.h"
 
 using namespace kinect_mapping;
@@ -39,24 +40,30 @@ int main(int argc, char** argv)
     const auto run_start = Clock::now();
     std::fprintf(stderr, "bench_fbr: preparing pairs\n");
     SimulatedFrames sim;
+    const auto wanted = [&options](int section) { return options.section < 0 || options.section == section; };
     std::vector<PairSet> sets;
-    sets.push_back(knownMotionPairs(realFrames(options.data), options.quick ? 1 : 2));
-    sets.push_back(consecutivePairs(options.data));
-    sets.push_back(milkPairs(options.data, options.quick ? 2 : 4));
-    sets.push_back(simulatedPairs(sim, 15, options.quick ? 2 : 6));
+    if (options.section < 0 || options.section <= 2)
+    {
+      sets.push_back(knownMotionPairs(realFrames(options.data), options.quick ? 1 : 2));
+      sets.push_back(consecutivePairs(options.data));
+      sets.push_back(milkPairs(options.data, options.quick ? 2 : 4, 10.0, 30.0, 0.05, 0.20));
+      sets.push_back(simulatedPairs(sim, 15, options.quick ? 2 : 6));
+    }
 
     std::ostringstream md;
     md << "# Feature-based registration benchmark\n\n"
-       << "`rosrun kinect_mapping bench_fbr" << (options.quick ? " --quick" : "") << "` on "
+       << "`rosrun kinect_mapping bench_fbr" << (options.quick ? " --quick" : "")
+       << (options.section >= 0 ? " --section " + std::to_string(options.section) : std::string()) << "` on "
        << std::thread::hardware_concurrency() << " hardware threads (OMP_WAIT_POLICY="
        << (std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "unset")
        << "); other processes may load the machine, so times are indicative. Clouds: the chain's path for "
           "camera frames (organized normals, then the voxel grid), a voxel grid and neighbour-search normals for "
           "the milk clouds; preparing them is not timed.\n";
-    timingSection(md, sets, options);
-    paperTables(md, sets.front(), options);
-    accuracyTables(md, sets);
-    sequenceSection(md, sim, options);
+    if (wanted(0)) timingSection(md, sets, options);
+    if (wanted(1)) paperTables(md, sets.front(), options);
+    if (wanted(2)) accuracyTables(md, sets);
+    if (wanted(3)) sequenceSection(md, sim, options);
+    if (wanted(4)) wideBaselineSection(md, sim, options);
     md << "\nTotal benchmark run time: " << format("%.0f", millisecondsSince(run_start) / 1000.0) << " s.\n";
 
     const std::string text = md.str();

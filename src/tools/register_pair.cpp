@@ -35,7 +35,9 @@ const char* const kUsage =
     "T_target_source maps source points into the target frame (p_target = T * p_source). time_ms is the\n"
     "registration alone (for ICP including the target's search structures), preprocess_ms the downsampling,\n"
     "normals and features of both clouds. A registration that fails is still a result: converged is false\n"
-    "and reason says why.\n"
+    "and reason says why. converged means verified: the result passed the check against both clouds\n"
+    "(overlap, free_space; for fbr and fbr_icp also no other pose fitting nearly as well, runner_up_score),\n"
+    "whose figures are printed whatever the outcome; verification_reason says why a check failed.\n"
     "\n"
     "Options:\n";
 const char* const kEpilogue =
@@ -106,7 +108,7 @@ Options parseOptions(int argc, char** argv)
                   &options.method),
        Flag::custom("--init", "\"16 numbers\"",
                     "initial T_target_source, row-major (default identity); ICP starts from it,\n"
-                    "fbr_icp falls back to it when FBR fails",
+                    "fbr_icp falls back to it when no FBR hypothesis verifies",
                     [&](const char* value) { options.init = parseInit(value); }),
        Flag::custom("--voxel", "M",
                     "downsampling voxel edge (m), also the features' and FBR's resolution\n"
@@ -232,17 +234,14 @@ int main(int argc, char** argv)
     const double preprocess_ms = bench::millisecondsSince(preprocess_start);
 
     const auto start = std::chrono::steady_clock::now();
-    RegistrationResult result;
+    const bool uses_features = odometry.method != RegistrationMethod::Icp;
+    const RegistrationTarget registration_target(
+        target.cloud, uses_features ? std::make_shared<FeatureSet>(target.features) : nullptr, odometry.icp,
+        odometry.verification);
     RegistrationResult fbr;
-    if (odometry.method != RegistrationMethod::Icp)
-      fbr = result = alignFeatures(target.features, source.features, odometry.fbr);
-    if (odometry.method != RegistrationMethod::Fbr)
-    {
-      const Isometry init =
-          odometry.method == RegistrationMethod::FbrIcp && fbr.converged ? fbr.T_target_source : options.init;
-      const IcpTarget icp_target(target.cloud, odometry.icp);
-      result = alignIcp(icp_target, *source.cloud, init, odometry.icp);
-    }
+    const RegistrationResult result =
+        registerVerified(registration_target, *source.cloud, uses_features ? &source.features : nullptr, options.init,
+                         odometry.method, odometry.icp, odometry.fbr, odometry.verification, &fbr);
     const double time_ms = bench::millisecondsSince(start);
 
     const Eigen::Matrix4d M = result.T_target_source.matrix();
@@ -261,13 +260,21 @@ int main(int argc, char** argv)
     json += ", \"min_eigenvalue\": " + jsonNumber(result.min_eigenvalue, "%.6g");
     json += ", \"source_points\": " + std::to_string(source.cloud->size());
     json += ", \"target_points\": " + std::to_string(target.cloud->size());
-    if (odometry.method != RegistrationMethod::Icp)
+    const Verification& check = result.verification;
+    json += ", \"verified\": " + std::string(check.verified ? "true" : "false");
+    json += ", \"overlap\": " + jsonNumber(check.overlap, "%.4f");
+    json += ", \"free_space\": " + (check.free_space < 0.0 ? std::string("null") : jsonNumber(check.free_space, "%.4f"));
+    json += ", \"visible_points\": " + std::to_string(check.visible_points);
+    json += ", \"residual\": " + jsonNumber(check.residual, "%.6g");
+    json += ", \"hypotheses\": " + std::to_string(check.hypotheses);
+    json += ", \"runner_up_score\": " + jsonNumber(check.runner_up_score, "%.4f");
+    json += ", \"verification_reason\": " + jsonString(check.reason);
+    if (uses_features)
     {
       json += ", \"source_keypoints\": " + std::to_string(source.features.keypoints.size());
       json += ", \"target_keypoints\": " + std::to_string(target.features.keypoints.size());
       json += ", \"fbr_converged\": " + std::string(fbr.converged ? "true" : "false");
       json += ", \"fbr_inliers\": " + std::to_string(fbr.inliers);
-      // fbr_icp: when FBR fails, ICP starts from --init instead.
       json += ", \"fbr_reason\": " + jsonString(fbr.reason);
     }
     json += "}\n";

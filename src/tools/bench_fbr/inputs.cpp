@@ -189,12 +189,14 @@ PairSet consecutivePairs(const std::string& data)
   return set;
 }
 
-PairSet milkPairs(const std::string& data, int count)
+PairSet milkPairs(const std::string& data, int count, double min_deg, double max_deg, double min_m, double max_m)
 {
   PairSet set;
-  set.name = "milk";
-  set.description = "pcl/objects/milk.pcd (a carton cropped from its scene) moved by known motions of 10–30° and "
-                    "5–20 cm about its centroid, against the whole scene milk_cartoon_all_small_clorox.pcd; ours "
+  set.name = min_deg >= 30.0 ? "milk, wide" : "milk";
+  set.description = "pcl/objects/milk.pcd (a carton cropped from its scene) moved by known motions of " +
+                    format("%.0f", min_deg) + "–" + format("%.0f", max_deg) + "° and " + format("%.0f", min_m * 100) +
+                    "–" + format("%.0f", max_m * 100) +
+                    " cm about its centroid, against the whole scene milk_cartoon_all_small_clorox.pcd; ours "
                     "with object-sized settings (every point a keypoint, histograms over 5 voxels, normals over 2, "
                     "as test_fbr), the others as everywhere";
   const Cloud::Ptr scene = loadPcd(data + "/pcl/objects/milk_cartoon_all_small_clorox.pcd");
@@ -208,7 +210,7 @@ PairSet milkPairs(const std::string& data, int count)
   for (int i = 0; i < count; ++i)
   {
     const double fraction = count > 1 ? static_cast<double>(i) / (count - 1) : 1.0;
-    const double degrees = 10.0 + 20.0 * fraction, metres = 0.05 + 0.15 * fraction;
+    const double degrees = min_deg + (max_deg - min_deg) * fraction, metres = min_m + (max_m - min_m) * fraction;
     Isometry M = Isometry::Identity();
     M.linear() = Eigen::AngleAxisd(degrees * M_PI / 180.0,
                                    Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized())
@@ -228,6 +230,24 @@ PairSet milkPairs(const std::string& data, int count)
     pair.object_scale = true;
     set.pairs.push_back(pair);
   }
+  return set;
+}
+
+PairSet noOverlapPairs(const std::string& data)
+{
+  PairSet set;
+  set.name = "real, unrelated scenes";
+  set.description = "real Kinect frames of different scenes against each other (pcl/pairwise room, objects/office1, "
+                    "the milk table-top scene, the grabber sequence): every converged answer is wrong";
+  const CapturePtr room1 = capture(loadPcd(data + "/pcl/pairwise/capture0001.pcd"), true);
+  const CapturePtr room4 = capture(loadPcd(data + "/pcl/pairwise/capture0004.pcd"), true);
+  const CapturePtr office = capture(loadPcd(data + "/pcl/objects/office1.pcd"), true);
+  const CapturePtr milk = capture(loadPcd(data + "/pcl/objects/milk_cartoon_all_small_clorox.pcd"), true);
+  const CapturePtr grabber =
+      capture(loadPcd(data + "/pcl/grabber_sequences/pcd/frame_20121214T142255.814212.pcd"), true);
+  set.pairs = {{"office → room 1", room1, office}, {"room 4 → office", office, room4},
+               {"milk scene → room 4", room4, milk}, {"grabber → office", office, grabber},
+               {"room 1 → grabber", grabber, room1}, {"milk scene → grabber", grabber, milk}};
   return set;
 }
 

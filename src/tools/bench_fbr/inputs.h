@@ -77,8 +77,12 @@ PairSet knownMotionPairs(const std::vector<Frame>& frames, int per_frame);
 /// Consecutive real frames, without ground truth.
 PairSet consecutivePairs(const std::string& data);
 
-/// The milk carton moved by known motions against its whole scene.
-PairSet milkPairs(const std::string& data, int count);
+/// The milk carton moved by known motions (rotations from min_deg to max_deg, translations from
+/// min_m to max_m) against its whole scene.
+PairSet milkPairs(const std::string& data, int count, double min_deg, double max_deg, double min_m, double max_m);
+
+/// Frames of different scenes against each other: no answer is right.
+PairSet noOverlapPairs(const std::string& data);
 
 /// Simulated frames `gap` apart on the scripted path.
 PairSet simulatedPairs(SimulatedFrames& sim, int gap, int count);

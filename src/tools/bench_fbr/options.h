@@ -13,6 +13,8 @@ struct Options
   std::string data = "../shared/data";
   std::string out;
   bool quick = false;
+  /// Only this section; -1 = all.
+  int section = -1;
 };
 
 /// The flags of argv; throws UsageError on a bad command line (--help exits).
