@@ -70,6 +70,15 @@ odometry:
     edge_length_similarity: 0.9
     min_inliers: 10
     refine_iterations: 10               # keypoint-to-keypoint ICP rounds after RANSAC; 0 = off
+    hypotheses: 4                       # distinct RANSAC answers checked (a rival reveals a repeated scene)
+  verification:                         # what "converged" means: checked against both clouds
+    enabled: true
+    overlap_distance: 0.03              # m
+    min_overlap: 0.5                    # of the source points the target's camera could see
+    free_space_margin: 0.05             # m (at least 4 sigma of the depth noise)
+    max_free_space: 0.15                # share of points where the other camera saw empty space
+    min_visible_points: 300
+    ambiguity_ratio: 0.7                # a pose 10 deg / 20 cm away scoring this share is a rival
 
 map_accumulator:
   voxel_size: *voxel_size   # m; map voxel edge (may be coarser than the chain's)

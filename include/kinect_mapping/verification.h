@@ -10,7 +10,7 @@ namespace kinect_mapping
 {
 struct VerificationSettings
 {
-  /// Off: a registration that converged counts as verified without a check.
+  /// Off: no check; a registration that converged counts as verified.
   bool enabled = true;
   /// A source point overlaps the target when a target point lies this close to it (m).
   double overlap_distance = 0.03;
@@ -21,16 +21,16 @@ struct VerificationSettings
   double free_space_margin = 0.05;
   /// At most this fraction of the points a camera could see may lie in its empty space, in
   /// either direction (source seen by the target's camera, target seen by the source's).
-  double max_free_space = 0.1;
+  double max_free_space = 0.15;
   /// Fewer comparable points than this and the views share too little to judge: not verified.
   int min_visible_points = 300;
   /// Angular size of a cell of the views' depth images (rad of the tangent of the ray's angle).
   double visibility_cell = 0.01;
   /// At most this many points of each cloud are checked, spread evenly over it.
-  int max_points = 4000;
+  int max_points = 1500;
   /// FBR: a second hypothesis more than 10 deg / 20 cm away from the best that scores this
   /// close to it (ratio of scores) makes the answer ambiguous: a repeated or symmetric scene.
-  double ambiguity_ratio = 0.8;
+  double ambiguity_ratio = 0.7;
 };
 
 /// A source cloud prepared once for checking many poses of it: the points to check and, for a view
@@ -75,12 +75,12 @@ bool seenFromOrigin(const CloudNormal& cloud);
 Verification verifyRegistration(const VerificationTarget& target, const VerificationSource& source,
                                 const Isometry& T_target_source, const VerificationSettings& settings);
 
-/// How well a verified pose explains the views, to choose between hypotheses: the overlapping
-/// points, discounted by the share in empty space.
+/// How well a pose explains the views, to choose between hypotheses: the overlapping points, less
+/// five for each point in empty space (over a plain floor, many wrong poses keep most points on it).
 double verificationScore(const Verification& verification);
 
-/// Sets result->verification and, when verification is enabled and fails, makes the result a
-/// failure with the verification's reason.
+/// With verification enabled, sets result->verification and, when it fails, makes the result a
+/// failure with the verification's reason; disabled, leaves the result as it is.
 void applyVerification(const VerificationTarget& target, const VerificationSource& source,
                        const VerificationSettings& settings, RegistrationResult* result);
 }  // namespace kinect_mapping

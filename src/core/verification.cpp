@@ -19,6 +19,8 @@ using Vectors = std::vector<Eigen::Vector3f>;
 constexpr float kMinDepth = 0.05f;
 constexpr float kMaxTangent = 1.5f;
 
+constexpr double kContradictionWeight = 5.0;
+
 // Kinect v1 axial noise (Nguyen et al. 2012), as the ICP's depth weighting models it.
 double depthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
 
@@ -42,17 +44,18 @@ struct DepthImage
   std::vector<float> depth;
 
   DepthImage() = default;
-  DepthImage(const Vectors& points, double cell) : inv_cell(static_cast<float>(1.0 / cell))
+  explicit DepthImage(double cell) : inv_cell(static_cast<float>(1.0 / cell))
   {
     const int half = static_cast<int>(std::ceil(kMaxTangent * inv_cell));
     u0 = v0 = -half;
     width = height = 2 * half + 1;
     depth.assign(static_cast<size_t>(width) * height, std::numeric_limits<float>::infinity());
-    for (const Eigen::Vector3f& p : points)
-    {
-      const int index = cellOf(p);
-      if (index >= 0) depth[index] = std::min(depth[index], p.z());
-    }
+  }
+
+  void add(const Eigen::Vector3f& p)
+  {
+    const int index = cellOf(p);
+    if (index >= 0) depth[index] = std::min(depth[index], p.z());
   }
 
   int cellOf(const Eigen::Vector3f& p) const
@@ -81,6 +84,8 @@ std::vector<int> spread(size_t n, int max_points)
   return indices;
 }
 
+/// The points of a cloud to check, and its depth image when it is a view seen from its origin. A
+/// target keeps every point (and normal) for the overlap search; a source only its sample.
 struct View
 {
   Vectors points;
@@ -89,21 +94,45 @@ struct View
   bool camera = false;
   DepthImage image;
 
-  View(const CloudNormal& cloud, const VerificationSettings& settings)
+  View(const CloudNormal& cloud, const VerificationSettings& settings, bool keep_all)
   {
-    points.reserve(cloud.size());
-    normals.reserve(cloud.size());
-    for (const PointNormal& p : cloud.points)
+    std::vector<int> finite;
+    finite.reserve(cloud.size());
+    size_t in_view = 0;
+    for (int i = 0; i < static_cast<int>(cloud.size()); ++i)
     {
-      if (!p.getVector3fMap().allFinite()) continue;
-      points.push_back(p.getVector3fMap());
-      const Eigen::Vector3f n = p.getNormalVector3fMap();
-      normals.push_back(n.allFinite() ? n : Eigen::Vector3f::Zero());
+      const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
+      if (!p.allFinite()) continue;
+      finite.push_back(i);
+      in_view += inView(p);
     }
-    sample = spread(points.size(), settings.max_points);
-    const size_t in_view = static_cast<size_t>(std::count_if(points.begin(), points.end(), inView));
-    camera = !points.empty() && in_view >= 0.9 * points.size();
-    if (camera) image = DepthImage(points, settings.visibility_cell);
+    camera = !finite.empty() && in_view >= 0.9 * finite.size();
+    if (camera)
+    {
+      image = DepthImage(settings.visibility_cell);
+      for (const int i : finite) image.add(cloud.points[i].getVector3fMap());
+    }
+    const std::vector<int> spread_indices = spread(finite.size(), settings.max_points);
+    const auto keep = [&](int i) {
+      points.push_back(cloud.points[i].getVector3fMap());
+      if (!keep_all) return;
+      const Eigen::Vector3f n = cloud.points[i].getNormalVector3fMap();
+      normals.push_back(n.allFinite() ? n : Eigen::Vector3f::Zero());
+    };
+    if (keep_all)
+    {
+      points.reserve(finite.size());
+      normals.reserve(finite.size());
+      for (const int i : finite) keep(i);
+      sample = spread_indices;
+    }
+    else
+    {
+      points.reserve(spread_indices.size());
+      for (const int k : spread_indices) keep(finite[k]);
+      sample.resize(points.size());
+      for (size_t k = 0; k < sample.size(); ++k) sample[k] = static_cast<int>(k);
+    }
   }
 };
 
@@ -145,7 +174,7 @@ Sight look(const View& to, const View& from, const Eigen::Isometry3f& T_to_from,
 struct VerificationSource::Data
 {
   View view;
-  Data(const CloudNormal& cloud, const VerificationSettings& settings) : view(cloud, settings) {}
+  Data(const CloudNormal& cloud, const VerificationSettings& settings) : view(cloud, settings, false) {}
 };
 
 VerificationSource::VerificationSource(const CloudNormal& cloud, const VerificationSettings& settings)
@@ -162,7 +191,7 @@ struct VerificationTarget::Data
   grid::NeighbourGrid grid;
 
   Data(CloudNormal::ConstPtr c, const VerificationSettings& settings)
-    : cloud(std::move(c)), view(*cloud, settings), grid(view.points, std::max(1e-3, settings.overlap_distance))
+    : cloud(std::move(c)), view(*cloud, settings, true), grid(view.points, std::max(1e-3, settings.overlap_distance))
   {
   }
 };
@@ -174,11 +203,13 @@ VerificationTarget::VerificationTarget(CloudNormal::ConstPtr cloud, const Verifi
 
 VerificationTarget::~VerificationTarget() = default;
 
-bool seenFromOrigin(const CloudNormal& cloud) { return View(cloud, VerificationSettings()).camera; }
+bool seenFromOrigin(const CloudNormal& cloud) { return View(cloud, VerificationSettings(), false).camera; }
 
 double verificationScore(const Verification& v)
 {
-  return v.overlap * v.visible_points * (1.0 - std::max(0.0, v.free_space));
+  // A point in empty space contradicts a pose; a point on the surface only fails to contradict it,
+  // and over a plain floor most points do that for many poses. So a contradiction outweighs five.
+  return std::max(0.0, v.visible_points * (v.overlap - kContradictionWeight * std::max(0.0, v.free_space)));
 }
 
 Verification verifyRegistration(const VerificationTarget& target, const VerificationSource& source,
@@ -239,6 +270,7 @@ Verification verifyRegistration(const VerificationTarget& target, const Verifica
 void applyVerification(const VerificationTarget& target, const VerificationSource& source,
                        const VerificationSettings& settings, RegistrationResult* result)
 {
+  if (!settings.enabled) return;
   const int hypotheses = result->verification.hypotheses;
   const double runner_up = result->verification.runner_up_score;
   result->verification = verifyRegistration(target, source, result->T_target_source, settings);

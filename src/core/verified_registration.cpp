@@ -103,7 +103,9 @@ std::string toString(RegistrationMethod method)
 
 RegistrationTarget::RegistrationTarget(CloudNormal::ConstPtr cloud, std::shared_ptr<const FeatureSet> target_features,
                                        const IcpSettings& icp_settings, const VerificationSettings& verification_settings)
-  : icp(cloud, icp_settings), verification(cloud, verification_settings), features(std::move(target_features))
+  : icp(cloud, icp_settings),
+    verification(verification_settings.enabled ? cloud : nullptr, verification_settings),
+    features(std::move(target_features))
 {
 }
 
@@ -113,7 +115,8 @@ RegistrationResult registerVerified(const RegistrationTarget& target, const Clou
                                     const VerificationSettings& verification, RegistrationResult* fbr_result)
 {
   const auto start = std::chrono::steady_clock::now();
-  const VerificationSource checked_source(source, verification);
+  static const CloudNormal kNothing;
+  const VerificationSource checked_source(verification.enabled ? source : kNothing, verification);
   const auto verified = [&](RegistrationResult r) {
     applyVerification(target.verification, checked_source, verification, &r);
     return r;
