@@ -77,7 +77,7 @@ odometry:
     min_overlap: 0.5                    # of the source points the target's camera could see
     free_space_margin: 0.05             # m (at least 4 sigma of the depth noise)
     max_free_space: 0.15                # share of points where the other camera saw empty space
-    min_visible_points: 300
+    min_visible_points: 100            # of the 1500 source points checked
     ambiguity_ratio: 0.7                # a pose 10 deg / 20 cm away scoring this share is a rival
 
 map_accumulator:

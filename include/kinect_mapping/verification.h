@@ -23,7 +23,7 @@ struct VerificationSettings
   /// either direction (source seen by the target's camera, target seen by the source's).
   double max_free_space = 0.15;
   /// Fewer comparable points than this and the views share too little to judge: not verified.
-  int min_visible_points = 300;
+  int min_visible_points = 100;
   /// Angular size of a cell of the views' depth images (rad of the tangent of the ray's angle).
   double visibility_cell = 0.01;
   /// At most this many points of each cloud are checked, spread evenly over it.
