@@ -20,6 +20,7 @@ constexpr float kMinDepth = 0.05f;
 constexpr float kMaxTangent = 1.5f;
 
 constexpr double kContradictionWeight = 5.0;
+constexpr int kMaxOverlapQueries = 500;
 
 // Kinect v1 axial noise (Nguyen et al. 2012), as the ICP's depth weighting models it.
 double depthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
@@ -229,11 +230,15 @@ Verification verifyRegistration(const VerificationTarget& target, const Verifica
 
   const Sight into_target = look(t.view, s, T, settings);
   const float distance_sq = static_cast<float>(settings.overlap_distance * settings.overlap_distance);
+  // The overlap search dominates the check's cost: a spread share of the candidates estimates it
+  // within a few percent.
+  const std::vector<int>& candidates = into_target.at_surface;
+  const std::vector<int> searched = spread(candidates.size(), kMaxOverlapQueries);
   int overlapping = 0;
   double residual_sq = 0.0;
-  for (const int i : into_target.at_surface)
+  for (const int k : searched)
   {
-    const Eigen::Vector3f q = T * s.points[i];
+    const Eigen::Vector3f q = T * s.points[candidates[k]];
     const int j = t.grid.nearest(q, distance_sq);
     if (j < 0) continue;
     ++overlapping;
@@ -241,7 +246,8 @@ Verification verifyRegistration(const VerificationTarget& target, const Verifica
     residual_sq += t.view.normals[j].isZero() ? (q - t.view.points[j]).squaredNorm() : along_normal * along_normal;
   }
   v.visible_points = into_target.comparable;
-  v.overlap = into_target.comparable > 0 ? static_cast<double>(overlapping) / into_target.comparable : 0.0;
+  const double found = searched.empty() ? 0.0 : static_cast<double>(overlapping) / searched.size();
+  v.overlap = into_target.comparable > 0 ? found * candidates.size() / into_target.comparable : 0.0;
   v.residual = overlapping > 0 ? std::sqrt(residual_sq / overlapping) : 0.0;
 
   v.free_space = -1.0;
