@@ -115,6 +115,21 @@ std::vector<std::string> readFeatureSettings(const ParameterSource& source, Feat
   return problems;
 }
 
+namespace
+{
+// verification/... of a section: the odometry's, and loop closure's own where it sets them.
+void readVerificationSettings(const ParameterSource& source, VerificationSettings* v, std::vector<std::string>* problems)
+{
+  read(source, "verification/enabled", &v->enabled);
+  read(source, "verification/overlap_distance", &v->overlap_distance, 1e-4, 10.0, problems);
+  read(source, "verification/min_overlap", &v->min_overlap, 0.0, 1.0, problems);
+  read(source, "verification/free_space_margin", &v->free_space_margin, 0.0, 10.0, problems);
+  read(source, "verification/max_free_space", &v->max_free_space, 0.0, 1.0, problems);
+  read(source, "verification/min_visible_points", &v->min_visible_points, 0, 100000000, problems);
+  read(source, "verification/ambiguity_ratio", &v->ambiguity_ratio, 0.0, 1.0, problems);
+}
+}  // namespace
+
 std::vector<std::string> readOdometrySettings(const ParameterSource& source, OdometrySettings* s)
 {
   std::vector<std::string> problems;
@@ -168,14 +183,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   readRenamed(source, "voxel_size", "leaf_size", &fbr.voxel_size, 1e-4, 10.0, &problems);
   fbr.num_threads = icp.num_threads;
 
-  VerificationSettings& verification = s->verification;
-  read(source, "verification/enabled", &verification.enabled);
-  read(source, "verification/overlap_distance", &verification.overlap_distance, 1e-4, 10.0, &problems);
-  read(source, "verification/min_overlap", &verification.min_overlap, 0.0, 1.0, &problems);
-  read(source, "verification/free_space_margin", &verification.free_space_margin, 0.0, 10.0, &problems);
-  read(source, "verification/max_free_space", &verification.max_free_space, 0.0, 1.0, &problems);
-  read(source, "verification/min_visible_points", &verification.min_visible_points, 0, 100000000, &problems);
-  read(source, "verification/ambiguity_ratio", &verification.ambiguity_ratio, 0.0, 1.0, &problems);
+  readVerificationSettings(source, &s->verification, &problems);
   // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
   s->features.voxel_size = fbr.voxel_size;
   s->features.num_threads = icp.num_threads;
@@ -221,6 +229,7 @@ std::vector<std::string> readLoopClosureSettings(const ParameterSource& source, 
   read(source, "relocalization_max_angle_deg", &s->relocalization_max_angle_deg, 0.0, 180.0, &problems);
   read(source, "relocalization_max_candidates", &s->relocalization_max_candidates, 0, 1000, &problems);
   read(source, "max_iterations", &s->max_iterations, 1, 10000, &problems);
+  readVerificationSettings(source, &s->verification, &problems);
   // Verification registers clouds of the chain's resolution, described as the Features nodelet does.
   double voxel_size = s->fbr.voxel_size;
   readRenamed(source, "voxel_size", "leaf_size", &voxel_size, 1e-4, 10.0, &problems);

@@ -111,6 +111,22 @@ TEST(Parameters, PipelineSettingsReadTheOdometrySectionAndItsFormerName)
   EXPECT_DOUBLE_EQ(former.odometry.min_fitness, 0.62);
 }
 
+// Loops are checked as the odometry's registrations are, unless the loop-closure section says
+// otherwise: the live map accumulator reads only its own section.
+TEST(Parameters, LoopClosureVerifiesAsTheOdometryUnlessItsSectionSetsItsOwn)
+{
+  PipelineSettings inherited, own;
+  readPipelineSettings(Doubles({{"odometry/verification/min_overlap", 0.7}}), &inherited);
+  readPipelineSettings(Doubles({{"odometry/verification/min_overlap", 0.7},
+                                {"map_accumulator/loop_closure/verification/min_overlap", 0.8}}),
+                       &own);
+  EXPECT_DOUBLE_EQ(inherited.odometry.verification.min_overlap, 0.7);
+  EXPECT_DOUBLE_EQ(inherited.loop_closure.verification.min_overlap, 0.7);
+  EXPECT_DOUBLE_EQ(own.odometry.verification.min_overlap, 0.7);
+  EXPECT_DOUBLE_EQ(own.loop_closure.verification.min_overlap, 0.8);
+  EXPECT_NE(VerificationSettings().min_overlap, 0.7);
+}
+
 int main(int argc, char** argv)
 {
   ::testing::InitGoogleTest(&argc, argv);
