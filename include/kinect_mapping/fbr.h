@@ -43,6 +43,9 @@ struct FbrSettings
 constexpr double kDistinctRotationDeg = 5.0;
 constexpr double kDistinctTranslation = 0.10;
 
+/// Whether `a` and `b` differ by less than `max_deg` and `max_m`.
+bool posesWithin(const Isometry& a, const Isometry& b, double max_deg, double max_m);
+
 /// Whether `a` and `b` differ by less than kDistinctRotationDeg and kDistinctTranslation.
 bool samePose(const Isometry& a, const Isometry& b);
 

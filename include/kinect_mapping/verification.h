@@ -66,10 +66,6 @@ private:
   std::unique_ptr<Data> data_;
 };
 
-/// Whether a cloud is a view seen from its own origin (a camera frame), where visibility means
-/// something; a laser scan all around or a model cropped out of a scene is not one.
-bool seenFromOrigin(const CloudNormal& cloud);
-
 /// Checks `T_target_source` against the two clouds (see Verification); fills `verified` and
 /// `reason`, whatever `settings.enabled` says.
 Verification verifyRegistration(const VerificationTarget& target, const VerificationSource& source,

@@ -34,15 +34,16 @@ struct RegistrationTarget
 };
 
 /// Registers `source` onto `target` by `method` and verifies the result:
-/// - icp: ICP from `guess`;
+/// - icp: ICP from `guess` (the identity when null);
 /// - fbr: FBR's distinct hypotheses, each verified;
-/// - fbr_icp: each hypothesis refined by ICP and verified; ICP from `guess` when none verifies.
+/// - fbr_icp: each hypothesis refined by ICP and verified; ICP from `guess`, when given, if none
+///   verifies (loop closure gives none: a loop comes from the features or not at all).
 /// Of the verified answers the best-scoring one wins; it fails as ambiguous when another pose
 /// scores within verification.ambiguity_ratio of it. T_target_source of a failure is the best
-/// unverified answer (or `guess`), for diagnostics only. `fbr_result`, when given, receives
+/// unverified answer (or the guess), for diagnostics only. `fbr_result`, when given, receives
 /// FBR's own best answer (fbr, fbr_icp).
 RegistrationResult registerVerified(const RegistrationTarget& target, const CloudNormal& source,
-                                    const FeatureSet* source_features, const Isometry& guess,
+                                    const FeatureSet* source_features, const Isometry* guess,
                                     RegistrationMethod method, const IcpSettings& icp, const FbrSettings& fbr,
                                     const VerificationSettings& verification, RegistrationResult* fbr_result = nullptr);
 }  // namespace kinect_mapping

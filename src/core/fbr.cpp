@@ -185,9 +185,8 @@ struct Candidate
 void keepCandidate(const Candidate& candidate, size_t capacity, std::vector<Candidate>* list)
 {
   const auto near = [&](const Candidate& c) {
-    const Eigen::Matrix4f d = c.T.inverse() * candidate.T;
-    return d.topRightCorner<3, 1>().norm() < 2.0 * kDistinctTranslation &&
-           angleDeg(d.topLeftCorner<3, 3>().cast<double>()) < 2.0 * kDistinctRotationDeg;
+    return posesWithin(Isometry(c.T.cast<double>()), Isometry(candidate.T.cast<double>()),
+                       2.0 * kDistinctRotationDeg, 2.0 * kDistinctTranslation);
   };
   const auto same = std::find_if(list->begin(), list->end(), near);
   if (same != list->end())
@@ -288,10 +287,15 @@ RegistrationResult refineHypothesis(const std::vector<Correspondence>& correspon
 }
 }  // namespace
 
-bool samePose(const Isometry& a, const Isometry& b)
+bool posesWithin(const Isometry& a, const Isometry& b, double max_deg, double max_m)
 {
   const Isometry d = a.inverse() * b;
-  return d.translation().norm() < kDistinctTranslation && angleDeg(d.linear()) < kDistinctRotationDeg;
+  return d.translation().norm() < max_m && angleDeg(d.linear()) < max_deg;
+}
+
+bool samePose(const Isometry& a, const Isometry& b)
+{
+  return posesWithin(a, b, kDistinctRotationDeg, kDistinctTranslation);
 }
 
 double inlierDistance(const FbrSettings& settings)

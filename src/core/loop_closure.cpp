@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "report_text.h"
+
 namespace kinect_mapping
 {
 namespace
@@ -13,17 +15,8 @@ constexpr double kDegToRad = M_PI / 180.0;
 
 double degrees(const Isometry& T) { return Eigen::AngleAxisd(T.linear()).angle() / kDegToRad; }
 
-double milliseconds(std::chrono::steady_clock::time_point since)
-{
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
-}
-
-std::string number(double value)
-{
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.3g", value);
-  return text;
-}
+using report_text::number;
+using report_text::millisecondsSince;
 
 // The points ICP would use of `cloud` as its source: at most `max_points` of the ones with a finite
 // position and normal, the k-th being the floor(k * count / kept)-th (as alignIcp subsamples), so
@@ -193,7 +186,7 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     ++update.loops_closed;
     last_loop_query_ = static_cast<long>(query);
   }
-  update.check_ms = milliseconds(start);
+  update.check_ms = millisecondsSince(start);
   if (!keep)
   {
     // A revisit: its pose stays in the graph, its features and points go (the whole cloud stays
@@ -256,7 +249,7 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
   check.candidate = candidate;
   const auto reject = [&](const std::string& reason) {
     check.reason = reason;
-    check.time_ms = milliseconds(start);
+    check.time_ms = millisecondsSince(start);
     return check;
   };
   if (query >= keyframes_.size() || candidate >= keyframes_.size())
@@ -277,8 +270,8 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
                                                          settings_.verification);
     query_target_index_ = query;
   }
-  // No fallback guess: a loop comes from the features or not at all.
-  check.icp = registerVerified(*query_target_, *icpCloud(candidate), &candidate_features, Isometry::Identity(),
+  // No guess: a loop comes from the features or not at all.
+  check.icp = registerVerified(*query_target_, *icpCloud(candidate), &candidate_features, nullptr,
                                RegistrationMethod::FbrIcp, settings_.icp, settings_.fbr, settings_.verification,
                                &check.fbr);
   if (!check.fbr.converged) return reject("FBR: " + check.fbr.reason);
@@ -306,7 +299,7 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
                   " deg exceeds " + number(max_correction) + " m, " + number(max_correction_deg) + " deg");
   check.T_candidate_query = orthonormalized(icp.T_target_source.inverse());
   check.accepted = true;
-  check.time_ms = milliseconds(start);
+  check.time_ms = millisecondsSince(start);
   return check;
 }
 }  // namespace kinect_mapping

@@ -126,7 +126,7 @@ RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, cons
     missing.reason = "no features for " + toString(settings_.method);
     return missing;
   }
-  return registerVerified(*keyframe_, *frame.cloud, frame.features.get(), guess, settings_.method, settings_.icp,
+  return registerVerified(*keyframe_, *frame.cloud, frame.features.get(), &guess, settings_.method, settings_.icp,
                           settings_.fbr, settings_.verification);
 }
 
@@ -134,7 +134,7 @@ RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry&
 {
   // fbr_icp's guesses failed ICP; the motion model's may not.
   if (settings_.method == RegistrationMethod::FbrIcp)
-    return registerVerified(*keyframe_, *frame.cloud, nullptr, guess, RegistrationMethod::Icp, settings_.icp,
+    return registerVerified(*keyframe_, *frame.cloud, nullptr, &guess, RegistrationMethod::Icp, settings_.icp,
                             settings_.fbr, settings_.verification);
   const auto start = std::chrono::steady_clock::now();
   if (!keyframe_->features)
@@ -142,7 +142,8 @@ RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry&
   const std::shared_ptr<const FeatureSet> features =
       frame.features ? frame.features : std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, settings_.features));
   const double features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  RegistrationResult refined = registerVerified(*keyframe_, *frame.cloud, features.get(), guess,
+  // No fallback to the guess: ICP from it is what just failed.
+  RegistrationResult refined = registerVerified(*keyframe_, *frame.cloud, features.get(), nullptr,
                                                 RegistrationMethod::FbrIcp, settings_.icp, settings_.fbr,
                                                 settings_.verification);
   refined.time_ms += features_ms;

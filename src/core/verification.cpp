@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "neighbour_grid.h"
+#include "report_text.h"
 
 namespace kinect_mapping
 {
@@ -25,12 +26,7 @@ constexpr int kMaxOverlapQueries = 500;
 // Kinect v1 axial noise (Nguyen et al. 2012), as the ICP's depth weighting models it.
 double depthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
 
-std::string number(double value)
-{
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.3g", value);
-  return text;
-}
+using report_text::number;
 
 bool inView(const Eigen::Vector3f& p)
 {
@@ -203,8 +199,6 @@ VerificationTarget::VerificationTarget(CloudNormal::ConstPtr cloud, const Verifi
 }
 
 VerificationTarget::~VerificationTarget() = default;
-
-bool seenFromOrigin(const CloudNormal& cloud) { return View(cloud, VerificationSettings(), false).camera; }
 
 double verificationScore(const Verification& v)
 {

@@ -6,6 +6,8 @@
 #include <utility>
 #include <vector>
 
+#include "report_text.h"
+
 namespace kinect_mapping
 {
 namespace
@@ -14,25 +16,14 @@ namespace
 // before ICP: ICP moves an answer a few centimetres, not from a poor fit to a rival of the best.
 constexpr double kRefineShare = 0.5;
 
-double milliseconds(std::chrono::steady_clock::time_point since)
-{
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
-}
-
-std::string number(double value)
-{
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.3g", value);
-  return text;
-}
+using report_text::number;
+using report_text::millisecondsSince;
 
 /// Whether two answers are different explanations of the views rather than one answer estimated
 /// twice: FBR alone leaves a few degrees and centimetres of error, so twice samePose's bounds.
 bool rivals(const Isometry& a, const Isometry& b)
 {
-  const Isometry d = a.inverse() * b;
-  return d.translation().norm() > 2.0 * kDistinctTranslation ||
-         Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI > 2.0 * kDistinctRotationDeg;
+  return !posesWithin(a, b, 2.0 * kDistinctRotationDeg, 2.0 * kDistinctTranslation);
 }
 
 /// The best-scoring verified answer, or a failure: none verified, or another verified pose
@@ -110,7 +101,7 @@ RegistrationTarget::RegistrationTarget(CloudNormal::ConstPtr cloud, std::shared_
 }
 
 RegistrationResult registerVerified(const RegistrationTarget& target, const CloudNormal& source,
-                                    const FeatureSet* source_features, const Isometry& guess,
+                                    const FeatureSet* source_features, const Isometry* guess,
                                     RegistrationMethod method, const IcpSettings& icp, const FbrSettings& fbr,
                                     const VerificationSettings& verification, RegistrationResult* fbr_result)
 {
@@ -123,14 +114,14 @@ RegistrationResult registerVerified(const RegistrationTarget& target, const Clou
   };
   if (method == RegistrationMethod::Icp)
   {
-    RegistrationResult r = verified(alignIcp(target.icp, source, guess, icp));
-    r.time_ms = milliseconds(start);
+    RegistrationResult r = verified(alignIcp(target.icp, source, guess ? *guess : Isometry::Identity(), icp));
+    r.time_ms = millisecondsSince(start);
     return r;
   }
   if (!source_features || !target.features)
   {
     RegistrationResult missing;
-    missing.T_target_source = guess;
+    if (guess) missing.T_target_source = *guess;
     missing.reason = "no features for " + toString(method);
     return missing;
   }
@@ -153,11 +144,11 @@ RegistrationResult registerVerified(const RegistrationTarget& target, const Clou
   }
   const bool any_verified =
       std::any_of(answers.begin(), answers.end(), [](const RegistrationResult& r) { return r.converged; });
-  if (method == RegistrationMethod::FbrIcp && !any_verified)
-    answers.push_back(verified(alignIcp(target.icp, source, guess, icp)));
+  if (method == RegistrationMethod::FbrIcp && !any_verified && guess)
+    answers.push_back(verified(alignIcp(target.icp, source, *guess, icp)));
   if (answers.empty()) answers.push_back(hypotheses.front());
   RegistrationResult result = choose(std::move(answers), verification);
-  result.time_ms = milliseconds(start);
+  result.time_ms = millisecondsSince(start);
   return result;
 }
 }  // namespace kinect_mapping

@@ -177,7 +177,7 @@ Settings loadSettings(const Options& options)
 struct Prepared
 {
   CloudNormal::Ptr cloud;
-  FeatureSet features;
+  std::shared_ptr<const FeatureSet> features;  // null when the method uses none
 };
 
 // The chain's preprocessing of one cloud; features only when the method uses them.
@@ -199,7 +199,8 @@ Prepared prepare(const Cloud& cloud, const Settings& settings, const Options& op
                   p.downsample.min_range, p.downsample.max_range);
     throw std::runtime_error(path + ": no point with a normal is left after downsampling (" + settings_text + ")");
   }
-  if (p.odometry.method != RegistrationMethod::Icp) out.features = computeFeatures(*out.cloud, p.features);
+  if (p.odometry.method != RegistrationMethod::Icp)
+    out.features = std::make_shared<FeatureSet>(computeFeatures(*out.cloud, p.features));
   return out;
 }
 
@@ -235,12 +236,10 @@ int main(int argc, char** argv)
 
     const auto start = std::chrono::steady_clock::now();
     const bool uses_features = odometry.method != RegistrationMethod::Icp;
-    const RegistrationTarget registration_target(
-        target.cloud, uses_features ? std::make_shared<FeatureSet>(target.features) : nullptr, odometry.icp,
-        odometry.verification);
+    const RegistrationTarget registration_target(target.cloud, target.features, odometry.icp, odometry.verification);
     RegistrationResult fbr;
     const RegistrationResult result =
-        registerVerified(registration_target, *source.cloud, uses_features ? &source.features : nullptr, options.init,
+        registerVerified(registration_target, *source.cloud, source.features.get(), &options.init,
                          odometry.method, odometry.icp, odometry.fbr, odometry.verification, &fbr);
     const double time_ms = bench::millisecondsSince(start);
 
@@ -271,8 +270,8 @@ int main(int argc, char** argv)
     json += ", \"verification_reason\": " + jsonString(check.reason);
     if (uses_features)
     {
-      json += ", \"source_keypoints\": " + std::to_string(source.features.keypoints.size());
-      json += ", \"target_keypoints\": " + std::to_string(target.features.keypoints.size());
+      json += ", \"source_keypoints\": " + std::to_string(source.features->keypoints.size());
+      json += ", \"target_keypoints\": " + std::to_string(target.features->keypoints.size());
       json += ", \"fbr_converged\": " + std::string(fbr.converged ? "true" : "false");
       json += ", \"fbr_inliers\": " + std::to_string(fbr.inliers);
       json += ", \"fbr_reason\": " + jsonString(fbr.reason);

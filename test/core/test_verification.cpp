@@ -77,7 +77,8 @@ Outcome registerPair(const char* label, const View& target, const View& source, 
   const VerificationSettings verification;
   const RegistrationTarget prepared(target.cloud, target.features, icp, verification);
   Outcome out;
-  out.result = registerVerified(prepared, *source.cloud, source.features.get(), Isometry::Identity(), method, icp,
+  const Isometry identity = Isometry::Identity();
+  out.result = registerVerified(prepared, *source.cloud, source.features.get(), &identity, method, icp,
                                 fbr, verification);
   char error[64] = "";
   if (truth)

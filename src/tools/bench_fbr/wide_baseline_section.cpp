@@ -67,7 +67,9 @@ Outcome oursVerified(const Pair& pair, RegistrationMethod method, bool verify)
     source_features = std::make_shared<FeatureSet>(computeFeatures(*source, features));
   }
   const RegistrationTarget prepared(target, target_features, icp, verification);
-  const RegistrationResult r = registerVerified(prepared, *source, source_features.get(), Isometry::Identity(), method,
+  // From the identity, with fbr_icp's fallback to it, as register_pair runs.
+  const Isometry identity = Isometry::Identity();
+  const RegistrationResult r = registerVerified(prepared, *source, source_features.get(), &identity, method,
                                                 icp, fbr, verification);
   Outcome out;
   out.ms = millisecondsSince(start);
@@ -118,7 +120,10 @@ struct Tally
 
 std::string ratio(int a, int b) { return b > 0 ? std::to_string(a) + "/" + std::to_string(b) + format(" (%.0f %%)", 100.0 * a / b) : "–"; }
 
-void runSet(const PairSet& set, const std::vector<Method>& all, bool no_overlap, std::map<std::string, Tally>* by_method,
+// Every method on every pair of `set`, counted into `by_method` (when given) against the pairs'
+// truths; pairs without one (unrelated scenes, or a reference still to be found) count only what
+// the methods reported.
+void runSet(const PairSet& set, const std::vector<Method>& all, std::map<std::string, Tally>* by_method,
             std::vector<std::vector<Outcome>>* outcomes = nullptr)
 {
   for (const Pair& pair : set.pairs)
@@ -130,9 +135,9 @@ void runSet(const PairSet& set, const std::vector<Method>& all, bool no_overlap,
       const Outcome& o = row.back();
       std::fprintf(stderr, "  %-28s %-14s %-40s %7.1f ms %s rot %.1f° tr %.1f cm %s\n", set.name.c_str(),
                    pair.name.c_str(), method.name.c_str(), o.ms, o.converged ? "converged    " : "not converged",
-                   no_overlap ? 0.0 : rotationErrorDeg(o.T, pair.truth),
-                   no_overlap ? 0.0 : 100.0 * translationError(o.T, pair.truth), o.note.c_str());
-      (*by_method)[method.name].add(o, no_overlap || !pair.has_truth ? nullptr : &pair.truth);
+                   pair.has_truth ? rotationErrorDeg(o.T, pair.truth) : 0.0,
+                   pair.has_truth ? 100.0 * translationError(o.T, pair.truth) : 0.0, o.note.c_str());
+      if (by_method) (*by_method)[method.name].add(o, pair.has_truth ? &pair.truth : nullptr);
     }
     if (outcomes) outcomes->push_back(row);
   }
@@ -192,8 +197,7 @@ void wideBaselineSection(std::ostringstream& md, SimulatedFrames& sim, const Opt
     if (pair.name.rfind("pairwise", 0) == 0) consecutive.pairs.push_back(pair);
   std::map<std::string, Tally> real_tally;
   std::vector<std::vector<Outcome>> consecutive_outcomes;
-  std::map<std::string, Tally> scratch;
-  runSet(consecutive, all, true, &scratch, &consecutive_outcomes);
+  runSet(consecutive, all, nullptr, &consecutive_outcomes);
   for (size_t i = 0; i < consecutive.pairs.size(); ++i)
   {
     std::vector<Isometry> estimates;
@@ -215,7 +219,7 @@ void wideBaselineSection(std::ostringstream& md, SimulatedFrames& sim, const Opt
     two_apart.pairs.push_back(pair);
   }
   two_apart.name = consecutive.name;
-  runSet(two_apart, all, false, &real_tally);
+  runSet(two_apart, all, &real_tally);
   PairSet real = consecutive;
   real.pairs.insert(real.pairs.end(), two_apart.pairs.begin(), two_apart.pairs.end());
   real.description =
@@ -226,12 +230,12 @@ void wideBaselineSection(std::ostringstream& md, SimulatedFrames& sim, const Opt
 
   const PairSet milk = milkPairs(options.data, options.quick ? 2 : 4, 35.0, 45.0, 0.25, 0.35);
   std::map<std::string, Tally> milk_tally;
-  runSet(milk, all, false, &milk_tally);
+  runSet(milk, all, &milk_tally);
   table(md, milk, all, milk_tally, false);
 
   const PairSet unrelated = noOverlapPairs(options.data);
   std::map<std::string, Tally> unrelated_tally;
-  runSet(unrelated, all, true, &unrelated_tally);
+  runSet(unrelated, all, &unrelated_tally);
   table(md, unrelated, all, unrelated_tally, true);
 
   for (const int gap : {30, 60})
@@ -239,7 +243,7 @@ void wideBaselineSection(std::ostringstream& md, SimulatedFrames& sim, const Opt
     PairSet simulated = simulatedPairs(sim, gap, options.quick ? 4 : 12);
     simulated.name = "simulated, " + std::to_string(gap) + " frames apart";
     std::map<std::string, Tally> tally;
-    runSet(simulated, all, false, &tally);
+    runSet(simulated, all, &tally);
     table(md, simulated, all, tally, false);
   }
 }
