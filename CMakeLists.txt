@@ -167,8 +167,17 @@ foreach(tool_source ${TOOL_SOURCES})
     # Not for Open3D's: it sets _GLIBCXX_USE_CXX11_ABI, which the header was compiled without.
     target_precompile_headers(${tool} REUSE_FROM kinect_mapping_tool_headers)
   endif()
-  install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  if(tool MATCHES "^bench_")
+    # The benchmarks are for `make bench` (the `benchmarks` target), not for every build: no test
+    # runs them, and leaving them out takes their Open3D and PCL templates off `make test`.
+    set_target_properties(${tool} PROPERTIES EXCLUDE_FROM_ALL TRUE)
+    list(APPEND BENCHMARK_TARGETS ${tool})
+    install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION} OPTIONAL)
+  else()
+    install(TARGETS ${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
 endforeach()
+add_custom_target(benchmarks DEPENDS ${BENCHMARK_TARGETS})
 
 # map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
 target_link_libraries(map_bag yaml-cpp)

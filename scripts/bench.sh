@@ -3,6 +3,8 @@
 # on what else the machine is doing.
 set -euo pipefail
 here="$(dirname "$0")"
+# The bench_* tools are not part of the default build.
+"$here/build.sh" benchmarks
 echo "bench: map_bag throughput on 10 s of the simulated loop"
 "$here/bench_map_bag.sh"
 echo "bench: registration against PCL and Open3D (writes build/bench/registration.md)"
