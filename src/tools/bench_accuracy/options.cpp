@@ -1,0 +1,87 @@
+#include "options.h"
+
+#include <sstream>
+
+#include <kinect_mapping/verified_registration.h>
+
+#include "../command_line.h"
+#include "simulated.h"
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace accuracy
+{
+namespace
+{
+const char* const kUsage =
+    "Usage: bench_accuracy [--quick] [--frames N] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
+    "                      [--data DIR] [--out FILE.md]\n"
+    "\n"
+    "Accuracy of the mapping chain in one markdown table: the simulated Kinect rendered in-process along\n"
+    "each path with each noise model, through the mapping pipeline per registration method with loop\n"
+    "closure on and off, against the path's exact poses (ATE, RPE, drift, frames/s, tracking, segments,\n"
+    "loops); then the real frames of the data folder as chained-consistency checks (A→C against A→B·B→C).\n"
+    "Not a test: frames/s depends on what else the machine is doing.\n"
+    "\n"
+    "Options:\n";
+
+std::vector<std::string> splitList(const std::string& flag, const std::string& text)
+{
+  std::vector<std::string> items;
+  std::istringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) items.push_back(item);
+  if (items.empty()) throw UsageError(flag + " expects a comma-separated list, got '" + text + "'");
+  return items;
+}
+
+std::string joined(const std::vector<std::string>& names)
+{
+  std::string text;
+  for (const std::string& name : names) text += (text.empty() ? "" : ",") + name;
+  return text;
+}
+
+// A list flag whose every item must be one of `known`.
+Flag listFlag(const std::string& name, const std::string& help, const std::vector<std::string>& known,
+              std::vector<std::string>* target)
+{
+  return Flag::custom(name, "LIST", help + " (" + joined(known) + "; default all)",
+                      [name, known, target](const char* value) {
+                        *target = splitList(name, value);
+                        for (const std::string& item : *target)
+                          if (std::find(known.begin(), known.end(), item) == known.end())
+                            throw UsageError(name + ": unknown '" + item + "' (known: " + joined(known) + ")");
+                      });
+}
+}  // namespace
+
+Options parseOptions(int argc, char** argv)
+{
+  Options options;
+  std::vector<std::string> methods;
+  for (RegistrationMethod method : benchmarkedMethods()) methods.push_back(toString(method));
+  const CommandLine command_line(
+      kUsage,
+      {Flag::toggle("--quick", "one path (the loop), one noise model, 60 frames, no loop closure off (a smoke run)",
+                    &options.quick),
+       Flag::integer("--frames", "N", "frames of each simulated run at 30 Hz (default: the whole path)",
+                     &options.frames, 2),
+       listFlag("--paths", "simulated paths", simulatedPathNames(), &options.paths),
+       listFlag("--noise-models", "simulated noise models", noiseModelNames(), &options.noise_models),
+       listFlag("--methods", "registration methods", methods, &options.methods),
+       Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing: no real rows",
+                  &options.data),
+       Flag::text("--out", "FILE.md", "also write the report there", &options.out)},
+      "", 22);
+  command_line.parse(argc, argv);
+  options.command = "bench_accuracy";
+  for (int i = 1; i < argc; ++i) options.command += std::string(" ") + argv[i];
+  return options;
+}
+}  // namespace accuracy
+}  // namespace bench
+}  // namespace kinect_mapping

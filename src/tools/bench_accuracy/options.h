@@ -1,0 +1,29 @@
+#pragma once
+// bench_accuracy's command line.
+#include <string>
+#include <vector>
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace accuracy
+{
+struct Options
+{
+  bool quick = false;
+  /// Frames per simulated run at 30 Hz from the path's start; 0 = the run's default.
+  int frames = 0;
+  std::vector<std::string> paths, noise_models, methods;
+  std::string data = "../shared/data";
+  std::string out;
+  /// The command line as typed, for the report's header.
+  std::string command;
+};
+
+/// The flags of argv; throws UsageError on a bad command line (an unknown path, noise model or
+/// method included).
+Options parseOptions(int argc, char** argv);
+}  // namespace accuracy
+}  // namespace bench
+}  // namespace kinect_mapping

@@ -1,0 +1,223 @@
+#include "real.h"
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <utility>
+
+#include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/image_io.h>
+#include <kinect_mapping/pipeline.h>
+#include <kinect_mapping/trajectory.h>
+
+#include "../bench_common.h"
+#include "simulated.h"
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace accuracy
+{
+namespace
+{
+struct Sequence
+{
+  std::string name;
+  std::vector<std::string> frame_names;
+  /// Each frame as the pipeline prepares it: normals from the image grid, then the voxel grid.
+  std::vector<CloudNormal::Ptr> clouds;
+};
+
+CloudNormal::Ptr prepared(const Cloud& organized, const PipelineSettings& settings)
+{
+  return downsampleWithNormals(organized, settings.normals, settings.downsample);
+}
+
+CloudNormal::Ptr fromDepthImage(const std::string& path, const CameraIntrinsics& intrinsics,
+                                const PipelineSettings& settings)
+{
+  const Image16 depth = readDepthImage(path);
+  const DepthImageView view{reinterpret_cast<const uint8_t*>(depth.data.data()), depth.width, depth.height,
+                            2 * depth.width, DepthEncoding::Millimetres16};
+  std::string error;
+  const Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings.depth_to_cloud, nullptr, &error);
+  if (!cloud) throw std::runtime_error(path + ": " + error);
+  return prepared(*cloud, settings);
+}
+
+std::vector<Sequence> loadSequences(const std::string& data, const PipelineSettings& settings)
+{
+  std::vector<Sequence> sequences;
+  const auto load = [&](const std::string& name, const std::function<void(Sequence*)>& read) {
+    Sequence sequence;
+    sequence.name = name;
+    try
+    {
+      read(&sequence);
+      sequences.push_back(sequence);
+    }
+    catch (const std::exception& error)
+    {
+      std::fprintf(stderr, "bench_accuracy: warning: %s skipped: %s\n", name.c_str(), error.what());
+    }
+  };
+  load("pcl/pairwise", [&](Sequence* s) {
+    for (int i = 1; i <= 5; ++i)
+    {
+      s->frame_names.push_back(std::to_string(i));
+      s->clouds.push_back(prepared(*loadPcd(data + "/pcl/pairwise/capture000" + std::to_string(i) + ".pcd"), settings));
+    }
+  });
+  load("pcl/grabber_sequences/tiff", [&](Sequence* s) {
+    CameraIntrinsics grabber;
+    grabber.cx = 320.0;
+    grabber.cy = 240.0;
+    const char* const stamps[] = {"20121214T142255.814212", "20121214T142256.068683", "20121214T142256.332395"};
+    for (int i = 0; i < 3; ++i)
+    {
+      s->frame_names.push_back(std::to_string(i + 1));
+      s->clouds.push_back(fromDepthImage(
+          data + "/pcl/grabber_sequences/tiff/frame_" + stamps[i] + "_depth.tiff", grabber, settings));
+    }
+  });
+  load("slambook2/ch5_rgbd", [&](Sequence* s) {
+    CameraIntrinsics slambook;
+    slambook.fx = 518.0;
+    slambook.fy = 519.0;
+    slambook.cx = 325.5;
+    slambook.cy = 253.5;
+    for (int i = 1; i <= 5; ++i)
+    {
+      s->frame_names.push_back(std::to_string(i));
+      s->clouds.push_back(
+          fromDepthImage(data + "/slambook2/ch5_rgbd/depth/" + std::to_string(i) + ".pgm", slambook, settings));
+    }
+  });
+  return sequences;
+}
+
+// The registrations of one sequence by one method, each pair once, as the odometry makes them.
+class Registrations
+{
+public:
+  Registrations(const Sequence& sequence, RegistrationMethod method, const PipelineSettings& settings)
+    : sequence_(sequence), method_(method), settings_(settings)
+  {
+  }
+
+  /// T_a_b, frame b registered onto frame a.
+  const RegistrationResult& between(size_t a, size_t b)
+  {
+    const auto key = std::make_pair(a, b);
+    auto found = results_.find(key);
+    if (found != results_.end()) return found->second;
+    const OdometrySettings& odometry = settings_.odometry;
+    const RegistrationTarget target(sequence_.clouds[a], features(a), odometry.icp, odometry.verification);
+    const Isometry identity = Isometry::Identity();
+    const RegistrationResult result =
+        registerVerified(target, *sequence_.clouds[b], features(b).get(), &identity, method_, odometry.icp,
+                         odometry.fbr, odometry.verification);
+    std::fprintf(stderr, "bench_accuracy: %s %s→%s %s: %s\n", sequence_.name.c_str(),
+                 sequence_.frame_names[a].c_str(), sequence_.frame_names[b].c_str(), toString(method_).c_str(),
+                 result.converged ? "verified" : result.reason.c_str());
+    return results_[key] = result;
+  }
+
+private:
+  std::shared_ptr<const FeatureSet> features(size_t frame)
+  {
+    if (method_ == RegistrationMethod::Icp) return nullptr;
+    auto& cached = features_[frame];
+    if (!cached) cached = std::make_shared<FeatureSet>(computeFeatures(*sequence_.clouds[frame], settings_.features));
+    return cached;
+  }
+
+  const Sequence& sequence_;
+  RegistrationMethod method_;
+  const PipelineSettings& settings_;
+  std::map<std::pair<size_t, size_t>, RegistrationResult> results_;
+  std::map<size_t, std::shared_ptr<const FeatureSet>> features_;
+};
+
+// slambook2's pose.txt: `tx ty tz qx qy qz qw` per frame, stamped 1, 2, ... as the frames are numbered.
+Trajectory slambookPoses(const std::string& data)
+{
+  const std::string path = data + "/slambook2/ch5_rgbd/pose.txt";
+  std::FILE* file = std::fopen(path.c_str(), "r");
+  if (!file) throw std::runtime_error(path + ": cannot open for reading");
+  Trajectory poses;
+  double v[7];
+  while (std::fscanf(file, "%lf %lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6]) == 7)
+  {
+    StampedPose pose;
+    pose.timestamp = static_cast<double>(poses.size() + 1);
+    pose.pose.linear() = Eigen::Quaterniond(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix();
+    pose.pose.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+    poses.push_back(pose);
+  }
+  std::fclose(file);
+  return poses;
+}
+}  // namespace
+
+std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods)
+{
+  const PipelineSettings settings;
+  const std::vector<Sequence> sequences = loadSequences(data, settings);
+  std::vector<Row> rows, coarse;
+  for (const Sequence& sequence : sequences)
+    for (RegistrationMethod method : methods)
+    {
+      Registrations registrations(sequence, method, settings);
+      for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)
+      {
+        const RegistrationResult& ab = registrations.between(a, a + 1);
+        const RegistrationResult& bc = registrations.between(a + 1, a + 2);
+        const RegistrationResult& ac = registrations.between(a, a + 2);
+        Row row;
+        row.input = sequence.name + " " + sequence.frame_names[a] + "-" + sequence.frame_names[a + 1] + "-" +
+                    sequence.frame_names[a + 2];
+        row.method = toString(method);
+        row.setting = "chained triple, from the identity";
+        const Isometry chained = ab.T_target_source * bc.T_target_source;
+        row.chain_translation_m = translationError(chained, ac.T_target_source);
+        row.chain_rotation_deg = rotationErrorDeg(chained, ac.T_target_source);
+        row.tracked = (ab.converged ? 1 : 0) + (bc.converged ? 1 : 0) + (ac.converged ? 1 : 0);
+        row.total = 3;
+        rows.push_back(row);
+      }
+      if (sequence.name != "slambook2/ch5_rgbd") continue;
+      try
+      {
+        const Trajectory truth = slambookPoses(data);
+        Trajectory estimate = {{1.0, Isometry::Identity()}};
+        Row row;
+        row.input = "slambook2/ch5_rgbd against pose.txt (**coarse reference**, 4–11 cm off)";
+        row.method = toString(method);
+        row.setting = "consecutive pairs chained";
+        row.tracked = 0;
+        row.total = static_cast<long>(sequence.clouds.size()) - 1;
+        for (size_t a = 0; a + 1 < sequence.clouds.size(); ++a)
+        {
+          const RegistrationResult& step = registrations.between(a, a + 1);
+          row.tracked += step.converged ? 1 : 0;
+          estimate.push_back({estimate.back().timestamp + 1.0, estimate.back().pose * step.T_target_source});
+        }
+        addTrajectoryErrors(truth, estimate, &row);
+        // The frames are no time apart that a rate could be read from.
+        row.rpe_translation_m = row.rpe_rotation_deg = std::nan("");
+        coarse.push_back(row);
+      }
+      catch (const std::exception& error)
+      {
+        std::fprintf(stderr, "bench_accuracy: warning: slambook2 coarse reference skipped: %s\n", error.what());
+      }
+    }
+  rows.insert(rows.end(), coarse.begin(), coarse.end());
+  return rows;
+}
+}  // namespace accuracy
+}  // namespace bench
+}  // namespace kinect_mapping

@@ -1,0 +1,65 @@
+#pragma once
+// The simulated inputs: the simulator's paths and noise models, rendered in-process into the mapping
+// pipeline with every method and loop closure on and off, against the path's exact poses.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <kinect_mapping/sim/simulated_scene.h>
+#include <kinect_mapping/trajectory.h>
+#include <kinect_mapping/verified_registration.h>
+
+#include "table.h"
+
+namespace kinect_mapping
+{
+namespace bench
+{
+namespace accuracy
+{
+/// The methods the rows compare: icp and fbr_icp.
+std::vector<RegistrationMethod> benchmarkedMethods();
+
+/// The simulator's paths and noise models by name, all of them, in the table's order.
+std::vector<std::string> simulatedPathNames();
+std::vector<std::string> noiseModelNames();
+/// What --quick runs: the camera's default.
+std::string quickNoiseModel();
+
+/// Camera-to-world pose (optical frame) of a named path at time t (s), as the camera of a noise
+/// model moves along it (the kinect model's hand shakes), and its duration (s).
+struct PathChoice
+{
+  std::string name;
+  std::function<Isometry(double)> pose;
+  double duration = 0.0;
+};
+/// Throws std::invalid_argument for a name simulatedPathNames() or noiseModelNames() does not list.
+PathChoice simulatedPath(const std::string& name, const std::string& noise_model);
+/// The camera with the named noise model; throws std::invalid_argument for an unknown one.
+SimulatedCameraSettings cameraWithNoise(const std::string& noise_model);
+
+/// A peer's frame-to-frame odometry on the same rendered frames: each depth image in, its row out.
+struct PeerOdometry
+{
+  std::string method;
+  std::function<void(const RenderedFrame& frame, const CameraIntrinsics& intrinsics, double stamp)> frame;
+  /// The camera poses it estimated, the first frame's at the identity, and its time per frame (ms).
+  std::function<Trajectory()> trajectory;
+  std::function<double()> milliseconds;
+};
+
+/// The rows of one path and noise model: `frames` frames at 30 Hz rendered once (with the kinect
+/// model's rolling shutter: each row at its own time, the truth the middle row's) and played through a
+/// MappingPipeline (default settings) per method, with loop closure on and, when `loop_closure_off`,
+/// off; then through each peer.
+std::vector<Row> simulatedRows(const std::string& path_name, const std::string& noise_model,
+                               const std::vector<RegistrationMethod>& methods, int frames, bool loop_closure_off,
+                               const std::vector<PeerOdometry>& peers);
+
+/// ATE (rigid alignment), RPE over 1 s and the end-point drift of `estimate` against `truth`, into
+/// `row`; what cannot be computed (too few poses) stays NaN.
+void addTrajectoryErrors(const Trajectory& truth, const Trajectory& estimate, Row* row);
+}  // namespace accuracy
+}  // namespace bench
+}  // namespace kinect_mapping
