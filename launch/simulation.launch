@@ -5,7 +5,9 @@
   <arg name="method" default="icp" doc="Registration method: icp | fbr | fbr_icp"/>
   <arg name="rate" default="30" doc="Frames per second of the simulated camera"/>
   <arg name="seed" default="1" doc="Seed of the room and of the sensor noise"/>
-  <arg name="noise" default="true" doc="Simulate Kinect v1 depth noise and dropouts"/>
+  <arg name="noise_model" default="kinect" doc="Sensor model of the simulated camera: kinect (a real Kinect v1's errors, rolling shutter and unsynchronised color) | basic (depth noise and dropouts only) | ideal (exact images)"/>
+  <arg name="noise" default="true" doc="Deprecated: false is noise_model:=ideal"/>
+  <arg name="path" default="loop" doc="Scripted camera path: loop | desk_sweep | fast_rotation"/>
   <arg name="loop" default="true" doc="Go round the scripted path again and again"/>
   <arg name="use_color" default="true" doc="Color the map"/>
   <arg name="rviz" default="false" doc="Open rviz with the mapping view"/>
@@ -37,7 +39,9 @@
         args="load kinect_mapping/SimulatedCamera $(arg camera_manager_path)">
     <param name="rate" value="$(arg rate)"/>
     <param name="seed" value="$(arg seed)"/>
-    <param name="noise" value="$(arg noise)"/>
+    <param name="noise_model" value="$(arg noise_model)" if="$(arg noise)"/>
+    <param name="noise_model" value="ideal" unless="$(arg noise)"/>
+    <param name="path" value="$(arg path)"/>
     <param name="loop" value="$(arg loop)"/>
   </node>
 </launch>

@@ -29,7 +29,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     int seed = 1;
     pnh.param("rate", settings_.rate_hz, settings_.rate_hz);
     pnh.param("seed", seed, seed);
-    pnh.param("noise", settings_.noise, settings_.noise);
+    readSensorParameters(pnh);
     pnh.param("loop", loop_, true);
     pnh.param<std::string>("frame_id", frame_id_, "camera_rgb_optical_frame");
     pnh.param<std::string>("world_frame", world_frame_, "world");
@@ -61,7 +61,7 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
         const bool mounted = static_transforms_->lookup(base_frame_, frame_id_, &T_base_camera);
         if (!mounted && ros::WallTime::now() < give_up) return;
         geometry_msgs::TransformStamped T_map_world =
-            tf2::eigenToTransform(T_base_camera * scriptedCameraPose(0.0).inverse());
+            tf2::eigenToTransform(T_base_camera * pathPose(0.0).inverse());
         T_map_world.header.stamp = ros::Time::now();
         T_map_world.header.frame_id = align_to_;
         T_map_world.child_frame_id = world_frame_;
@@ -73,8 +73,10 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
 
     output_.setTopic(depth_pub_.getTopic());
     output_.watch(false);
-    diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(),
-                                                        "simulated Kinect v1, seed " + std::to_string(seed));
+    diagnostics_ = std::make_unique<NodeletDiagnostics>(
+        getMTNodeHandle(), pnh, getName(),
+        std::string("simulated Kinect v1, seed ") + std::to_string(seed) + ", noise model " +
+            noiseModelName(settings_.noise_model) + ", path " + simulatedPathName(path_));
     diagnostics_->add("camera", [this, rate = settings_.rate_hz](DiagnosticStatus& status) {
       output_.report(status);
       if (complete_) status.summary(DiagnosticStatus::OK, "the path is complete (loop is off): no more frames");
@@ -82,16 +84,45 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     });
   }
 
+  // ~noise_model, ~path and the deprecated ~noise.
+  void readSensorParameters(ros::NodeHandle& pnh)
+  {
+    std::string model = noiseModelName(settings_.noise_model);
+    const bool model_given = pnh.getParam("noise_model", model);
+    bool noise = true;
+    if (pnh.getParam("noise", noise))
+    {
+      if (!noise && !model_given)
+      {
+        NODELET_WARN("~noise is deprecated: ~noise false is ~noise_model ideal, which it now sets");
+        model = "ideal";
+      }
+      else
+        NODELET_WARN("~noise is deprecated and ignored here: ~noise_model (%s) chooses the sensor model", model.c_str());
+    }
+    if (!parseNoiseModel(model, &settings_.noise_model))
+      NODELET_ERROR("~noise_model must be ideal, basic or kinect, got '%s': using %s", model.c_str(),
+                    noiseModelName(settings_.noise_model));
+    std::string path = simulatedPathName(path_);
+    pnh.param("path", path, path);
+    if (!parseSimulatedPath(path, &path_))
+      NODELET_ERROR("~path must be loop, desk_sweep or fast_rotation, got '%s': using %s", path.c_str(),
+                    simulatedPathName(path_));
+  }
+
+  Isometry pathPose(double path_time) const { return simulatedCameraPose(path_, path_time, settings_.noise_model); }
+
   void tick(const ros::WallTimerEvent&)
   {
     const double path_time = frame_index_ / settings_.rate_hz;
-    if (!loop_ && path_time > scriptedPathDuration())
+    if (!loop_ && path_time > simulatedPathDuration(path_))
     {
       NODELET_INFO_ONCE("The simulated path is complete (loop is off): no more frames");
       complete_ = true;
       return;
     }
-    const Isometry T_world_camera = scriptedCameraPose(path_time);
+    // The stamp's pose: the middle row's under a rolling shutter.
+    const Isometry T_world_camera = pathPose(path_time);
     std_msgs::Header header;
     header.stamp = microsecondStamp(ros::Time::now().toSec());
     header.frame_id = frame_id_;
@@ -108,7 +139,10 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
     output_.watch(wanted);
     if (wanted)
     {
-      const RenderedFrame frame = renderFrame(scene_, T_world_camera, settings_, frame_index_);
+      renderFrame(
+          scene_, [this, path_time](double offset) { return pathPose(path_time + offset); }, settings_, frame_index_,
+          &frame_);
+      const RenderedFrame& frame = frame_;
       const auto info = toCameraInfo(settings_.intrinsics, header);
       depth_info_pub_.publish(info);
       color_info_pub_.publish(info);
@@ -121,6 +155,8 @@ class SimulatedCameraNodelet : public nodelet::Nodelet
 
   SimulatedCameraSettings settings_;
   SimulatedScene scene_;
+  SimulatedPath path_ = SimulatedPath::loop;
+  RenderedFrame frame_;
   bool loop_ = true;
   std::string frame_id_, world_frame_, groundtruth_frame_, align_to_, base_frame_;
   std::unique_ptr<StaticTransforms> static_transforms_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <utility>
 
@@ -23,6 +24,7 @@ using sim_internal::mix64;
 using sim_internal::noiseLattice;
 using sim_internal::senseColor;
 using sim_internal::senseDepth;
+using sim_internal::senseKinectDepth;
 using sim_internal::valueNoise;
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
@@ -53,6 +55,17 @@ struct PreparedBox
   uint64_t face_salt[6];
 };
 
+// The parts of a prepared box that depend on the camera's position.
+void moveOrigin(PreparedBox* prepared, const Eigen::Vector3d& origin)
+{
+  const SceneBox& box = *prepared->box;
+  const Eigen::Vector3d origin_local = prepared->world_to_box * (origin - box.center);
+  for (int a = 0; a < 3; ++a)
+    prepared->origin_local[a] = origin_local[a];
+  if (!box.hollow)
+    prepared->distance = (origin_local.cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
+}
+
 PreparedBox prepareBox(const SceneBox& box, const Eigen::Vector3d& origin, int index = 0, unsigned texture_seed = 0)
 {
   PreparedBox prepared;
@@ -60,14 +73,9 @@ PreparedBox prepareBox(const SceneBox& box, const Eigen::Vector3d& origin, int i
   prepared.world_to_box = box.rotation.transpose();
   prepared.axis_aligned = box.rotation.isIdentity(1e-12);
   prepared.hollow = box.hollow;
-  const Eigen::Vector3d origin_local = prepared.world_to_box * (origin - box.center);
   for (int a = 0; a < 3; ++a)
-  {
-    prepared.origin_local[a] = origin_local[a];
     prepared.half[a] = box.half_extents[a];
-  }
-  if (!box.hollow)
-    prepared.distance = (origin_local.cwiseAbs() - box.half_extents).cwiseMax(0.0).norm();
+  moveOrigin(&prepared, origin);
   static const Eigen::Vector3d light = Eigen::Vector3d(0.3, 0.2, 0.93).normalized();
   for (int face = 0; face < 6; ++face)
   {
@@ -262,6 +270,80 @@ void computeFootprint(PreparedBox* prepared, const Isometry& T_camera_world, con
   prepared->u_max = std::min(intrinsics.width - 1, static_cast<int>(std::min(u_high, 1e6)) + 1);
   prepared->v_max = std::min(intrinsics.height - 1, static_cast<int>(std::min(v_high, 1e6)) + 1);
 }
+
+const SurfaceLook& lookOf(const PreparedBox& prepared, const Hit& hit)
+{
+  const SceneBox& box = *prepared.box;
+  return box.face_looks.size() == 6 ? box.face_looks[hit.face] : box.look;
+}
+
+constexpr int kTile = 16;
+// Tile rows per band of a moving camera's image that share one position.
+constexpr int kBandTiles = 4;
+
+// The boxes a view can hit and, for the tile rows [tile_row_begin, tile_row_end), the boxes each
+// 16x16 tile can see, nearest first. `margin` (px) widens every footprint, for rows rendered at
+// rotations slightly off the view's.
+struct PreparedView
+{
+  std::vector<PreparedBox> boxes;
+  std::vector<std::vector<int>> tile_boxes;  // tile (tx, ty) at (ty - tile_row_begin) * tiles_x + tx
+  int tile_row_begin = 0;
+};
+
+// `moved`: the scene's boxes prepared for another origin, moved to this view's (cheaper than
+// preparing them anew); nullptr to prepare them here.
+void prepareView(const SimulatedScene& scene, const Isometry& T_world_camera, const CameraIntrinsics& intrinsics,
+                 int margin, int tile_row_begin, int tile_row_end, const std::vector<PreparedBox>* moved,
+                 PreparedView* view)
+{
+  const Eigen::Vector3d origin = T_world_camera.translation();
+  const Isometry T_camera_world = T_world_camera.inverse();
+  view->boxes.clear();
+  view->boxes.reserve(scene.boxes.size());
+  for (size_t i = 0; i < scene.boxes.size(); ++i)
+  {
+    PreparedBox prepared;
+    if (moved)
+    {
+      prepared = (*moved)[i];
+      moveOrigin(&prepared, origin);
+    }
+    else
+      prepared = prepareBox(scene.boxes[i], origin, static_cast<int>(i), scene.texture_seed);
+    computeFootprint(&prepared, T_camera_world, intrinsics);
+    if (margin > 0 && prepared.u_max >= prepared.u_min && prepared.v_max >= prepared.v_min)
+    {
+      prepared.u_min = std::max(0, prepared.u_min - margin);
+      prepared.v_min = std::max(0, prepared.v_min - margin);
+      prepared.u_max = std::min(intrinsics.width - 1, prepared.u_max + margin);
+      prepared.v_max = std::min(intrinsics.height - 1, prepared.v_max + margin);
+    }
+    if (prepared.u_max >= prepared.u_min && prepared.v_max >= prepared.v_min)
+      view->boxes.push_back(prepared);
+  }
+  // Nearest boxes first: once a hit is closer than the next box, the rest of the list can't win.
+  std::sort(view->boxes.begin(), view->boxes.end(),
+            [](const PreparedBox& a, const PreparedBox& b) { return a.distance < b.distance; });
+  const int tiles_x = (intrinsics.width + kTile - 1) / kTile;
+  view->tile_row_begin = tile_row_begin;
+  view->tile_boxes.assign(static_cast<size_t>(tiles_x) * std::max(tile_row_end - tile_row_begin, 0), {});
+  for (size_t b = 0; b < view->boxes.size(); ++b)
+    for (int ty = std::max(view->boxes[b].v_min / kTile, tile_row_begin);
+         ty <= std::min(view->boxes[b].v_max / kTile, tile_row_end - 1); ++ty)
+      for (int tx = view->boxes[b].u_min / kTile; tx <= view->boxes[b].u_max / kTile; ++tx)
+        view->tile_boxes[static_cast<size_t>(ty - tile_row_begin) * tiles_x + tx].push_back(static_cast<int>(b));
+}
+
+// A moving camera under NoiseModel::kinect: the pose of every depth row and of every color row.
+struct FrameMotion
+{
+  std::vector<Isometry> depth_rows;
+  std::vector<Isometry> color_rows;
+};
+
+void render(const SimulatedScene& scene, const Isometry& T_world_camera, const FrameMotion* motion,
+            const SimulatedCameraSettings& settings, unsigned frame_index, RenderedFrame* output);
 }  // namespace
 
 double castRay(const SimulatedScene& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction)
@@ -343,6 +425,86 @@ RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_c
 void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
                  unsigned frame_index, RenderedFrame* output)
 {
+  render(scene, T_world_camera, nullptr, settings, frame_index, output);
+}
+
+RenderedFrame renderFrame(const SimulatedScene& scene, const PoseAtTime& pose_at_time,
+                          const SimulatedCameraSettings& settings, unsigned frame_index)
+{
+  RenderedFrame frame;
+  renderFrame(scene, pose_at_time, settings, frame_index, &frame);
+  return frame;
+}
+
+void renderFrame(const SimulatedScene& scene, const PoseAtTime& pose_at_time, const SimulatedCameraSettings& settings,
+                 unsigned frame_index, RenderedFrame* output)
+{
+  const Isometry T_world_camera = pose_at_time(0.0);
+  const KinectSensorSettings& kinect = settings.kinect;
+  const int height = std::max(settings.intrinsics.height, 0);
+  if (settings.noise_model != NoiseModel::kinect || (kinect.readout_time == 0.0 && kinect.color_offset == 0.0) ||
+      height == 0)
+  {
+    render(scene, T_world_camera, nullptr, settings, frame_index, output);
+    return;
+  }
+  thread_local FrameMotion motion;
+  motion.depth_rows.resize(height);
+  motion.color_rows.resize(height);
+  for (int v = 0; v < height; ++v)
+  {
+    const double row_time = kinect.readout_time * ((v + 0.5) / height - 0.5);
+    motion.depth_rows[v] = pose_at_time(row_time);
+    motion.color_rows[v] = kinect.color_offset == 0.0 ? motion.depth_rows[v] : pose_at_time(kinect.color_offset + row_time);
+  }
+  render(scene, T_world_camera, &motion, settings, frame_index, output);
+}
+
+namespace
+{
+// First hit of the ray through pixel (u, v) of row `row_start` + u * `column_step`, among the
+// boxes of its tile in `view`.
+inline Hit castPixel(const PreparedView& view, const std::vector<int>* row_tiles, const Eigen::Vector3d& direction,
+                     int u)
+{
+  const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
+  const double direction_norm = direction.norm();
+  Hit hit;
+  for (const int b : row_tiles[u / kTile])
+  {
+    if (view.boxes[b].distance > hit.t * direction_norm)
+      break;
+    intersect(view.boxes[b], b, direction.data(), inverse, &hit);
+  }
+  return hit;
+}
+
+// Views of a moving camera, one per band of kBandTiles tile rows at the pose of its middle row
+// among `rows`. Rows keep their own rotation and the band's position (moving about a millimetre
+// over a band's 4 ms at hand-held speeds), so footprints widen by the rotation within the band.
+void prepareBands(const SimulatedScene& scene, const std::vector<Isometry>& rows, const CameraIntrinsics& intrinsics,
+                  const std::vector<PreparedBox>& base, std::vector<PreparedView>* views)
+{
+  const int height = static_cast<int>(rows.size());
+  const int tiles_y = (height + kTile - 1) / kTile;
+  const int bands = (tiles_y + kBandTiles - 1) / kBandTiles;
+  views->resize(bands);
+  for (int band = 0; band < bands; ++band)
+  {
+    const int first = band * kBandTiles * kTile, last = std::min(first + kBandTiles * kTile, height) - 1;
+    const Isometry& middle = rows[(first + last) / 2];
+    double max_angle = 0.0;
+    for (int v = first; v <= last; ++v)
+      max_angle = std::max(max_angle, Eigen::AngleAxisd(middle.linear().transpose() * rows[v].linear()).angle());
+    const int margin = static_cast<int>(std::ceil(2.0 * max_angle * std::max(intrinsics.fx, intrinsics.fy))) + 1;
+    prepareView(scene, middle, intrinsics, margin, band * kBandTiles, std::min((band + 1) * kBandTiles, tiles_y), &base,
+                &(*views)[band]);
+  }
+}
+
+void render(const SimulatedScene& scene, const Isometry& T_world_camera, const FrameMotion* motion,
+            const SimulatedCameraSettings& settings, unsigned frame_index, RenderedFrame* output)
+{
   const CameraIntrinsics& intrinsics = settings.intrinsics;
   const int width = std::max(intrinsics.width, 0), height = std::max(intrinsics.height, 0);
   RenderedFrame& frame = *output;
@@ -354,76 +516,100 @@ void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, co
   if (!intrinsics.valid())
     return;
 
-  const Eigen::Vector3d origin = T_world_camera.translation();
-  const Eigen::Matrix3d rotation = T_world_camera.linear();
-  const Isometry T_camera_world = T_world_camera.inverse();
-  std::vector<PreparedBox> boxes;
-  boxes.reserve(scene.boxes.size());
-  for (size_t i = 0; i < scene.boxes.size(); ++i)
-  {
-    PreparedBox prepared = prepareBox(scene.boxes[i], origin, static_cast<int>(i), scene.texture_seed);
-    computeFootprint(&prepared, T_camera_world, intrinsics);
-    if (prepared.u_max >= prepared.u_min && prepared.v_max >= prepared.v_min)
-      boxes.push_back(prepared);
-  }
-  // Nearest boxes first: once a hit is closer than the next box, the rest of the list can't win.
-  std::sort(boxes.begin(), boxes.end(),
-            [](const PreparedBox& a, const PreparedBox& b) { return a.distance < b.distance; });
-  constexpr int kTile = 16;
+  const bool kinect = settings.noise_model == NoiseModel::kinect;
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
-  std::vector<std::vector<int>> tile_boxes(static_cast<size_t>(tiles_x) * tiles_y);
-  for (size_t b = 0; b < boxes.size(); ++b)
-    for (int ty = boxes[b].v_min / kTile; ty <= boxes[b].v_max / kTile; ++ty)
-      for (int tx = boxes[b].u_min / kTile; tx <= boxes[b].u_max / kTile; ++tx)
-        tile_boxes[static_cast<size_t>(ty) * tiles_x + tx].push_back(static_cast<int>(b));
+  // (Worker threads must see the caller's buffers, hence the plain references to thread_local
+  // scratch, reused between calls: fresh buffers cost page faults on every frame.)
+  thread_local std::vector<PreparedView> views_scratch, color_views_scratch;
+  std::vector<PreparedView>& views = views_scratch;
+  // A moving camera's color image is rendered apart, from the color camera's own row poses.
+  std::vector<PreparedView>& color_views = color_views_scratch;
+  if (!motion)
+  {
+    views.resize(1);
+    prepareView(scene, T_world_camera, intrinsics, 0, 0, tiles_y, nullptr, &views[0]);
+  }
+  else
+  {
+    thread_local std::vector<PreparedBox> base_scratch;
+    std::vector<PreparedBox>& base = base_scratch;
+    base.clear();
+    for (size_t i = 0; i < scene.boxes.size(); ++i)
+      base.push_back(prepareBox(scene.boxes[i], T_world_camera.translation(), static_cast<int>(i), scene.texture_seed));
+    prepareBands(scene, motion->depth_rows, intrinsics, base, &views);
+    prepareBands(scene, motion->color_rows, intrinsics, base, &color_views);
+  }
 
-  // Noise-free depth (m) and cosine of incidence: senseDepth's dropouts read them after the
-  // whole image is cast, neighbours included.
-  // Reused between calls: fresh multi-megabyte buffers cost page faults on every frame.
-  // (Worker threads must see the caller's buffers, hence the plain references.)
-  thread_local std::vector<float> depth_scratch, incidence_scratch;
+  // Noise-free depth (m), cosine of incidence and albedo: senseDepth's dropouts read them after
+  // the whole image is cast, neighbours included.
+  thread_local std::vector<float> depth_scratch, incidence_scratch, albedo_scratch;
   std::vector<float>& clean_depth = depth_scratch;
   std::vector<float>& incidence_cos = incidence_scratch;
+  std::vector<float>& albedo = albedo_scratch;
   clean_depth.assign(pixels, 0.f);
   incidence_cos.resize(pixels);
+  if (kinect)
+    albedo.resize(pixels);
   const int threads = settings.num_threads > 0 ? settings.num_threads : omp_get_max_threads();
   const uint64_t frame_key = frameKey(settings.seed, frame_index);
   const float* lattice = noiseLattice();
+  const int band_rows = motion ? kBandTiles * kTile : height;
 
 #pragma omp parallel num_threads(threads)
   {
 #pragma omp for schedule(dynamic, 4)
     for (int v = 0; v < height; ++v)
     {
+      const PreparedView& view = views[v / band_rows];
+      const Eigen::Matrix3d rotation = motion ? motion->depth_rows[v].linear() : T_world_camera.linear();
+      const std::vector<int>* row_tiles = &view.tile_boxes[static_cast<size_t>(v / kTile - view.tile_row_begin) * tiles_x];
       const Eigen::Vector3d row_start =
           rotation * Eigen::Vector3d(-intrinsics.cx / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
       const Eigen::Vector3d column_step = rotation.col(0) / intrinsics.fx;
       for (int u = 0; u < width; ++u)
       {
         const Eigen::Vector3d direction = row_start + u * column_step;
-        const double inverse[3] = {safeInverse(direction[0]), safeInverse(direction[1]), safeInverse(direction[2])};
-        const double direction_norm = direction.norm();
-        Hit hit;
-        for (const int b : tile_boxes[static_cast<size_t>(v / kTile) * tiles_x + u / kTile])
-        {
-          if (boxes[b].distance > hit.t * direction_norm)
-            break;
-          intersect(boxes[b], b, direction.data(), inverse, &hit);
-        }
+        const Hit hit = castPixel(view, row_tiles, direction, u);
         if (hit.box < 0)
           continue;
         const size_t pixel = static_cast<size_t>(v) * width + u;
-        const PreparedBox& prepared = boxes[hit.box];
+        const PreparedBox& prepared = view.boxes[hit.box];
         // The ray's camera z component is 1, so t is the depth along the optical axis.
         clean_depth[pixel] = static_cast<float>(hit.t);
         incidence_cos[pixel] =
-            static_cast<float>(std::abs(prepared.face_normal[hit.face].dot(direction)) / direction_norm);
-        const Eigen::Vector3f color = shadeHit(lattice, prepared, hit, direction);
-        senseColor(color, settings, frame_key, pixel, &frame.rgb[3 * pixel]);
+            static_cast<float>(std::abs(prepared.face_normal[hit.face].dot(direction)) / direction.norm());
+        if (kinect)
+          albedo[pixel] = lookOf(prepared, hit).color.mean();
+        if (!motion)
+          senseColor(shadeHit(lattice, prepared, hit, direction), settings, frame_key, pixel, &frame.rgb[3 * pixel]);
+      }
+      if (!motion)
+        continue;
+      const PreparedView& color_view = color_views[v / band_rows];
+      const Eigen::Matrix3d color_rotation = motion->color_rows[v].linear();
+      const std::vector<int>* color_tiles =
+          &color_view.tile_boxes[static_cast<size_t>(v / kTile - color_view.tile_row_begin) * tiles_x];
+      const Eigen::Vector3d color_start =
+          color_rotation * Eigen::Vector3d(-intrinsics.cx / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, 1.0);
+      const Eigen::Vector3d color_step = color_rotation.col(0) / intrinsics.fx;
+      for (int u = 0; u < width; ++u)
+      {
+        const Eigen::Vector3d direction = color_start + u * color_step;
+        const Hit hit = castPixel(color_view, color_tiles, direction, u);
+        if (hit.box < 0)
+          continue;
+        const size_t pixel = static_cast<size_t>(v) * width + u;
+        senseColor(shadeHit(lattice, color_view.boxes[hit.box], hit, direction), settings, frame_key, pixel,
+                   &frame.rgb[3 * pixel]);
       }
     }
 
-    senseDepth(clean_depth.data(), incidence_cos.data(), width, height, settings, frame_key, frame.depth_mm.data());
+    if (kinect)
+      senseKinectDepth(clean_depth.data(), incidence_cos.data(), albedo.data(), width, height, settings, frame_key,
+                       frame.depth_mm.data());
+    else
+      senseDepth(clean_depth.data(), incidence_cos.data(), width, height, settings, frame_key, frame.depth_mm.data());
   }
 }
+}  // namespace
 }  // namespace kinect_mapping

@@ -19,30 +19,39 @@ namespace sim_internal
 constexpr uint64_t kIncidenceDropoutStream = 1;
 constexpr uint64_t kEdgeShadowStream = 2;
 constexpr uint64_t kDepthNoiseStream = 3;
+constexpr uint64_t kEdgeDropoutStream = 4;
+constexpr uint64_t kLateralStream = 5;
+constexpr uint64_t kDarkDropoutStream = 6;
 constexpr uint64_t kColorNoiseStream = 10;
 
 /// The RGB bytes the camera reports at `pixel` for the shaded surface color `color` (0..1):
-/// pixel noise of 2 levels RMS when settings.noise.
+/// pixel noise of 2 levels RMS (basic) or settings.kinect.color_noise (kinect).
 inline void senseColor(const Eigen::Vector3f& color, const SimulatedCameraSettings& settings, uint64_t frame_key,
                        size_t pixel, uint8_t* rgb)
 {
   double noise[3] = {0.0, 0.0, 0.0};
-  if (settings.noise)
+  if (settings.noise_model != NoiseModel::ideal)
     colorNoise(pixelKey(frame_key, pixel, kColorNoiseStream), noise);
+  const double scale = settings.noise_model == NoiseModel::kinect ? settings.kinect.color_noise : 2.0;
   for (int c = 0; c < 3; ++c)
   {
-    const double value = 255.0 * color[c] + 2.0 * noise[c] + 0.5;
+    const double value = 255.0 * color[c] + scale * noise[c] + 0.5;
     rgb[c] = static_cast<uint8_t>(std::clamp(value, 0.0, 255.0));
   }
 }
 
 /// The depth image (mm, 0 = no reading) the camera reports for the noise-free `clean_depth` (m
 /// along the optical axis, 0 = nothing hit) and the cosine of incidence `incidence_cos` (read only
-/// where a surface was hit), both row-major width x height: the Kinect's errors when
-/// settings.noise, then the working range. Writes every pixel of `depth_mm` that has a reading and
+/// where a surface was hit), both row-major width x height: the errors of NoiseModel::basic (none
+/// for ideal), then the working range. Writes every pixel of `depth_mm` that has a reading and
 /// leaves the others as they are. An OpenMP worksharing loop over rows: call it from every thread
 /// of a parallel region (or from none).
 void senseDepth(const float* clean_depth, const float* incidence_cos, int width, int height,
                 const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm);
+
+/// Same for NoiseModel::kinect, which also reads the surface's mean albedo `albedo` (0..1) at
+/// every hit pixel.
+void senseKinectDepth(const float* clean_depth, const float* incidence_cos, const float* albedo, int width,
+                      int height, const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm);
 }  // namespace sim_internal
 }  // namespace kinect_mapping

@@ -23,6 +23,31 @@ constexpr double kBaseline = 0.075;
 constexpr double kSubpixel = 8.0;
 }  // namespace
 
+bool parseNoiseModel(const std::string& text, NoiseModel* model)
+{
+  for (const NoiseModel candidate : {NoiseModel::ideal, NoiseModel::basic, NoiseModel::kinect})
+    if (text == noiseModelName(candidate))
+    {
+      *model = candidate;
+      return true;
+    }
+  return false;
+}
+
+const char* noiseModelName(NoiseModel model)
+{
+  switch (model)
+  {
+    case NoiseModel::ideal:
+      return "ideal";
+    case NoiseModel::basic:
+      return "basic";
+    case NoiseModel::kinect:
+      return "kinect";
+  }
+  return "unknown";
+}
+
 double kinectDepthSigma(double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
 
 double kinectDepthQuantum(double z) { return z * z / (kIrFocal * kBaseline * kSubpixel); }
@@ -43,7 +68,7 @@ void senseDepth(const float* clean_depth, const float* incidence_cos, int width,
       double z = clean_depth[pixel];
       if (z <= 0.0)
         continue;
-      if (settings.noise)
+      if (settings.noise_model != NoiseModel::ideal)
       {
         // Grazing surfaces return no speckle: certain loss past the limit, a ramp before it.
         const double cos_incidence = incidence_cos[pixel];

@@ -1,4 +1,4 @@
-// Renders the simulated Kinect (the procedural room and the scripted hand-held path of
+// Renders the simulated Kinect (the procedural room and a scripted hand-held path of
 // simulated_scene.h) into a rosbag with the topics tum_to_bag writes, so map_bag, replay.launch
 // and evaluate_trajectory can be exercised with exact ground truth and no dataset download.
 //
@@ -39,13 +39,15 @@ namespace
 const char* const kUsage =
     "Usage: simulate_bag --output OUT.bag [options]\n"
     "\n"
-    "Renders the simulated Kinect v1 (procedural room, scripted hand-held loop) into a rosbag in\n"
+    "Renders the simulated Kinect v1 (procedural room, scripted hand-held path) into a rosbag in\n"
     "the layout tum_to_bag writes:\n"
     "  /camera/depth/image_raw (16UC1 mm)  or  /camera/depth/image (32FC1 m, --depth-encoding 32FC1)\n"
     "  /camera/rgb/image_color (rgb8), /camera/rgb/camera_info, /camera/depth/camera_info\n"
     "  /tf: ground truth as world -> camera_groundtruth\n"
     "all images in frame camera_rgb_optical_frame, stamps in whole microseconds from t = 1 s;\n"
-    "chunks lz4-compressed unless --compression says otherwise.\n"
+    "chunks lz4-compressed unless --compression says otherwise. Under the kinect noise model the\n"
+    "image stamp and the ground truth are the middle depth row's time (rolling shutter) and the\n"
+    "color image is taken 20 ms later.\n"
     "\n"
     "Options:\n";
 const char* const kEpilogue =
@@ -61,10 +63,11 @@ struct Options
   std::string groundtruth;
   std::string depth_encoding = "16UC1";
   std::string compression = "lz4";
-  double duration = scriptedPathDuration();
+  double duration = 0.0;  // 0 = one period of the path
   double rate = 30.0;
   long seed = 1;
-  bool noise = true;
+  NoiseModel noise_model = NoiseModel::kinect;
+  SimulatedPath path = SimulatedPath::loop;
   long every = 1;
   // --skip: the frames of path time [skip_start, skip_start + skip_seconds) are not written.
   double skip_start = 0.0;
@@ -90,11 +93,32 @@ Options parseOptions(int argc, char** argv)
   CommandLine(kUsage,
               {Flag::text("--output", "OUT.bag",
                           "bag to write (required); written as OUT.bag.tmp, renamed on success", &options.output),
-               Flag::number("--duration", "S", "seconds of the path to render (default: one loop, 30 s)",
+               Flag::number("--duration", "S",
+                            "seconds of the path to render (default: one period: loop 30 s, desk_sweep\n"
+                            "and fast_rotation 24 s)",
                             &options.duration),
+               Flag::custom("--path", "P",
+                            "loop (default; around the room's center), desk_sweep (over a table from\n"
+                            "0.8-1.5 m) or fast_rotation (turning in place, up to 90 deg/s)",
+                            [&options](const char* value) {
+                              if (!parseSimulatedPath(value, &options.path))
+                                throw UsageError(std::string("--path must be loop, desk_sweep or fast_rotation, got '") +
+                                                 value + "'");
+                            }),
+               Flag::custom("--noise-model", "M",
+                            "kinect (default; a Kinect v1's errors, rolling shutter, color 20 ms after\n"
+                            "depth, hand-held shake), basic (depth noise and dropouts only) or ideal",
+                            [&options](const char* value) {
+                              if (!parseNoiseModel(value, &options.noise_model))
+                                throw UsageError(std::string("--noise-model must be ideal, basic or kinect, got '") +
+                                                 value + "'");
+                            }),
+               Flag::custom("--ideal", "", "exact depth and color: --noise-model ideal",
+                            [&options](const char*) { options.noise_model = NoiseModel::ideal; }),
+               Flag::custom("--no-noise", "", "former name of --ideal",
+                            [&options](const char*) { options.noise_model = NoiseModel::ideal; }),
                Flag::number("--rate", "HZ", "frame rate (default 30)", &options.rate),
                Flag::integer("--seed", "N", "room and noise seed (default 1)", &options.seed, 0),
-               Flag::toggle("--no-noise", "exact depth and color (no Kinect noise model)", &options.noise, false),
                Flag::integer("--every", "N", "keep every Nth frame: larger motion between frames (default 1)",
                              &options.every, 1),
                Flag::custom("--skip", "START:SECONDS",
@@ -115,6 +139,7 @@ Options parseOptions(int argc, char** argv)
     throw UsageError("--depth-encoding must be 16UC1 or 32FC1");
   if (options.compression != "none" && options.compression != "lz4" && options.compression != "bz2")
     throw UsageError("--compression must be none, lz4 or bz2");
+  if (options.duration == 0.0) options.duration = simulatedPathDuration(options.path);
   if (!(options.duration > 0.0)) throw UsageError("--duration must be positive");
   if (!(options.rate > 0.0 && options.rate <= 1000.0)) throw UsageError("--rate must be in (0, 1000] Hz");
   return options;
@@ -137,7 +162,7 @@ struct Summary
 Summary simulate(const Options& options, const std::string& bag_path, Trajectory* groundtruth)
 {
   SimulatedCameraSettings camera;
-  camera.noise = options.noise;
+  camera.noise_model = options.noise_model;
   camera.seed = static_cast<unsigned>(options.seed);
   camera.rate_hz = options.rate;
   const SimulatedScene scene = makeIndoorRoom(camera.seed);
@@ -168,8 +193,12 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
       ++summary.skipped;
       continue;
     }
-    const Isometry T_world_camera = scriptedCameraPose(path_time);
-    renderFrame(scene, T_world_camera, camera, static_cast<unsigned>(i), &frame);
+    // Under a rolling shutter the stamp's pose is the middle row's.
+    const auto pose_at = [&options, path_time](double offset) {
+      return simulatedCameraPose(options.path, path_time + offset, options.noise_model);
+    };
+    const Isometry T_world_camera = pose_at(0.0);
+    renderFrame(scene, pose_at, camera, static_cast<unsigned>(i), &frame);
 
     std_msgs::Header header;
     header.stamp.fromNSec(static_cast<uint64_t>(stamp_us) * 1000);
@@ -228,10 +257,11 @@ int main(int argc, char** argv)
     if (summary.skipped > 0)
       std::snprintf(skipped, sizeof(skipped), " (%zu frames skipped from %g s for %g s)", summary.skipped,
                     options.skip_start, options.skip_seconds);
-    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the path%s, depth %s, compression %s%s%s\n",
+    std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the %s path%s, depth %s, compression %s, "
+                "noise model %s%s\n",
                 options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
-                options.duration, skipped, options.depth_encoding.c_str(), options.compression.c_str(),
-                options.noise ? "" : ", no noise",
+                options.duration, simulatedPathName(options.path), skipped, options.depth_encoding.c_str(),
+                options.compression.c_str(), noiseModelName(options.noise_model),
                 options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());
   }
   catch (const std::exception& error)

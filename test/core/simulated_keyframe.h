@@ -13,12 +13,12 @@ namespace kinect_mapping
 namespace test
 {
 /// The downsampled cloud with normals of the camera at `T_world_camera`, rendered with noise `seed`
-/// (or none).
+/// of the basic model (or none): the keyframe tests measure mapping, not the sensor.
 inline CloudNormal::Ptr simulatedKeyframeCloud(const SimulatedScene& scene, const Isometry& T_world_camera,
                                                unsigned seed, bool noise = true)
 {
   SimulatedCameraSettings camera;
-  camera.noise = noise;
+  camera.noise_model = noise ? NoiseModel::basic : NoiseModel::ideal;
   const RenderedFrame frame = renderFrame(scene, T_world_camera, camera, seed);
   const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
                              2 * frame.width};

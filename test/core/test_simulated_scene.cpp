@@ -40,7 +40,7 @@ SimulatedScene emptyRoom()
 SimulatedCameraSettings noiseFree()
 {
   SimulatedCameraSettings settings;
-  settings.noise = false;
+  settings.noise_model = NoiseModel::ideal;
   return settings;
 }
 
@@ -130,7 +130,9 @@ TEST(SimulatedScene, NoiseIsBoundedAndDeterministic)
   const SimulatedScene scene = makeIndoorRoom(1);
   const Isometry pose = scriptedCameraPose(3.0);
   const RenderedFrame clean = renderFrame(scene, pose, noiseFree());
+  // The basic model's bounds; test_sensor_model checks the kinect model's.
   SimulatedCameraSettings settings;
+  settings.noise_model = NoiseModel::basic;
   settings.seed = 7;
   const RenderedFrame noisy = renderFrame(scene, pose, settings, 12);
   const RenderedFrame again = renderFrame(scene, pose, settings, 12);

@@ -3,6 +3,7 @@
 /// single rays and view measures on the noise-free geometry. Camera poses are camera-to-world,
 /// optical frame (z forward, x right, y down).
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <kinect_mapping/sim/scene.h>
@@ -27,6 +28,19 @@ RenderedFrame renderFrame(const SimulatedScene& scene, const Isometry& T_world_c
                           const SimulatedCameraSettings& settings, unsigned frame_index = 0);
 /// Same, into `output`, reusing its buffers (no allocation at a steady frame size).
 void renderFrame(const SimulatedScene& scene, const Isometry& T_world_camera, const SimulatedCameraSettings& settings,
+                 unsigned frame_index, RenderedFrame* output);
+
+/// Camera-to-world pose at a time (s) relative to the frame's stamp.
+using PoseAtTime = std::function<Isometry(double)>;
+
+/// Renders a moving camera: under NoiseModel::kinect each depth row at its own time over
+/// KinectSensorSettings::readout_time (the middle row at time 0) and the color image
+/// KinectSensorSettings::color_offset later, as a Kinect v1 does; the other models render the
+/// still camera at pose_at_time(0).
+RenderedFrame renderFrame(const SimulatedScene& scene, const PoseAtTime& pose_at_time,
+                          const SimulatedCameraSettings& settings, unsigned frame_index = 0);
+/// Same, into `output`, reusing its buffers.
+void renderFrame(const SimulatedScene& scene, const PoseAtTime& pose_at_time, const SimulatedCameraSettings& settings,
                  unsigned frame_index, RenderedFrame* output);
 
 /// Distance along the ray (world frame, `direction` need not be unit) to the first surface, in

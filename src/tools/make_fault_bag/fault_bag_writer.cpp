@@ -15,7 +15,8 @@ namespace make_fault_bag
 FaultBagWriter::FaultBagWriter(const WriterSettings& settings, const std::string& path)
   : settings_(settings), scene_(makeIndoorRoom(settings.seed))
 {
-  camera_.noise = settings.noise;
+  // Fault bags keep the basic model: they exercise fault handling, not the sensor.
+  camera_.noise_model = settings.noise ? NoiseModel::basic : NoiseModel::ideal;
   camera_.seed = static_cast<unsigned>(settings.seed);
   bag_.open(path, rosbag::bagmode::Write);
 }
