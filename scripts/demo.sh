@@ -7,14 +7,21 @@ km_source_workspace
 
 out="$KM_ROOT/output"
 method="${METHOD:-icp}"
+# The simulated sensor: kinect (default), basic (the model of the earlier demo figures) or ideal.
+noise_model="${NOISE_MODEL:-kinect}"
 mkdir -p "$out"
-echo "demo: rendering one loop of the simulated Kinect into $out/simulated.bag"
-rosrun kinect_mapping simulate_bag --output "$out/simulated.bag" --groundtruth "$out/groundtruth.txt"
+echo "demo: rendering one loop of the simulated Kinect ($noise_model model) into $out/simulated.bag"
+rosrun kinect_mapping simulate_bag --output "$out/simulated.bag" --groundtruth "$out/groundtruth.txt" \
+  --noise-model "$noise_model"
 echo "demo: mapping it with $method"
 rosrun kinect_mapping map_bag --bag "$out/simulated.bag" --output "$out" --method "$method"
 echo "demo: trajectory against ground truth"
 rosrun kinect_mapping evaluate_trajectory "$out/groundtruth.txt" "$out/trajectory.txt" --plot "$out/trajectory.png"
 rosrun kinect_mapping render_map --map "$out/map.pcd" --output "$out/map.png"
+echo "demo: the simulated Kinect beside a real one"
+rosrun kinect_mapping sensor_model_report --output "$out/sensor_model" --data "$KM_ROOT/../shared/data" \
+  --noise-model "$noise_model"
+/usr/bin/python3 "$KM_ROOT/nodes/plot_sensor_model" "$out/sensor_model" --output "$out/sensor_model.png"
 cat <<EOT
 
 demo: done. Written to $out/:
@@ -23,5 +30,7 @@ demo: done. Written to $out/:
   trajectory.txt   the estimated camera trajectory (TUM format)
   groundtruth.txt  the simulated camera's true trajectory (TUM format)
   trajectory.png   estimate against ground truth, seen from above
+  sensor_model.png a simulated depth frame beside a real Kinect's, plane residuals at 1-3 m
+                   (its data in sensor_model/)
   stats.csv, summary.json  per-frame statistics and the run's summary
 EOT
