@@ -11,3 +11,12 @@ echo "bench: registration against PCL and Open3D (writes build/bench/registratio
 mkdir -p "$here/../build/bench"
 "$here/bench_registration.sh" --out "$here/../build/bench/registration.md" >/dev/null
 echo "bench: wrote build/bench/registration.md"
+echo "bench: accuracy on the simulated paths and the real triples (writes build/bench/accuracy.md)"
+(
+  source "$here/ros_env.sh"
+  km_source_workspace
+  # Idle OpenMP threads would otherwise spin and steal the core the other thread needs.
+  OMP_WAIT_POLICY=passive "$(catkin_find --first-only --libexec kinect_mapping bench_accuracy)" \
+    --data "$KM_ROOT/../shared/data" --out "$KM_ROOT/build/bench/accuracy.md" >/dev/null
+)
+echo "bench: wrote build/bench/accuracy.md"

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <ctime>
-#include <fstream>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -72,8 +71,8 @@ std::vector<std::string> orAll(const std::vector<std::string>& chosen, const std
 
 std::string legend()
 {
-  return "Simulated rows: the room of the simulator, frames at 30 Hz from the path's start (the whole path "
-         "unless --frames or --quick), rendered once per path and noise model and played through "
+  return "Simulated rows: the room of the simulator, every --step-th frame of a 30 Hz camera from the path's "
+         "start (the whole path unless --frames or --quick), rendered once per path and noise model and played through "
          "`MappingPipeline` with its default settings (as map_bag and the nodelets run them) but the method and "
          "loop closure. ATE: RMSE and max of the position error after a rigid alignment (trajectory.h), over the "
          "tracked frames of the main trajectory segment, loop-closure corrected. RPE: RMSE over 1 s windows, per "
@@ -114,6 +113,10 @@ int main(int argc, char** argv)
     }
     if (methods.empty()) methods = benchmarkedMethods();
 
+    Playback playback;
+    playback.frames = options.frames > 0 ? options.frames : options.quick ? kQuickFrames : 0;
+    playback.step = options.step > 0 ? options.step : options.quick ? 1 : kDefaultStep;
+    playback.loop_closure_off = !options.quick;
     // The peer runs once, on the loop with the camera's default noise model (or the first one chosen).
     const std::string peer_noise =
         std::find(noise_models.begin(), noise_models.end(), quickNoiseModel()) != noise_models.end()
@@ -123,12 +126,9 @@ int main(int argc, char** argv)
     for (const std::string& path_name : paths)
       for (const std::string& noise_model : noise_models)
       {
-        const int frames = options.frames > 0 ? options.frames
-                           : options.quick    ? kQuickFrames
-                                              : static_cast<int>(simulatedPath(path_name, noise_model).duration * 30.0);
         std::vector<PeerOdometry> peers;
         if (!options.quick && path_name == "loop" && noise_model == peer_noise) peers = open3dPeers();
-        const std::vector<Row> more = simulatedRows(path_name, noise_model, methods, frames, !options.quick, peers);
+        const std::vector<Row> more = simulatedRows(path_name, noise_model, methods, playback, peers);
         rows.insert(rows.end(), more.begin(), more.end());
       }
     const std::vector<Row> real = realRows(options.data, methods);
@@ -138,13 +138,7 @@ int main(int argc, char** argv)
                      ", " + std::to_string(std::thread::hardware_concurrency()) + " hardware threads.\n\n" +
                      markdownTable(rows) + "\n" + legend() + "\nTotal run time: " +
                      format("%.0f", millisecondsSince(run_start) / 1000.0) + " s.\n";
-    std::fputs(md.c_str(), stdout);
-    if (!options.out.empty())
-    {
-      std::ofstream out(options.out);
-      out << md;
-      if (!out) throw std::runtime_error(options.out + ": cannot write");
-    }
+    printReport(md, options.out);
     return 0;
   }
   catch (const std::exception& error)

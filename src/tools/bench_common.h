@@ -64,6 +64,17 @@ inline double percentile(std::vector<double> values, double fraction)
 
 inline double median(const std::vector<double>& values) { return percentile(values, 0.5); }
 
+/// Prints a benchmark's report on stdout and, when `out` is not empty, writes it there too; throws
+/// std::runtime_error when that file cannot be written.
+inline void printReport(const std::string& text, const std::string& out)
+{
+  std::fputs(text.c_str(), stdout);
+  if (out.empty()) return;
+  std::ofstream file(out);
+  file << text;
+  if (!file) throw std::runtime_error(out + ": cannot write");
+}
+
 /// printf-style formatting of one number for a table cell; a dash for a missing value.
 inline std::string format(const char* pattern, double value)
 {

@@ -7,7 +7,6 @@
 // Not a test: the numbers depend on what else the machine is doing. Prints markdown.
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -66,14 +65,7 @@ int main(int argc, char** argv)
     if (wanted(4)) wideBaselineSection(md, sim, options);
     md << "\nTotal benchmark run time: " << format("%.0f", millisecondsSince(run_start) / 1000.0) << " s.\n";
 
-    const std::string text = md.str();
-    std::fputs(text.c_str(), stdout);
-    if (!options.out.empty())
-    {
-      std::ofstream out(options.out);
-      out << text;
-      if (!out) throw std::runtime_error(options.out + ": cannot write");
-    }
+    printReport(md.str(), options.out);
     return 0;
   }
   catch (const std::exception& error)

@@ -145,14 +145,7 @@ int main(int argc, char** argv)
     }
     md << "\nTotal benchmark run time: " << format("%.0f", millisecondsSince(run_start) / 1000.0) << " s.\n";
 
-    const std::string text = md.str();
-    std::fputs(text.c_str(), stdout);
-    if (!options.out.empty())
-    {
-      std::ofstream out(options.out);
-      out << text;
-      if (!out) throw std::runtime_error(options.out + ": cannot write");
-    }
+    printReport(md.str(), options.out);
     return 0;
   }
   catch (const std::exception& error)

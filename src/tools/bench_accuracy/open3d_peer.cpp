@@ -3,7 +3,6 @@
 #ifdef KINECT_MAPPING_HAVE_OPEN3D
 #include <memory>
 
-#include <open3d/geometry/PointCloud.h>
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 
@@ -13,6 +12,7 @@
 #include <kinect_mapping/normals.h>
 
 #include "../bench_common.h"
+#include "../bench_open3d.h"
 #endif
 
 namespace kinect_mapping
@@ -24,19 +24,6 @@ namespace accuracy
 #ifdef KINECT_MAPPING_HAVE_OPEN3D
 namespace
 {
-std::shared_ptr<open3d::geometry::PointCloud> toOpen3d(const CloudNormal& cloud)
-{
-  auto out = std::make_shared<open3d::geometry::PointCloud>();
-  out->points_.reserve(cloud.size());
-  out->normals_.reserve(cloud.size());
-  for (const auto& p : cloud)
-  {
-    out->points_.emplace_back(p.getVector3fMap().cast<double>());
-    out->normals_.emplace_back(p.getNormalVector3fMap().cast<double>());
-  }
-  return out;
-}
-
 // Each frame registered onto the previous one from the previous motion, on the clouds the pipeline
 // prepares (image-grid normals, 1 cm voxels), with our ICP's correspondence distance and iteration cap.
 struct Open3dOdometry

@@ -16,7 +16,7 @@ namespace accuracy
 namespace
 {
 const char* const kUsage =
-    "Usage: bench_accuracy [--quick] [--frames N] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
+    "Usage: bench_accuracy [--quick] [--frames N] [--step K] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
     "                      [--data DIR] [--out FILE.md]\n"
     "\n"
     "Accuracy of the mapping chain in one markdown table: the simulated Kinect rendered in-process along\n"
@@ -68,8 +68,13 @@ Options parseOptions(int argc, char** argv)
       kUsage,
       {Flag::toggle("--quick", "one path (the loop), one noise model, 60 frames, no loop closure off (a smoke run)",
                     &options.quick),
-       Flag::integer("--frames", "N", "frames of each simulated run at 30 Hz (default: the whole path)",
+       Flag::integer("--frames", "N", "frames played of each simulated run (default: the whole path)",
                      &options.frames, 2),
+       Flag::integer("--step", "K",
+                     "play every K-th frame of the 30 Hz camera (default " + std::to_string(kDefaultStep) +
+                         ", --quick 1; 1 = all frames, about " + std::to_string(kDefaultStep) +
+                         " times as long)",
+                     &options.step, 1),
        listFlag("--paths", "simulated paths", simulatedPathNames(), &options.paths),
        listFlag("--noise-models", "simulated noise models", noiseModelNames(), &options.noise_models),
        listFlag("--methods", "registration methods", methods, &options.methods),

@@ -9,11 +9,16 @@ namespace bench
 {
 namespace accuracy
 {
+/// Frames played by default: every kDefaultStep-th, which keeps the default run within minutes.
+constexpr int kDefaultStep = 3;
+
 struct Options
 {
   bool quick = false;
-  /// Frames per simulated run at 30 Hz from the path's start; 0 = the run's default.
+  /// Frames per simulated run from the path's start; 0 = the run's default.
   int frames = 0;
+  /// Every step-th frame of the 30 Hz camera; 0 = the run's default.
+  int step = 0;
   std::vector<std::string> paths, noise_models, methods;
   std::string data = "../shared/data";
   std::string out;

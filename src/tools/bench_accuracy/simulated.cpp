@@ -1,5 +1,6 @@
 #include "simulated.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
@@ -75,15 +76,20 @@ void addTrajectoryErrors(const Trajectory& truth, const Trajectory& estimate, Ro
   if (length > 0.0) row->drift_percent = 100.0 * translationError(moved_truth, moved_estimate) / length;
 }
 
+int Playback::framesFor(double duration) const
+{
+  return frames > 0 ? frames : std::max(2, static_cast<int>(duration * kRate / step));
+}
+
 std::vector<Row> simulatedRows(const std::string& path_name, const std::string& noise_model,
-                               const std::vector<RegistrationMethod>& methods, int frames, bool loop_closure_off,
+                               const std::vector<RegistrationMethod>& methods, const Playback& playback,
                                const std::vector<PeerOdometry>& peers)
 {
   std::vector<PipelineRun> runs;
   for (RegistrationMethod method : methods)
     for (bool loop_closure : {true, false})
     {
-      if (!loop_closure && !loop_closure_off) continue;
+      if (!loop_closure && !playback.loop_closure_off) continue;
       PipelineSettings settings;
       settings.odometry.method = method;
       settings.loop_closure.enabled = loop_closure;
@@ -95,15 +101,17 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
   const SimulatedCameraSettings camera = cameraWithNoise(noise_model);
   RenderedFrame frame;
   Trajectory truth;
+  const int frames = playback.framesFor(path.duration);
   for (int i = 0; i < frames; ++i)
   {
-    const double t = i / kRate;
+    const int index = i * playback.step;
+    const double t = index / kRate;
     // 0 is no stamp to the odometry.
     const double stamp = 1.0 + t;
     const Isometry pose = path.pose(t);
     truth.push_back({stamp, pose});
-    renderFrame(scene, [&path, t](double offset) { return path.pose(t + offset); }, camera, static_cast<unsigned>(i),
-                &frame);
+    renderFrame(scene, [&path, t](double offset) { return path.pose(t + offset); }, camera,
+                static_cast<unsigned>(index), &frame);
     const DepthImageView view{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
                               2 * frame.width, DepthEncoding::Millimetres16};
     for (PipelineRun& run : runs)
@@ -113,13 +121,14 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
       run.tracked += !result.skipped && result.odometry.tracked ? 1 : 0;
     }
     for (const PeerOdometry& peer : peers) peer.frame(frame, camera.intrinsics, stamp);
-    if ((i + 1) % 150 == 0 || i + 1 == frames)
+    if ((i + 1) % 100 == 0 || i + 1 == frames)
       std::fprintf(stderr, "bench_accuracy: %s, %s: %d / %d frames\n", path.name.c_str(), noise_model.c_str(), i + 1,
                    frames);
   }
 
   std::vector<Row> rows;
-  const std::string input = "sim " + path.name + " (" + std::to_string(frames) + " frames), noise " + noise_model;
+  const std::string input = "sim " + path.name + " (" + std::to_string(frames) + " frames at " +
+                            format("%.3g", kRate / playback.step) + " Hz), noise " + noise_model;
   for (const PipelineRun& run : runs)
   {
     Row row;

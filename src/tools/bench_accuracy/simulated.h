@@ -49,12 +49,26 @@ struct PeerOdometry
   std::function<double()> milliseconds;
 };
 
-/// The rows of one path and noise model: `frames` frames at 30 Hz rendered once (with the kinect
+/// Which frames of a 30 Hz camera a simulated run plays.
+struct Playback
+{
+  /// Frames played; 0 = the whole path.
+  int frames = 0;
+  /// Every step-th frame (1 = all of them, at 30 Hz).
+  int step = 1;
+  /// Also run every method with loop closure off.
+  bool loop_closure_off = true;
+
+  /// The frames played of a path lasting `duration` seconds.
+  int framesFor(double duration) const;
+};
+
+/// The rows of one path and noise model: the frames of `playback` rendered once (with the kinect
 /// model's rolling shutter: each row at its own time, the truth the middle row's) and played through a
-/// MappingPipeline (default settings) per method, with loop closure on and, when `loop_closure_off`,
-/// off; then through each peer.
+/// MappingPipeline (default settings) per method, with loop closure on (and off); then through each
+/// peer.
 std::vector<Row> simulatedRows(const std::string& path_name, const std::string& noise_model,
-                               const std::vector<RegistrationMethod>& methods, int frames, bool loop_closure_off,
+                               const std::vector<RegistrationMethod>& methods, const Playback& playback,
                                const std::vector<PeerOdometry>& peers);
 
 /// ATE (rigid alignment), RPE over 1 s and the end-point drift of `estimate` against `truth`, into

@@ -7,6 +7,8 @@
 #ifdef KINECT_MAPPING_HAVE_OPEN3D
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
+
+#include "../bench_open3d.h"
 #endif
 
 #include <kinect_mapping/icp.h>
@@ -101,19 +103,6 @@ Outcome runPclGicp(const PairSet& set, const PreparedPair& p)
 }
 
 #ifdef KINECT_MAPPING_HAVE_OPEN3D
-std::shared_ptr<open3d::geometry::PointCloud> toOpen3d(const CloudNormal& cloud)
-{
-  auto out = std::make_shared<open3d::geometry::PointCloud>();
-  out->points_.reserve(cloud.size());
-  out->normals_.reserve(cloud.size());
-  for (const auto& p : cloud)
-  {
-    out->points_.emplace_back(p.getVector3fMap().cast<double>());
-    out->normals_.emplace_back(p.getNormalVector3fMap().cast<double>());
-  }
-  return out;
-}
-
 Outcome runOpen3d(const PairSet& set, const PreparedPair& p)
 {
   namespace reg = open3d::pipelines::registration;
