@@ -7,6 +7,7 @@
 /// The voxel map is the caller's: the nodelet guards it with its own lock and rebuilds a copy
 /// off that lock, the pipeline calls insertKeyframe() with everything in one go.
 #include <cstddef>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -75,11 +76,11 @@ public:
   /// The trajectory segment of keyframe `i`: 0 for the first keyframe and every keyframe placed
   /// with it; a keyframe after a loss of tracking starts a new segment, which a loop closed from
   /// it to a keyframe of another segment joins to that one (its keyframes placed by the loop).
-  int segment(size_t i) const { return i < segments_.size() ? segments_[i] : 0; }
+  int segment(size_t i) const { return loop_closure_.segment(i); }
   /// The segment the newest keyframe belongs to (0 before the first).
-  int currentSegment() const { return segments_.empty() ? 0 : segments_.back(); }
+  int currentSegment() const { return size() == 0 ? 0 : segment(size() - 1); }
   /// The segment the next keyframe after a loss of tracking will start.
-  int nextSegment() const { return next_segment_; }
+  int nextSegment() const { return loop_closure_.nextSegment(); }
   /// Whether `map` (holding this mapper's map keyframes, in the same order) has a keyframe that
   /// the corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
   bool rebuildNeeded(const VoxelMap& map) const;
@@ -113,6 +114,12 @@ public:
   /// correction of the newest keyframe at or before its stamp, the one it was tracked against;
   /// poses before the first keyframe are left as they are.
   Trajectory corrected(const Trajectory& odometry) const;
+  /// The same, split by trajectory segment (segment(); 0 is the main one). A pose flagged in
+  /// `after_loss` was tracked after a loss of tracking, before the keyframe that followed it: it is
+  /// in that keyframe's odometry frame, so it goes with, and is corrected by, the first keyframe at
+  /// or after its stamp; until that one comes, with nextSegment() and the newest correction.
+  /// `after_loss` is empty or as long as `odometry`.
+  std::map<int, Trajectory> correctedSegments(const Trajectory& odometry, const std::vector<bool>& after_loss) const;
   /// Memory held by loop closure and this mapper (the map's is VoxelMap::bytes()).
   size_t bytes() const { return loop_closure_.bytes() + map_nodes_.capacity() * sizeof(size_t); }
   /// Forgets the keyframes and the loops.
@@ -123,8 +130,6 @@ private:
   bool relocalizes() const;
 
   std::vector<size_t> map_nodes_;  // the keyframe (graph node) of each map keyframe
-  std::vector<int> segments_;      // the trajectory segment of each keyframe
-  int next_segment_ = 1;
   // Keyframes since a loss of tracking without a loop closed (counting the one after the loss);
   // 0: mapping.
   int relocalizing_keyframes_ = 0;

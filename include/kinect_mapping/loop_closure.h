@@ -135,8 +135,9 @@ public:
   /// While set, candidates and corrections are bounded by the relocalization_* settings.
   void setRelocalizing(bool relocalizing) { relocalizing_ = relocalizing; }
 
-  /// Keyframes that qualify as loop candidates of keyframe `query`, nearest first, at most
-  /// max_candidates.
+  /// Keyframes that qualify as loop candidates of keyframe `query`: of its own segment, at least
+  /// min_keyframe_separation back, nearest first, at most max_candidates; then of other segments
+  /// (see segment()), within the relocalization bounds, at most relocalization_max_candidates.
   std::vector<size_t> candidates(size_t query) const;
   /// Registers keyframe `candidate` to keyframe `query` and applies the verification bounds;
   /// adds nothing to the graph. The query's ICP target is its whole cloud when it is the newest
@@ -159,6 +160,12 @@ public:
   double stamp(size_t i) const;
   /// The correction of the newest keyframe: map -> odom; the identity before any closure.
   Isometry T_map_odom() const;
+  /// The trajectory segment of keyframe `i`: 0 for the first keyframe and every keyframe placed
+  /// with it; a keyframe after a loss of tracking starts a new one, which a loop from any of its
+  /// keyframes to another segment joins to that one (the smaller number stays).
+  int segment(size_t i) const;
+  /// The segment the next keyframe after a loss of tracking will start.
+  int nextSegment() const { return next_segment_; }
   /// The accepted loops, (candidate, query) pairs.
   const std::vector<std::pair<size_t, size_t>>& loops() const { return loops_; }
   const LoopClosureSettings& settings() const { return settings_; }
@@ -182,7 +189,11 @@ private:
   bool relocalizing_ = false;
   // The newest keyframe that closed a loop, -1 before any.
   long last_loop_query_ = -1;
-  double candidateRadius() const;
-  double maxAngleDeg() const;
+  int next_segment_ = 1;
+  bool placedTogether(size_t a, size_t b) const;
+  void joinSegments(size_t a, size_t b);
+  // The candidate bounds (m, deg) for keyframes of the query's own segment or of another one.
+  double candidateRadius(bool placed_together) const;
+  double maxAngleDeg(bool placed_together) const;
 };
 }  // namespace kinect_mapping

@@ -153,8 +153,10 @@ public:
   /// Queues a keyframe for the worker, unless paused (see AccumulatorAdmission).
   AccumulatorAdmission add(AccumulatorKeyframe keyframe);
   /// Adds a tracked frame's camera pose to the odometry trajectory unless it moved too little
-  /// since the last one (see MapAccumulatorSettings::trajectory_min_*).
-  void recordPose(double stamp, const Isometry& T_odom_camera);
+  /// since the last one (see MapAccumulatorSettings::trajectory_min_*). `after_tracking_loss`: the
+  /// odometry lost track and restarted since the last keyframe was added (see
+  /// KeyframeMapper::correctedSegments).
+  void recordPose(double stamp, const Isometry& T_odom_camera, bool after_tracking_loss = false);
   /// Empties the map, the path, the trajectory and the queue, and forgets the loop closures: a
   /// keyframe in work belongs to the map before and is not inserted.
   void clear();
@@ -174,7 +176,8 @@ public:
   /// refused before the map is touched: `refused` tells that from a failed write.
   SaveResult saveMap(const std::string& path, const std::string& format = "", double voxel_size = 0.0,
                      bool* refused = nullptr) const;
-  /// Writes correctedTrajectory() to `path` atomically (saveTrajectoryAtomically).
+  /// Writes correctedTrajectory() to `path` atomically (saveTrajectoryAtomically), and the
+  /// otherSegments() into trajectory_segments/ beside it (saveTrajectorySegments).
   SaveResult saveTrajectory(const std::string& path) const;
   /// Writes the map to `path` atomically if it changed since the last autosave (a clear counts);
   /// false, with nothing written, when it had not.
@@ -186,9 +189,13 @@ public:
   Isometry mapToOdom() const;
   /// The camera's odometry poses since the last clear (T_odom_camera).
   Trajectory odometryTrajectory() const;
-  /// The same poses in the map frame, each corrected through the keyframe it was tracked against
-  /// (KeyframeMapper::corrected).
+  /// The same poses in the map frame, each corrected through the keyframe it was tracked against,
+  /// of the main trajectory segment (KeyframeMapper::correctedSegments): after a loss of tracking
+  /// that no loop placed, the poses are in otherSegments().
   Trajectory correctedTrajectory() const;
+  /// The segments that no loop placed with the main one, in order, each in the frame its odometry
+  /// guessed.
+  std::vector<Trajectory> otherSegments() const;
   MapAccumulatorStats stats() const;
   const MapAccumulatorSettings& settings() const;
 

@@ -3,6 +3,7 @@
 /// temporary file beside its path and renamed over it only once complete.
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/types.h>
@@ -35,6 +36,10 @@ struct SaveResult
 SaveResult saveCloudAtomically(const Cloud& cloud, const std::string& path, MapFileFormat format);
 /// The same for a trajectory in the TUM format (see writeTumTrajectory).
 SaveResult saveTrajectoryAtomically(const Trajectory& trajectory, const std::string& path);
+/// Writes the trajectory segments that no loop placed with the main one, `dir`/01.txt, 02.txt, ...
+/// (TUM format, each atomically), after removing the NN.txt files of an earlier save; with no
+/// segment, `dir` is removed if that leaves it empty. `count` is the segments written.
+SaveResult saveTrajectorySegments(const std::vector<Trajectory>& segments, const std::string& dir);
 
 /// Reads a map written by saveCloudAtomically, PCD or PLY as the extension says, into `cloud`
 /// (an empty map is a success). A missing, truncated or unreadable file returns false with the

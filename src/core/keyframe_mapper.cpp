@@ -12,8 +12,6 @@ void KeyframeMapper::clear()
 {
   loop_closure_.clear();
   std::vector<size_t>().swap(map_nodes_);
-  std::vector<int>().swap(segments_);
-  next_segment_ = 1;
   relocalizing_keyframes_ = 0;
 }
 
@@ -58,14 +56,6 @@ LoopClosureUpdate KeyframeMapper::addKeyframe(CloudNormal::ConstPtr cloud, const
                                                        in_map, after_loss);
   if (!update.added) return update;
   if (in_map) map_nodes_.push_back(node);
-  segments_.push_back(after_loss ? next_segment_++ : currentSegment());
-  for (const LoopCheck& check : update.checks)
-  {
-    // A loop to another segment places this one against it: the two become one.
-    const int joined = segments_[check.candidate], own = segments_[node];
-    if (!check.accepted || check.query != node || joined == own) continue;
-    std::replace(segments_.begin(), segments_.end(), std::max(own, joined), std::min(own, joined));
-  }
   if (after_loss && relocalizes())
     relocalizing_keyframes_ = 1;
   else if (relocalizing_keyframes_ > 0)
@@ -167,6 +157,33 @@ Trajectory KeyframeMapper::keyframePoses(const Isometry& T_camera_frame) const
   for (size_t i = 0; i < loop_closure_.size(); ++i)
     poses.push_back({loop_closure_.stamp(i), orthonormalized(loop_closure_.T_map_camera(i) * T_camera_frame)});
   return poses;
+}
+
+std::map<int, Trajectory> KeyframeMapper::correctedSegments(const Trajectory& odometry,
+                                                            const std::vector<bool>& after_loss) const
+{
+  std::map<int, Trajectory> segments;
+  size_t next = 0;  // the first keyframe after the pose
+  for (size_t k = 0; k < odometry.size(); ++k)
+  {
+    const StampedPose& pose = odometry[k];
+    for (; next < size() && loop_closure_.stamp(next) <= pose.timestamp; ++next)
+    {
+    }
+    const bool lost = k < after_loss.size() && after_loss[k];
+    // The keyframe that places the pose: the newest at or before it, or after a loss the one that
+    // followed the loss (at the pose's own stamp when the pose is that keyframe's).
+    long owner = static_cast<long>(next) - 1;
+    if (lost)
+      owner = owner >= 0 && loop_closure_.stamp(static_cast<size_t>(owner)) == pose.timestamp
+                  ? owner
+                  : (next < size() ? static_cast<long>(next) : -2);
+    const int segment = owner >= 0 ? this->segment(static_cast<size_t>(owner)) : owner == -2 ? nextSegment() : 0;
+    const Isometry correction = owner >= 0 ? this->correction(static_cast<size_t>(owner))
+                                : owner == -2 ? T_map_odom() : Isometry::Identity();
+    segments[segment].push_back({pose.timestamp, orthonormalized(correction * pose.pose)});
+  }
+  return segments;
 }
 
 Trajectory KeyframeMapper::corrected(const Trajectory& odometry) const

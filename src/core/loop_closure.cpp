@@ -58,6 +58,7 @@ struct LoopClosure::Keyframe
   std::shared_ptr<const FeatureSet> features;
   Isometry T_odom_camera = Isometry::Identity();
   double stamp = 0.0;
+  int segment = 0;
 };
 
 LoopClosure::LoopClosure(const LoopClosureSettings& settings) : settings_(settings) {}
@@ -95,6 +96,17 @@ const Isometry& LoopClosure::T_odom_camera(size_t i) const { return keyframes_[i
 
 double LoopClosure::stamp(size_t i) const { return keyframes_[i].stamp; }
 
+int LoopClosure::segment(size_t i) const { return i < keyframes_.size() ? keyframes_[i].segment : 0; }
+
+bool LoopClosure::placedTogether(size_t a, size_t b) const { return segment(a) == segment(b); }
+
+void LoopClosure::joinSegments(size_t a, size_t b)
+{
+  const int kept = std::min(segment(a), segment(b)), joined = std::max(segment(a), segment(b));
+  for (Keyframe& keyframe : keyframes_)
+    if (keyframe.segment == joined) keyframe.segment = kept;
+}
+
 Isometry LoopClosure::T_map_odom() const
 {
   if (keyframes_.empty()) return Isometry::Identity();
@@ -106,6 +118,7 @@ void LoopClosure::clear()
   keyframes_.clear();
   relocalizing_ = false;
   last_loop_query_ = -1;
+  next_segment_ = 1;
   newest_cloud_.reset();
   graph_.clear();
   loops_.clear();
@@ -149,6 +162,7 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
     if (settings_.enabled && !keyframes_.back().icp_cloud) graph_.cull(query - 1);
   }
   update.added = true;
+  const int segment = query == 0 ? 0 : after_tracking_loss ? next_segment_++ : keyframes_.back().segment;
   // The previous newest keyframe's whole cloud is no longer any check's target.
   newest_cloud_.reset();
   query_target_.reset();
@@ -156,14 +170,14 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
   {
     // The graph is still kept, so that poses and corrections read the same either way; the clouds
     // are not needed.
-    keyframes_.push_back({nullptr, nullptr, orthonormalized(T_odom_camera), stamp});
+    keyframes_.push_back({nullptr, nullptr, orthonormalized(T_odom_camera), stamp, segment});
     return update;
   }
   const auto start = std::chrono::steady_clock::now();
   // The features now, from the whole cloud, which is not kept: a later check may need them.
   if (!features && keep) features = std::make_shared<FeatureSet>(computeFeatures(*cloud, settings_.features));
   keyframes_.push_back({icpSubsample(*cloud, settings_.icp.max_source_points), std::move(features),
-                        orthonormalized(T_odom_camera), stamp});
+                        orthonormalized(T_odom_camera), stamp, segment});
   newest_cloud_ = std::move(cloud);
 
   const Matrix6d loop_information =
@@ -183,6 +197,7 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
       continue;
     }
     loops_.emplace_back(candidate, query);
+    joinSegments(candidate, query);
     ++update.loops_closed;
     last_loop_query_ = static_cast<long>(query);
   }
@@ -203,41 +218,51 @@ LoopClosureUpdate LoopClosure::addKeyframe(CloudNormal::ConstPtr cloud, const Is
   return update;
 }
 
-double LoopClosure::candidateRadius() const
+double LoopClosure::candidateRadius(bool placed_together) const
 {
-  return relocalizing_ ? std::max(settings_.relocalization_radius, settings_.candidate_radius)
+  return relocalizing_ || !placed_together ? std::max(settings_.relocalization_radius, settings_.candidate_radius)
                        : settings_.candidate_radius;
 }
 
-double LoopClosure::maxAngleDeg() const
+double LoopClosure::maxAngleDeg(bool placed_together) const
 {
-  return relocalizing_ ? std::max(settings_.relocalization_max_angle_deg, settings_.candidate_max_angle_deg)
+  return relocalizing_ || !placed_together ? std::max(settings_.relocalization_max_angle_deg, settings_.candidate_max_angle_deg)
                        : settings_.candidate_max_angle_deg;
 }
 
 std::vector<size_t> LoopClosure::candidates(size_t query) const
 {
-  std::vector<std::pair<double, size_t>> near;
+  if (query >= keyframes_.size()) return {};
+  // Keyframes placed with the query: older than the odometry's own reach, within the drift.
+  // Keyframes of another segment: the odometry ties none of them to the query and its estimate is
+  // off by the motion missed while lost, so they are looked for within the relocalization bounds,
+  // the newest ones included (re-acquisition just after a loss matches what was seen just before).
   const int max_candidates = relocalizing_ ? std::max(settings_.relocalization_max_candidates, settings_.max_candidates)
                                            : settings_.max_candidates;
-  if (query >= keyframes_.size() || max_candidates <= 0) return {};
+  const int max_other_segments = std::max(settings_.relocalization_max_candidates, max_candidates);
   const Isometry& T_map_query = graph_.pose(query);
-  const double radius = candidateRadius();
-  const double min_cos = std::cos(maxAngleDeg() * kDegToRad);
   const size_t separation = static_cast<size_t>(std::max(settings_.min_keyframe_separation, 1));
-  for (size_t i = 0; i + separation <= query; ++i)
+  std::vector<std::pair<double, size_t>> near, other_segments;
+  for (size_t i = 0; i < query; ++i)
   {
     if (!keyframes_[i].icp_cloud) continue;  // not kept: nothing to register with
+    const bool together = placedTogether(i, query);
+    if (together && i + separation > query) continue;
     const Isometry& T_map_i = graph_.pose(i);
     const double distance = (T_map_i.translation() - T_map_query.translation()).norm();
-    if (distance > radius) continue;
-    if (T_map_i.linear().col(2).dot(T_map_query.linear().col(2)) < min_cos) continue;
-    near.emplace_back(distance, i);
+    if (distance > candidateRadius(together)) continue;
+    if (T_map_i.linear().col(2).dot(T_map_query.linear().col(2)) < std::cos(maxAngleDeg(together) * kDegToRad))
+      continue;
+    (together ? near : other_segments).emplace_back(distance, i);
   }
-  std::sort(near.begin(), near.end());
   std::vector<size_t> result;
-  for (size_t k = 0; k < near.size() && k < static_cast<size_t>(max_candidates); ++k)
-    result.push_back(near[k].second);
+  const auto take = [&](std::vector<std::pair<double, size_t>>& list, int count) {
+    std::sort(list.begin(), list.end());
+    for (size_t k = 0; k < list.size() && k < static_cast<size_t>(std::max(count, 0)); ++k)
+      result.push_back(list[k].second);
+  };
+  take(near, max_candidates);
+  take(other_segments, max_other_segments);
   return result;
 }
 
@@ -292,8 +317,10 @@ LoopCheck LoopClosure::verify(size_t query, size_t candidate)
   const Isometry difference = estimate_T_query_candidate.inverse() * icp.T_target_source;
   check.correction = difference.translation().norm();
   check.correction_deg = degrees(difference);
-  const double max_correction = relocalizing_ ? candidateRadius() : settings_.max_correction;
-  const double max_correction_deg = relocalizing_ ? maxAngleDeg() : settings_.max_correction_deg;
+  // Across a loss the estimate is off by the unknown motion while lost, not by drift alone.
+  const bool drift_only = !relocalizing_ && placedTogether(query, candidate);
+  const double max_correction = drift_only ? settings_.max_correction : candidateRadius(false);
+  const double max_correction_deg = drift_only ? settings_.max_correction_deg : maxAngleDeg(false);
   if (check.correction > max_correction || check.correction_deg > max_correction_deg)
     return reject("correction of " + number(check.correction) + " m, " + number(check.correction_deg) +
                   " deg exceeds " + number(max_correction) + " m, " + number(max_correction_deg) + " deg");

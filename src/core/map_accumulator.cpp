@@ -6,6 +6,8 @@
 #include <cmath>
 #include <condition_variable>
 #include <deque>
+#include <filesystem>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -65,10 +67,11 @@ public:
     return admission;
   }
 
-  void recordPose(double stamp, const Isometry& T_odom_camera)
+  void recordPose(double stamp, const Isometry& T_odom_camera, bool after_tracking_loss)
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!odometry_trajectory_.empty())
+    // After a loss the pose is in another odometry frame: no step from the one before.
+    if (!odometry_trajectory_.empty() && after_tracking_loss == odometry_after_loss_.back())
     {
       const Isometry step = odometry_trajectory_.back().pose.inverse() * T_odom_camera;
       if (step.translation().norm() < settings_.trajectory_min_translation &&
@@ -76,6 +79,7 @@ public:
         return;
     }
     odometry_trajectory_.push_back({stamp, T_odom_camera});
+    odometry_after_loss_.push_back(after_tracking_loss);
   }
 
   void clear()
@@ -85,6 +89,7 @@ public:
     pending_.clear();
     map_.clear();
     odometry_trajectory_.clear();
+    odometry_after_loss_.clear();
     if (callbacks_.cleared) callbacks_.cleared();
     changed_ = true;
     updateStats();
@@ -170,18 +175,35 @@ public:
     return odometry_trajectory_;
   }
 
-  Trajectory correctedTrajectory() const
+  std::map<int, Trajectory> correctedSegments() const
   {
     Trajectory odometry;
+    std::vector<bool> after_loss;
     uint64_t generation = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       odometry = odometry_trajectory_;
+      after_loss = odometry_after_loss_;
       generation = generation_;
     }
     // A mapper of the map before a clear that no keyframe has cleared yet corrects nothing.
     std::lock_guard<std::mutex> lock(mapper_mutex_);
-    return mapper_generation_ == generation ? mapper_.corrected(odometry) : odometry;
+    if (mapper_generation_ != generation) return {{0, odometry}};
+    return mapper_.correctedSegments(odometry, after_loss);
+  }
+
+  Trajectory correctedTrajectory() const
+  {
+    std::map<int, Trajectory> segments = correctedSegments();
+    return segments.count(0) ? std::move(segments[0]) : Trajectory();
+  }
+
+  std::vector<Trajectory> otherSegments() const
+  {
+    std::vector<Trajectory> others;
+    for (auto& segment : correctedSegments())
+      if (segment.first != 0) others.push_back(std::move(segment.second));
+    return others;
   }
 
   MapAccumulatorStats stats() const
@@ -357,6 +379,7 @@ private:
   bool publish_requested_ = false, changed_ = false, stopping_ = false;
   // The camera's odometry poses (T_odom_camera): correctedTrajectory() corrects them by the keyframes.
   Trajectory odometry_trajectory_;
+  std::vector<bool> odometry_after_loss_;  // per pose of odometry_trajectory_
   std::array<size_t, 3> autosaved_state_{};  // generation, keyframes, points of the last autosave
 
   // Keyframes and loop closure: changed only by the worker (cleared by it after a clear, see
@@ -386,7 +409,10 @@ MapAccumulator::MapAccumulator(const MapAccumulatorSettings& settings, MapAccumu
 MapAccumulator::~MapAccumulator() = default;
 
 AccumulatorAdmission MapAccumulator::add(AccumulatorKeyframe keyframe) { return impl_->add(std::move(keyframe)); }
-void MapAccumulator::recordPose(double stamp, const Isometry& T_odom_camera) { impl_->recordPose(stamp, T_odom_camera); }
+void MapAccumulator::recordPose(double stamp, const Isometry& T_odom_camera, bool after_tracking_loss)
+{
+  impl_->recordPose(stamp, T_odom_camera, after_tracking_loss);
+}
 void MapAccumulator::clear() { impl_->clear(); }
 bool MapAccumulator::pause() { return impl_->setPaused(true); }
 bool MapAccumulator::resume() { return impl_->setPaused(false); }
@@ -400,7 +426,17 @@ SaveResult MapAccumulator::saveMap(const std::string& path, const std::string& f
 }
 SaveResult MapAccumulator::saveTrajectory(const std::string& path) const
 {
-  return saveTrajectoryAtomically(correctedTrajectory(), path);
+  const std::map<int, Trajectory> segments = impl_->correctedSegments();
+  std::vector<Trajectory> others;
+  for (const auto& segment : segments)
+    if (segment.first != 0) others.push_back(segment.second);
+  SaveResult result = saveTrajectoryAtomically(segments.count(0) ? segments.at(0) : Trajectory(), path);
+  if (!result.success) return result;
+  const std::string parent = std::filesystem::path(path).parent_path().string();
+  const SaveResult rest = saveTrajectorySegments(others, (parent.empty() ? std::string(".") : parent) + "/trajectory_segments");
+  if (!rest.success) return rest;
+  if (!others.empty()) result.message += "; " + rest.message + " (not placed by a loop)";
+  return result;
 }
 bool MapAccumulator::autosave(const std::string& path, MapFileFormat format, SaveResult* result)
 {
@@ -410,6 +446,7 @@ AccumulatorPrior MapAccumulator::loadPrior(const std::string& path) { return imp
 Isometry MapAccumulator::mapToOdom() const { return impl_->mapToOdom(); }
 Trajectory MapAccumulator::odometryTrajectory() const { return impl_->odometryTrajectory(); }
 Trajectory MapAccumulator::correctedTrajectory() const { return impl_->correctedTrajectory(); }
+std::vector<Trajectory> MapAccumulator::otherSegments() const { return impl_->otherSegments(); }
 MapAccumulatorStats MapAccumulator::stats() const { return impl_->stats(); }
 const MapAccumulatorSettings& MapAccumulator::settings() const { return impl_->settings(); }
 }  // namespace kinect_mapping

@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <stdexcept>
@@ -145,6 +146,46 @@ SaveResult saveTrajectoryAtomically(const Trajectory& trajectory, const std::str
   }
   return result;
 }
+SaveResult saveTrajectorySegments(const std::vector<Trajectory>& segments, const std::string& dir)
+{
+  namespace fs = std::filesystem;
+  SaveResult result;
+  std::error_code error;
+  if (fs::is_directory(dir, error))
+    for (const fs::directory_entry& entry : fs::directory_iterator(dir, error))
+    {
+      const std::string name = entry.path().filename().string();
+      if (name.size() == 6 && std::isdigit(static_cast<unsigned char>(name[0])) &&
+          std::isdigit(static_cast<unsigned char>(name[1])) && name.substr(2) == ".txt")
+        fs::remove(entry.path(), error);
+    }
+  if (segments.empty())
+  {
+    if (fs::is_directory(dir, error) && fs::is_empty(dir, error)) fs::remove(dir, error);
+    result.success = true;
+    result.message = "no other trajectory segment";
+    return result;
+  }
+  fs::create_directories(dir, error);
+  if (!fs::is_directory(dir))
+  {
+    result.message = "cannot create " + dir + (error ? ": " + error.message() : "");
+    return result;
+  }
+  for (size_t i = 0; i < segments.size(); ++i)
+  {
+    char name[16];
+    std::snprintf(name, sizeof(name), "/%02zu.txt", i + 1);
+    const SaveResult saved = saveTrajectoryAtomically(segments[i], dir + name);
+    if (!saved.success) return saved;
+  }
+  result.success = true;
+  result.count = segments.size();
+  result.message = "wrote " + std::to_string(segments.size()) + " other trajectory segment" +
+                   (segments.size() == 1 ? "" : "s") + " to " + dir;
+  return result;
+}
+
 bool loadCloud(const std::string& path, Cloud* cloud, std::string* error)
 {
   cloud->clear();

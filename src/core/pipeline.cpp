@@ -66,7 +66,10 @@ std::vector<MappingPipeline::SegmentPose> MappingPipeline::segmented() const
     const int segment = owner < 0                                     ? 0
                         : owner < static_cast<long>(mapper_.size()) ? mapper_.segment(owner)
                                                                       : mapper_.nextSegment();
-    const Isometry correction = frame.keyframe >= 0 ? mapper_.correction(frame.keyframe) : Isometry::Identity();
+    // Its pose is in the odometry frame of that segment, which only that keyframe's correction
+    // places; the keyframe before the loss is of the frame before the restart.
+    const long placed_by = frame.after_loss && owner < static_cast<long>(mapper_.size()) ? owner : frame.keyframe;
+    const Isometry correction = placed_by >= 0 ? mapper_.correction(placed_by) : Isometry::Identity();
     poses.push_back({segment_offset_ + segment, {frame.stamp, orthonormalized(correction * frame.T_odom_camera)},
                      {frame.stamp, frame.T_odom_camera}});
   }

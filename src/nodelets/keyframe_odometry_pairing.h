@@ -31,8 +31,10 @@ public:
   {
     /// Time went backwards: the map, the path and the trajectory restart.
     std::function<void()> restarted;
-    /// A tracked frame's odometry, once the keyframes named the camera's frame: the trajectory is of it.
-    std::function<void(const nav_msgs::Odometry& odom, const std::string& camera_frame)> tracked_pose;
+    /// A tracked frame's odometry, once the keyframes named the camera's frame: the trajectory is of
+    /// it. `after_tracking_loss`: the odometry restarted since the last keyframe handed on.
+    std::function<void(const nav_msgs::Odometry& odom, const std::string& camera_frame, bool after_tracking_loss)>
+        tracked_pose;
     /// A keyframe with the odometry of its stamp, tracked; `after_tracking_loss` when the odometry
     /// restarted after losing track since the last keyframe queued. Returns whether it was queued.
     std::function<bool(const RosConstPtr<CloudNormal>& cloud, const nav_msgs::OdometryConstPtr& odom,
@@ -101,7 +103,7 @@ private:
 
   void trackedPose(const nav_msgs::Odometry& odom)
   {
-    if (!camera_frame_.empty()) callbacks_.tracked_pose(odom, camera_frame_);
+    if (!camera_frame_.empty()) callbacks_.tracked_pose(odom, camera_frame_, lost_since_keyframe_);
   }
 
   void pair()

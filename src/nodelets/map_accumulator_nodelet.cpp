@@ -81,10 +81,11 @@ class MapAccumulatorNodelet : public nodelet::Nodelet
   {
     KeyframeOdometryPairing::Callbacks callbacks;
     callbacks.restarted = [this] { accumulator_->clear(); };
-    callbacks.tracked_pose = [this](const nav_msgs::Odometry& odom, const std::string& camera_frame) {
+    callbacks.tracked_pose = [this](const nav_msgs::Odometry& odom, const std::string& camera_frame,
+                                    bool after_tracking_loss) {
       Isometry T_odom_camera, T_child_camera;
       if (camera_poses_->lookup(odom, camera_frame, &T_odom_camera, &T_child_camera))
-        accumulator_->recordPose(odom.header.stamp.toSec(), T_odom_camera);
+        accumulator_->recordPose(odom.header.stamp.toSec(), T_odom_camera, after_tracking_loss);
     };
     callbacks.keyframe = [this](const RosConstPtr<CloudNormal>& cloud, const nav_msgs::OdometryConstPtr& odom,
                                 bool after_tracking_loss) { return addKeyframe(cloud, odom, after_tracking_loss); };

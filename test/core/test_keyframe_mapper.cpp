@@ -306,6 +306,58 @@ TEST(KeyframeMapper, AFarLossIsRelocalizedWithinTheRelocalizationBounds)
   EXPECT_EQ(waiting.segment_at_end, 1);
 }
 
+// The odometry loses track 4 keyframes into the first loop, misses the next 5 s of the path (60 deg
+// of the loop: nothing it sees then was mapped) and comes back off by 25 deg and 30 cm. The
+// relocalization keyframes find nothing, the new segment is mapped as it is, and only at the start
+// of the second loop does a keyframe see the first segment's again: a loop across the loss may
+// correct the whole missed motion (more than max_correction_deg), which joins the segments and
+// places the second one; within one segment such a correction would be a wrong match.
+TEST(KeyframeMapper, ASegmentIsPlacedWhenTheCameraComesBackToTheFirstOne)
+{
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  const size_t per_loop = keyframes.size() / 2;
+  const size_t loss = 4, resumed = 8, end = per_loop + 5;
+  const Isometry missed = test::motion(0.0, 25.0, 0.0, 0.3, 0.0, 0.1);
+  const Isometry T_odom_world = keyframes.front().T_world_camera.inverse();
+  const LoopClosureSettings settings;
+  ASSERT_GT(25.0, settings.max_correction_deg) << "the missed motion is a plain loop's correction: the test shows nothing";
+  const auto run = [&](bool tell_loss, int* segment_at_resume, double* largest_correction_deg) {
+    KeyframeMapper mapper(settings);
+    VoxelMap map{VoxelMapSettings()};
+    *largest_correction_deg = 0.0;
+    for (size_t k = 0; k < end; ++k)
+    {
+      if (k >= loss && k < resumed) continue;
+      const Isometry T_odom_camera =
+          (k >= resumed ? missed : Isometry::Identity()) * T_odom_world * keyframes[k].T_world_camera;
+      const KeyframeInsertion insertion = mapper.insertKeyframe(&map, keyframes[k].cloud, T_odom_camera,
+                                                                keyframes[k].stamp, nullptr, tell_loss && k == resumed);
+      EXPECT_TRUE(insertion.inserted) << insertion.reason;
+      for (const LoopCheck& check : insertion.loop_closure.checks)
+        if (check.accepted) *largest_correction_deg = std::max(*largest_correction_deg, check.correction_deg);
+      if (k == resumed) *segment_at_resume = mapper.segment(mapper.size() - 1);
+    }
+    EXPECT_FALSE(mapper.relocalizing());
+    const Isometry error = (T_odom_world * keyframes[end - 1].T_world_camera).inverse() * mapper.poses().back();
+    std::printf("loss %s: last keyframe in segment %d, off by %.1f mm, %.2f deg; largest accepted correction %.1f deg\n",
+                tell_loss ? "told" : "not told", mapper.segment(mapper.size() - 1), 1e3 * error.translation().norm(),
+                Eigen::AngleAxisd(error.linear()).angle() * 180.0 / M_PI, *largest_correction_deg);
+    return std::make_pair(mapper.segment(mapper.size() - 1), 1e3 * error.translation().norm());
+  };
+  int segment_at_resume = -1, untold_segment_at_resume = -1;
+  double largest_correction_deg = 0.0, untold_largest_correction_deg = 0.0;
+  const auto told = run(true, &segment_at_resume, &largest_correction_deg);
+  EXPECT_EQ(segment_at_resume, 1) << "the loss started no segment";
+  EXPECT_EQ(told.first, 0) << "the camera came back, but no loop joined the segments";
+  EXPECT_LT(told.second, 20.0);
+  EXPECT_GT(largest_correction_deg, settings.max_correction_deg);
+  // Not told, the keyframes after the loss count as drifted odometry of one segment: the loop that
+  // would place them corrects too much and is refused.
+  const auto untold = run(false, &untold_segment_at_resume, &untold_largest_correction_deg);
+  EXPECT_LE(untold_largest_correction_deg, settings.max_correction_deg);
+  EXPECT_GT(untold.second, 100.0) << "the loss did no harm: the test shows nothing";
+}
+
 // With revisit_loop_interval 4 a revisit is verified only 4 keyframes after the last one that
 // closed a loop; the map's keyframes are verified as always.
 TEST(KeyframeMapper, RevisitsAreVerifiedEveryRevisitLoopIntervalKeyframes)

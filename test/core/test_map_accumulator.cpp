@@ -6,6 +6,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <filesystem>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -328,6 +329,79 @@ TEST(MapAccumulator, TheTrajectorySkipsStepsBelowAMillimetreAndAMilliradian)
   EXPECT_EQ(saved.count, 3u);
   EXPECT_EQ(readTumTrajectory(path).size(), 3u);
   std::remove(path.c_str());
+}
+
+// The odometry loses track after keyframe 2 and restarts, off by the motion it missed; with loop
+// closure off nothing places what follows. The saved trajectory keeps to the first segment's frame
+// and the rest goes to trajectory_segments/01.txt beside it, the poses tracked between the restart
+// and the next keyframe with it.
+TEST(MapAccumulator, WhatNoLoopPlacesAfterALossIsSavedAsASegmentOfItsOwn)
+{
+  Recorder recorder;
+  MapAccumulator accumulator(withoutLoops(), {});
+  const Isometry missed = test::motion(0.0, 30.0, 0.0, 0.4, 0.0, 0.1);
+  const auto record = [&](size_t k, double after, bool lost) {
+    const Isometry step = test::motion(0.0, 0.5, 0.0, 0.02, 0.0, 0.0);
+    const Isometry T = (lost || k >= 3 ? missed : Isometry::Identity()) * keyframes()[k].T_odom_camera;
+    accumulator.recordPose(keyframes()[k].stamp + after, after > 0.0 ? T * step : T, lost);
+  };
+  for (size_t k = 0; k < 3; ++k)
+  {
+    record(k, 0.0, false);
+    accumulator.add(recorder.keyframe(k));
+    ASSERT_TRUE(recorder.waitForInserted(k + 1));  // one at a time: a full queue drops the oldest
+    record(k, 0.5, false);
+  }
+  // The restart: tracked poses before the keyframe that follows the loss, then that keyframe.
+  accumulator.recordPose(keyframes()[2].stamp + 0.9, missed * keyframes()[2].T_odom_camera, true);
+  record(3, 0.0, true);
+  AccumulatorKeyframe after_loss = recorder.keyframe(3);
+  after_loss.after_tracking_loss = true;
+  after_loss.locate = [](Isometry* T_odom_camera, Isometry* T_camera_path) {
+    *T_odom_camera = test::motion(0.0, 30.0, 0.0, 0.4, 0.0, 0.1) * keyframes()[3].T_odom_camera;
+    *T_camera_path = kT_base_camera.inverse();
+    return true;
+  };
+  accumulator.add(std::move(after_loss));
+  ASSERT_TRUE(recorder.waitForInserted(4));
+  record(3, 0.5, false);
+  for (size_t k = 4; k < 6; ++k)
+  {
+    AccumulatorKeyframe keyframe = recorder.keyframe(k);
+    keyframe.locate = [k, missed](Isometry* T_odom_camera, Isometry* T_camera_path) {
+      *T_odom_camera = missed * keyframes()[k].T_odom_camera;
+      *T_camera_path = kT_base_camera.inverse();
+      return true;
+    };
+    record(k, 0.0, false);
+    accumulator.add(std::move(keyframe));
+    ASSERT_TRUE(recorder.waitForInserted(k + 1));
+    record(k, 0.5, false);
+  }
+
+  const Trajectory main = accumulator.correctedTrajectory();
+  const std::vector<Trajectory> others = accumulator.otherSegments();
+  ASSERT_EQ(main.size(), 6u) << "the poses before the loss";
+  EXPECT_EQ(main.back().timestamp, keyframes()[2].stamp + 0.5);
+  ASSERT_EQ(others.size(), 1u);
+  ASSERT_EQ(others[0].size(), 7u) << "the restart's pose, then keyframes 3 to 5 and a pose after each";
+  EXPECT_EQ(others[0].front().timestamp, keyframes()[2].stamp + 0.9);
+
+  const std::string dir = temporaryPath("segments");
+  std::filesystem::create_directories(dir);
+  const SaveResult saved = accumulator.saveTrajectory(dir + "/trajectory.txt");
+  ASSERT_TRUE(saved.success) << saved.message;
+  EXPECT_EQ(saved.count, main.size());
+  EXPECT_NE(saved.message.find("1 other trajectory segment"), std::string::npos) << saved.message;
+  EXPECT_EQ(readTumTrajectory(dir + "/trajectory.txt").size(), main.size());
+  EXPECT_EQ(readTumTrajectory(dir + "/trajectory_segments/01.txt").size(), others[0].size());
+  EXPECT_FALSE(std::filesystem::exists(dir + "/trajectory_segments/02.txt"));
+  // A reset leaves one segment: the old segment file goes with the next save.
+  accumulator.clear();
+  accumulator.recordPose(1.0, Isometry::Identity());
+  ASSERT_TRUE(accumulator.saveTrajectory(dir + "/trajectory.txt").success);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/trajectory_segments"));
+  std::filesystem::remove_all(dir);
 }
 
 TEST(MapAccumulator, PublishesTheMapOnlyWhenChangedAndWanted)

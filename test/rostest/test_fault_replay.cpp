@@ -114,6 +114,8 @@ TEST(FaultReplay, TheFaultsCostOnlyTheirFramesOneMapOneTrajectory)
   ASSERT_TRUE(ros::service::call("/mapping/map_accumulator/save_trajectory", save));
   ASSERT_TRUE(save.response.success) << save.response.message;
   const Trajectory trajectory = readTumTrajectory(save.request.path);
+  EXPECT_FALSE(fs::exists(dir / "trajectory_segments")) << "a part of the path is in a segment of its own: "
+                                                        << save.response.message;
 
   // Without faults the path has 180 frames; 10 have no depth, 5 are wall, 1 comes late, 3 are dropped.
   EXPECT_GE(trajectory.size(), 150u);

@@ -1,10 +1,8 @@
 #include "outputs.h"
 
-#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -15,6 +13,8 @@
 #include <pcl/common/transforms.h>
 #include <pcl/io/pcd_io.h>
 
+#include <kinect_mapping/map_io.h>
+
 #include "../json_text.h"
 
 namespace kinect_mapping
@@ -23,27 +23,8 @@ namespace map_bag
 {
 void writeSegments(const std::string& dir, const std::vector<Trajectory>& segments)
 {
-  namespace fs = std::filesystem;
-  std::error_code error;
-  if (fs::is_directory(dir, error))
-    for (const fs::directory_entry& entry : fs::directory_iterator(dir))
-    {
-      const std::string name = entry.path().filename().string();
-      if (name.size() == 6 && std::isdigit(name[0]) && std::isdigit(name[1]) && name.substr(2) == ".txt")
-        fs::remove(entry.path());
-    }
-  if (segments.empty())
-  {
-    if (fs::is_directory(dir, error) && fs::is_empty(dir, error)) fs::remove(dir, error);
-    return;
-  }
-  makeDirectories(dir);
-  for (size_t i = 0; i < segments.size(); ++i)
-  {
-    char name[16];
-    std::snprintf(name, sizeof(name), "/%02zu.txt", i + 1);
-    writeAtomically(dir + name, [&](const std::string& path) { writeTumTrajectory(path, segments[i]); });
-  }
+  const SaveResult saved = saveTrajectorySegments(segments, dir);
+  if (!saved.success) throw std::runtime_error(saved.message);
 }
 
 void makeDirectories(const std::string& path)
