@@ -294,7 +294,6 @@ TEST_F(FaultBagFaultsTest, MapBagSkipsTheFaultsAndTracksTheRest)
   EXPECT_LT(angleDeg(error), 3.0);
 }
 
-// A pause keeps the camera moving: the frames after it come later, at the path time they show.
 // A second of blank wall (15 frames, noisy as the Kinect's): no wall frame becomes the keyframe
 // the odometry restarts from, so every room frame after it is tracked in the one segment.
 TEST_F(FaultBagFaultsTest, ASecondOfWallLeavesOneSegment)
@@ -308,6 +307,23 @@ TEST_F(FaultBagFaultsTest, ASecondOfWallLeavesOneSegment)
   EXPECT_LT(jsonNumber(summary, "ate_rmse"), 0.005) << summary;
 }
 
+// Two seconds without a frame while the camera turns 50 deg on: the odometry loses track and
+// restarts where nothing was mapped. The camera's return to the start, 30 s into the path, closes
+// a loop across the loss that places the segment after it: one segment, every frame but the lost
+// ones in it.
+TEST_F(FaultBagFaultsTest, AfterALongPauseTheReturnToAMappedPlaceJoinsTheTrajectory)
+{
+  const fs::path bag_path = dir_ / "long_pause.bag", out = dir_ / "long_pause";
+  ASSERT_EQ(run("make_fault_bag", "--output " + bag_path.string() + " --seconds 40 --rate 10 --pause 40:2"), 0);
+  ASSERT_EQ(run("map_bag", "--bag " + bag_path.string() + " --output " + out.string() + " --method icp"), 0);
+  const std::string summary = readFile((out / "summary.json").string());
+  EXPECT_EQ(jsonNumber(summary, "segments"), 1) << summary;
+  EXPECT_GE(jsonNumber(summary, "tracked"), jsonNumber(summary, "frames") - 5) << summary;
+  EXPECT_LT(jsonNumber(summary, "ate_rmse"), 0.01) << summary;
+  EXPECT_FALSE(fs::exists(out / "trajectory_segments"));
+}
+
+// A pause keeps the camera moving: the frames after it come later, at the path time they show.
 TEST_F(FaultBagFaultsTest, APauseDelaysTheFramesAfterIt)
 {
   const fs::path bag_path = dir_ / "pause.bag";
