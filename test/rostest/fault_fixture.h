@@ -323,7 +323,12 @@ protected:
   std::vector<std::string> warnings_;
 
   SimulatedScene scene_ = makeIndoorRoom(1);
-  SimulatedCameraSettings camera_;
+  // The basic sensor model: these tests exercise the chain's handling of its input, not the sensor.
+  SimulatedCameraSettings camera_ = [] {
+    SimulatedCameraSettings camera;
+    camera.noise_model = NoiseModel::basic;
+    return camera;
+  }();
   unsigned frame_index_ = 0;
 };
 }  // namespace test

@@ -117,7 +117,12 @@ protected:
   std::map<std::string, ChainOutput> outputs_;
 
   SimulatedScene scene_ = makeIndoorRoom(1);
-  SimulatedCameraSettings camera_;
+  // The basic sensor model: these tests exercise the chain's handling of its input, not the sensor.
+  SimulatedCameraSettings camera_ = [] {
+    SimulatedCameraSettings camera;
+    camera.noise_model = NoiseModel::basic;
+    return camera;
+  }();
 };
 
 double angleDeg(const Isometry& T) { return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI; }
