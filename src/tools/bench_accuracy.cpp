@@ -50,8 +50,12 @@ std::string gitCommit()
   folder = folder.substr(0, folder.find_last_of('/') + 1);
   for (const std::string& where : {folder.empty() ? std::string(".") : folder, std::string(".")})
   {
-    const std::string commit = commandOutput("git -C '" + where + "' rev-parse --short HEAD 2>/dev/null");
-    if (!commit.empty()) return commit;
+    const std::string git = "git -C '" + where + "' ";
+    const std::string commit = commandOutput(git + "rev-parse --short HEAD 2>/dev/null");
+    if (commit.empty()) continue;
+    // The numbers are of the working tree, which may differ from the commit.
+    const bool changed = !commandOutput(git + "status --porcelain --untracked-files=no 2>/dev/null").empty();
+    return changed ? commit + " (with uncommitted changes)" : commit;
   }
   return "unknown";
 }
@@ -79,7 +83,8 @@ std::string legend()
          "second. frames/s: the pipeline's own time per frame (rendering not counted). Drift: the end-point "
          "position error with both trajectories starting at the first frame, over the path length travelled. "
          "Segments: trajectory segments with a tracked frame (more than 1 after a loss of tracking no loop "
-         "joined back).\n\n"
+         "joined back). On fast_rotation, which turns in place, the path is short and its drift large by "
+         "definition.\n\n"
          "Real rows (no reliable reference poses): for consecutive frames A, B, C, the odometry's registration "
          "(`registerVerified` from the identity with the pipeline's default settings, the call the odometry makes "
          "against its keyframe, without its FBR retry or motion checks) of A→B, B→C and A→C; the last column is "
@@ -103,7 +108,7 @@ int main(int argc, char** argv)
                                                : orAll(options.paths, simulatedPathNames());
     const std::vector<std::string> noise_models = options.quick && options.noise_models.empty()
                                                       ? std::vector<std::string>{quickNoiseModel()}
-                                                      : orAll(options.noise_models, noiseModelNames());
+                                                      : orAll(options.noise_models, defaultNoiseModels());
     std::vector<RegistrationMethod> methods;
     for (const std::string& name : options.methods)
     {

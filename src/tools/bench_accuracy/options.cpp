@@ -47,9 +47,11 @@ std::string joined(const std::vector<std::string>& names)
 
 // A list flag whose every item must be one of `known`.
 Flag listFlag(const std::string& name, const std::string& help, const std::vector<std::string>& known,
-              std::vector<std::string>* target)
+              const std::vector<std::string>& defaults, std::vector<std::string>* target)
 {
-  return Flag::custom(name, "LIST", help + " (" + joined(known) + "; default all)",
+  return Flag::custom(name, "LIST",
+                      help + " (" + joined(known) + "; default " +
+                          (defaults == known ? std::string("all") : joined(defaults)) + ")",
                       [name, known, target](const char* value) {
                         *target = splitList(name, value);
                         for (const std::string& item : *target)
@@ -66,22 +68,25 @@ Options parseOptions(int argc, char** argv)
   for (RegistrationMethod method : benchmarkedMethods()) methods.push_back(toString(method));
   const CommandLine command_line(
       kUsage,
-      {Flag::toggle("--quick", "one path (the loop), one noise model, 60 frames, no loop closure off (a smoke run)",
+      {Flag::toggle("--quick",
+                    "the loop with the camera's default noise model, 60 frames at 30 Hz, loop closure on\n"
+                    "only (a smoke run of about 20 s)",
                     &options.quick),
        Flag::integer("--frames", "N", "frames played of each simulated run (default: the whole path)",
                      &options.frames, 2),
        Flag::integer("--step", "K",
                      "play every K-th frame of the 30 Hz camera (default " + std::to_string(kDefaultStep) +
-                         ", --quick 1; 1 = all frames, about " + std::to_string(kDefaultStep) +
+                         ", --quick 1;\n1 = all frames, about " + std::to_string(kDefaultStep) +
                          " times as long)",
                      &options.step, 1),
-       listFlag("--paths", "simulated paths", simulatedPathNames(), &options.paths),
-       listFlag("--noise-models", "simulated noise models", noiseModelNames(), &options.noise_models),
-       listFlag("--methods", "registration methods", methods, &options.methods),
-       Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing: no real rows",
+       listFlag("--paths", "simulated paths", simulatedPathNames(), simulatedPathNames(), &options.paths),
+       listFlag("--noise-models", "simulated noise models", noiseModelNames(), defaultNoiseModels(),
+                &options.noise_models),
+       listFlag("--methods", "registration methods", methods, methods, &options.methods),
+       Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing, no real rows",
                   &options.data),
        Flag::text("--out", "FILE.md", "also write the report there", &options.out)},
-      "", 22);
+      "", 24);
   command_line.parse(argc, argv);
   options.command = "bench_accuracy";
   for (int i = 1; i < argc; ++i) options.command += std::string(" ") + argv[i];

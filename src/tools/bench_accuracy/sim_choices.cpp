@@ -32,6 +32,8 @@ std::vector<std::string> noiseModelNames()
   return names;
 }
 
+std::vector<std::string> defaultNoiseModels() { return {quickNoiseModel()}; }
+
 std::string quickNoiseModel() { return noiseModelName(SimulatedCameraSettings().noise_model); }
 
 PathChoice simulatedPath(const std::string& name, const std::string& noise_model)

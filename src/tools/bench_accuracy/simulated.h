@@ -23,6 +23,9 @@ std::vector<RegistrationMethod> benchmarkedMethods();
 /// The simulator's paths and noise models by name, all of them, in the table's order.
 std::vector<std::string> simulatedPathNames();
 std::vector<std::string> noiseModelNames();
+/// What runs without --noise-models: the camera's default (kinect) alone, which keeps the default run
+/// within about five minutes; ideal and basic when asked for.
+std::vector<std::string> defaultNoiseModels();
 /// What --quick runs: the camera's default.
 std::string quickNoiseModel();
 
