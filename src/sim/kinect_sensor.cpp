@@ -110,11 +110,12 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
   const double projector_disparity = intrinsics.fx * kinect.projector_baseline;
   const BiasField field(settings.seed);
   const std::vector<float>& steep = steepnessTable();
-  // Column factors of the bias field, shared by all rows; each thread keeps its row's.
+  // Column factors of the bias field (x, then the waves at 4u + 0 and 4u + 2), for every row.
   std::vector<double> column_waves(4 * static_cast<size_t>(width));
   for (int u = 0; u < width; ++u)
   {
     const double x = normalizedX(intrinsics, u);
+    column_waves[4 * u + 1] = x;
     for (int k = 0; k < 4; k += 2)
       column_waves[4 * u + k] = field.wave(k, x);
   }
@@ -196,7 +197,7 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
                            (kinect.angle_sigma > 0.0 ? kinect.angle_sigma / std::sqrt(z) * steepness(steep, cos_incidence) : 0.0);
       z += sigma * gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
       if (kinect.depth_bias != 0.0)
-        z += kinect.depth_bias * z * z * field.combine(normalizedX(intrinsics, u), y, &column_waves[4 * u], row_waves);
+        z += kinect.depth_bias * z * z * field.combine(column_waves[4 * u + 1], y, &column_waves[4 * u], row_waves);
       if (kinect.disparity_subpixel > 0.0)
       {
         const double disparity = kIrFocalBaseline / std::max(z, 1e-3);
