@@ -45,6 +45,10 @@ odometry:
   max_prediction_seconds: 1.0  # the last motion is carried over at most this long a gap
   max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
   recover_with_fbr: true       # a frame ICP fails is retried with FBR against the keyframe
+  local_model:                 # what a frame is registered against (the keyframe's own view still verifies it)
+    type: fused                # keyframe (the keyframe alone) | window (the recent keyframes' points) | fused (those, one mean point per voxel)
+    keyframes: 5               # the recent keyframes it holds at most
+    max_distance: 2.0          # m; keyframes farther from the newest leave it; 0 = no bound
   num_threads: 2
   icp:
     variant: generalized       # point_to_plane | generalized

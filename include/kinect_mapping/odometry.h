@@ -6,6 +6,7 @@
 #include <kinect_mapping/fbr.h>
 #include <kinect_mapping/frame_stamps.h>
 #include <kinect_mapping/icp.h>
+#include <kinect_mapping/local_model.h>
 #include <kinect_mapping/verified_registration.h>
 
 namespace kinect_mapping
@@ -44,6 +45,9 @@ struct OdometrySettings
   /// from the constant-velocity guess instead.
   bool recover_with_fbr = true;
   FeatureSettings features;
+  /// What a frame is registered against: the keyframe alone or a model of the recent keyframes
+  /// (the keyframe's own view still decides the verification and the features).
+  LocalModelSettings local_model;
   /// The policy on the frames' stamps (frame_stamps.h), the same in the nodelet and map_bag.
   FrameStampSettings stamps;
 };
@@ -121,6 +125,8 @@ private:
 
   OdometrySettings settings_;
   std::unique_ptr<RegistrationTarget> keyframe_;
+  CloudNormal::ConstPtr keyframe_cloud_;  // the keyframe's own view
+  LocalModel local_model_;
   Isometry T_odom_keyframe_ = Isometry::Identity();
   Isometry T_odom_camera_ = Isometry::Identity();
   Isometry velocity_ = Isometry::Identity();  // last frame's motion, T_previous_current

@@ -27,6 +27,11 @@ struct RegistrationTarget
 {
   RegistrationTarget(CloudNormal::ConstPtr cloud, std::shared_ptr<const FeatureSet> features,
                      const IcpSettings& icp, const VerificationSettings& verification);
+  /// ICP against `icp_cloud` (a model of several views), verification against `view`, the one
+  /// camera view the model is expressed in.
+  RegistrationTarget(CloudNormal::ConstPtr icp_cloud, CloudNormal::ConstPtr view,
+                     std::shared_ptr<const FeatureSet> features, const IcpSettings& icp,
+                     const VerificationSettings& verification);
 
   IcpTarget icp;
   VerificationTarget verification;

@@ -68,7 +68,10 @@ bool constrainsEveryDirection(const CloudNormal::ConstPtr& cloud, const IcpSetti
   return !alignIcp(cloud, *cloud, Isometry::Identity(), settings).degenerate;
 }
 
-Odometry::Odometry(const OdometrySettings& settings) : settings_(settings), stamps_(settings.stamps) {}
+Odometry::Odometry(const OdometrySettings& settings)
+  : settings_(settings), local_model_(settings.local_model), stamps_(settings.stamps)
+{
+}
 
 Odometry::~Odometry() = default;
 
@@ -88,6 +91,8 @@ void Odometry::setThresholds(const OdometrySettings& s)
 void Odometry::reset(const Isometry& T_odom_camera)
 {
   keyframe_.reset();
+  keyframe_cloud_.reset();
+  local_model_.clear();
   has_keyframe_ = false;
   velocity_ = Isometry::Identity();
   velocity_seconds_ = 0.0;
@@ -98,7 +103,17 @@ void Odometry::reset(const Isometry& T_odom_camera)
 
 void Odometry::setKeyframe(const OdometryFrame& frame)
 {
-  keyframe_ = std::make_unique<RegistrationTarget>(frame.cloud, frame.features, settings_.icp, settings_.verification);
+  keyframe_cloud_ = frame.cloud;
+  if (settings_.local_model.type == LocalModelType::Keyframe)
+  {
+    keyframe_ = std::make_unique<RegistrationTarget>(frame.cloud, frame.features, settings_.icp, settings_.verification);
+  }
+  else
+  {
+    local_model_.add(*frame.cloud, T_odom_camera_);
+    keyframe_ = std::make_unique<RegistrationTarget>(local_model_.cloudIn(T_odom_camera_), frame.cloud, frame.features,
+                                                     settings_.icp, settings_.verification);
+  }
   T_odom_keyframe_ = T_odom_camera_;
   has_keyframe_ = true;
 }
@@ -138,7 +153,7 @@ RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry&
                             settings_.fbr, settings_.verification);
   const auto start = std::chrono::steady_clock::now();
   if (!keyframe_->features)
-    keyframe_->features = std::make_shared<FeatureSet>(computeFeatures(*keyframe_->icp.cloud(), settings_.features));
+    keyframe_->features = std::make_shared<FeatureSet>(computeFeatures(*keyframe_cloud_, settings_.features));
   const std::shared_ptr<const FeatureSet> features =
       frame.features ? frame.features : std::make_shared<FeatureSet>(computeFeatures(*frame.cloud, settings_.features));
   const double features_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -242,6 +257,8 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     // slide on: the odometry stays lost until a frame that can.
     if (++lost_frames_ >= settings_.max_lost_frames && constrainsEveryDirection(frame.cloud, settings_.icp))
     {
+      // The restart's pose is a guess: the model of the views before would hold it there.
+      local_model_.clear();
       setKeyframe(frame);
       update.keyframe = true;
       update.reason += "; lost for " + std::to_string(lost_frames_) + " frames, restarting from this frame";

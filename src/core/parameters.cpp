@@ -184,6 +184,11 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   fbr.num_threads = icp.num_threads;
 
   readVerificationSettings(source, &s->verification, &problems);
+  LocalModelSettings& model = s->local_model;
+  readEnum(source, "local_model/type", &model.type, parseLocalModelType, "keyframe | window | fused", &problems);
+  read(source, "local_model/keyframes", &model.keyframes, 1, 1000, &problems);
+  read(source, "local_model/max_distance", &model.max_distance, 0.0, kHuge, &problems);
+  model.voxel_size = fbr.voxel_size;
   // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
   s->features.voxel_size = fbr.voxel_size;
   s->features.num_threads = icp.num_threads;

@@ -100,6 +100,15 @@ RegistrationTarget::RegistrationTarget(CloudNormal::ConstPtr cloud, std::shared_
 {
 }
 
+RegistrationTarget::RegistrationTarget(CloudNormal::ConstPtr icp_cloud, CloudNormal::ConstPtr view,
+                                       std::shared_ptr<const FeatureSet> target_features,
+                                       const IcpSettings& icp_settings, const VerificationSettings& verification_settings)
+  : icp(std::move(icp_cloud), icp_settings),
+    verification(verification_settings.enabled ? std::move(view) : nullptr, verification_settings),
+    features(std::move(target_features))
+{
+}
+
 RegistrationResult registerVerified(const RegistrationTarget& target, const CloudNormal& source,
                                     const FeatureSet* source_features, const Isometry* guess,
                                     RegistrationMethod method, const IcpSettings& icp, const FbrSettings& fbr,

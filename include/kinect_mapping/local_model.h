@@ -1,0 +1,65 @@
+#pragma once
+/// The odometry's local model: what each frame is registered against, built from the recent
+/// keyframes instead of the newest one alone, so that depth noise averages out and a keyframe
+/// change does not start from one noisy view.
+#include <cstddef>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include <kinect_mapping/types.h>
+
+namespace kinect_mapping
+{
+enum class LocalModelType
+{
+  Keyframe,  ///< the newest keyframe's cloud alone
+  Window,    ///< the points of the recent keyframes, side by side
+  Fused      ///< the points of the recent keyframes averaged per voxel (position and normal)
+};
+
+/// "keyframe" | "window" | "fused".
+bool parseLocalModelType(const std::string& name, LocalModelType* type);
+std::string toString(LocalModelType type);
+
+struct LocalModelSettings
+{
+  LocalModelType type = LocalModelType::Fused;
+  /// The model holds at most this many keyframes, the newest last.
+  int keyframes = 5;
+  /// Keyframes whose camera is farther than this from the newest one's (m) leave the model; 0
+  /// keeps every one of the `keyframes`.
+  double max_distance = 2.0;
+  /// The voxel edge of fused (m): the chain's downsampling resolution.
+  double voxel_size = 0.01;
+};
+
+/// The recent keyframes in the odometry frame. Memory is bounded by `keyframes` clouds.
+class LocalModel
+{
+public:
+  explicit LocalModel(const LocalModelSettings& settings);
+
+  /// Forgets every keyframe (after a restart the poses before are of no use).
+  void clear();
+  /// Adds a keyframe: its cloud in the camera frame and the camera's pose; drops the keyframes
+  /// beyond the settings' bounds.
+  void add(const CloudNormal& cloud, const Isometry& T_odom_camera);
+  /// The model in the frame of the camera at `T_odom_camera`, without the points behind it.
+  CloudNormal::Ptr cloudIn(const Isometry& T_odom_camera) const;
+
+  size_t keyframes() const { return keyframes_.size(); }
+  /// Memory held by the keyframes' points (an estimate).
+  size_t bytes() const;
+  const LocalModelSettings& settings() const { return settings_; }
+
+private:
+  struct Keyframe
+  {
+    Isometry T_odom_camera;
+    CloudNormal points;  // in the odometry frame
+  };
+  LocalModelSettings settings_;
+  std::deque<Keyframe> keyframes_;
+};
+}  // namespace kinect_mapping

@@ -1,0 +1,138 @@
+// The odometry's local model: bounded in memory however long the path, one point per voxel at the
+// mean of the keyframes' points in it, and in the frame asked for.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <kinect_mapping/local_model.h>
+#include <kinect_mapping/sim/path.h>
+
+using namespace kinect_mapping;
+
+namespace
+{
+// A wall 2 m ahead of the camera, 1 m x 1 m at 1 cm spacing, its depth noisy by `sigma` (m).
+CloudNormal noisyWall(double sigma, unsigned seed)
+{
+  std::mt19937 random(seed);
+  std::normal_distribution<float> noise(0.f, static_cast<float>(sigma));
+  CloudNormal cloud;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j)
+    {
+      PointNormal p;
+      p.x = -0.5f + 0.01f * i + 0.005f;
+      p.y = -0.5f + 0.01f * j + 0.005f;
+      p.z = 2.0f + noise(random);
+      p.normal_x = 0.f;
+      p.normal_y = 0.f;
+      p.normal_z = -1.f;
+      cloud.push_back(p);
+    }
+  return cloud;
+}
+
+double rmsDepthError(const CloudNormal& cloud, double depth)
+{
+  double sum = 0.0;
+  for (const PointNormal& p : cloud.points) sum += (p.z - depth) * (p.z - depth);
+  return std::sqrt(sum / std::max<size_t>(cloud.size(), 1));
+}
+}  // namespace
+
+TEST(LocalModel, NamesParseBack)
+{
+  for (LocalModelType type : {LocalModelType::Keyframe, LocalModelType::Window, LocalModelType::Fused})
+  {
+    LocalModelType parsed = LocalModelType::Keyframe;
+    ASSERT_TRUE(parseLocalModelType(toString(type), &parsed)) << toString(type);
+    EXPECT_EQ(parsed, type);
+  }
+  LocalModelType unchanged = LocalModelType::Window;
+  EXPECT_FALSE(parseLocalModelType("tsdf", &unchanged));
+  EXPECT_EQ(unchanged, LocalModelType::Window);
+}
+
+// Five keyframes of one wall, each 1 mm nearer than the last, within one layer of voxels: fused,
+// one point per voxel at the mean of the five, with the newest's color; side by side (window),
+// all five walls.
+TEST(LocalModel, FusedKeepsOnePointPerVoxelAtTheMeanOfItsObservations)
+{
+  LocalModelSettings fused_settings;
+  fused_settings.type = LocalModelType::Fused;
+  LocalModelSettings window_settings = fused_settings;
+  window_settings.type = LocalModelType::Window;
+  LocalModel fused(fused_settings), window(window_settings);
+  for (int k = 0; k < 5; ++k)
+  {
+    Isometry T_odom_camera = Isometry::Identity();
+    T_odom_camera.translation().z() = 0.0015 + 0.001 * k;
+    CloudNormal wall = noisyWall(0.0, 1);
+    for (PointNormal& p : wall.points) p.r = static_cast<uint8_t>(k);
+    fused.add(wall, T_odom_camera);
+    window.add(wall, T_odom_camera);
+  }
+  const CloudNormal::Ptr fused_cloud = fused.cloudIn(Isometry::Identity());
+  const CloudNormal::Ptr window_cloud = window.cloudIn(Isometry::Identity());
+  EXPECT_EQ(window_cloud->size(), 5u * 10000u);
+  ASSERT_EQ(fused_cloud->size(), 10000u);
+  EXPECT_NEAR(rmsDepthError(*fused_cloud, 2.0035), 0.0, 1e-5);
+  for (const PointNormal& p : fused_cloud->points)
+  {
+    ASSERT_NEAR(p.normal_z, -1.f, 1e-5f);
+    ASSERT_EQ(p.r, 4) << "the newest keyframe's color";
+  }
+}
+
+// The model is expressed in the camera frame asked for; points behind that camera are left out.
+TEST(LocalModel, TheCloudIsInTheFrameAskedForWithoutWhatIsBehindTheCamera)
+{
+  LocalModel model{LocalModelSettings()};
+  const CloudNormal wall = noisyWall(0.0, 1);
+  Isometry T_odom_camera = Isometry::Identity();
+  T_odom_camera.translation() = Eigen::Vector3d(0.0, 0.0, 1.0);
+  model.add(wall, T_odom_camera);
+  const CloudNormal::Ptr seen = model.cloudIn(Isometry::Identity());
+  ASSERT_EQ(seen->size(), wall.size());
+  EXPECT_NEAR(rmsDepthError(*seen, 3.0), 0.0, 1e-5);
+  Isometry turned = Isometry::Identity();
+  turned.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_TRUE(model.cloudIn(turned)->empty()) << "the wall is behind a camera turned round";
+}
+
+// Ten minutes of the simulated loop with a keyframe every half second: the model never holds
+// more than its `keyframes`, nor keyframes farther than max_distance from the newest.
+TEST(LocalModel, StaysWithinItsBoundOverTenMinutes)
+{
+  LocalModelSettings settings;
+  settings.keyframes = 5;
+  settings.max_distance = 0.5;
+  LocalModel model(settings);
+  const CloudNormal wall = noisyWall(0.002, 3);
+  const size_t one_keyframe = wall.size() * sizeof(PointNormal);
+  size_t largest = 0;
+  for (double t = 0.0; t < 600.0; t += 0.5)
+  {
+    model.add(wall, scriptedCameraPose(t));
+    ASSERT_LE(model.keyframes(), 5u) << t;
+    largest = std::max(largest, model.bytes());
+  }
+  std::printf("largest model: %zu keyframes' worth, %.1f MB\n", largest / one_keyframe, largest / 1048576.0);
+  EXPECT_LE(largest, 5 * one_keyframe + 5 * 4096);
+  // A jump farther than max_distance leaves the newest keyframe alone.
+  Isometry far = scriptedCameraPose(0.0);
+  far.translation() += Eigen::Vector3d(5.0, 0.0, 0.0);
+  model.add(wall, far);
+  EXPECT_EQ(model.keyframes(), 1u);
+  model.clear();
+  EXPECT_EQ(model.keyframes(), 0u);
+  EXPECT_EQ(model.bytes(), 0u);
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
