@@ -12,20 +12,19 @@
 
 #include "random.h"
 #include "sensing.h"
+#include "texture.h"
 
 namespace kinect_mapping
 {
 namespace
 {
-using sim_internal::floorToInt;
 using sim_internal::frameKey;
-using sim_internal::hashUnit;
 using sim_internal::mix64;
 using sim_internal::noiseLattice;
+using sim_internal::patternFactor;
 using sim_internal::senseColor;
 using sim_internal::senseDepth;
 using sim_internal::senseKinectDepth;
-using sim_internal::valueNoise;
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
@@ -154,36 +153,6 @@ inline void intersect(const PreparedBox& prepared, int index, const double* dire
     // A ray moving along +axis enters a solid through its - face and leaves through the + face.
     hit->face = 2 * axis + ((direction[axis] > 0) == prepared.hollow ? 1 : 0);
   }
-}
-
-float patternFactor(const float* lattice, const SurfaceLook& look, double u, double v, uint64_t salt,
-                    float* channel_tint)
-{
-  channel_tint[0] = channel_tint[1] = channel_tint[2] = 1.f;
-  const double inverse_scale = 1.0 / std::max(look.pattern_scale, 1e-3);
-  switch (look.pattern)
-  {
-    case SurfacePattern::kPlain:
-      return 0.9f + 0.1f * valueNoise(lattice, u * 3.3, v * 3.3, salt);
-    case SurfacePattern::kNoise:
-      return 0.55f + 0.3f * valueNoise(lattice, u * inverse_scale, v * inverse_scale, salt) +
-             0.15f * valueNoise(lattice, u * 4.3 * inverse_scale, v * 4.3 * inverse_scale, salt >> 16);
-    case SurfacePattern::kChecker:
-    {
-      const int64_t iu = floorToInt(u * inverse_scale), iv = floorToInt(v * inverse_scale);
-      const float parity = ((iu + iv) & 1) ? 0.62f : 1.0f;
-      return parity * (0.85f + 0.15f * hashUnit(iu, iv, salt)) *
-             (0.92f + 0.08f * valueNoise(lattice, u * 20.0, v * 20.0, salt >> 16));
-    }
-    case SurfacePattern::kStripes:
-    {
-      const int64_t band = floorToInt(u * inverse_scale);
-      for (int c = 0; c < 3; ++c)
-        channel_tint[c] = 0.35f + 0.65f * hashUnit(band, c, salt);
-      return 0.9f + 0.1f * valueNoise(lattice, u * 25.0, v * 25.0, salt >> 16);
-    }
-  }
-  return 1.f;
 }
 
 Eigen::Vector3f shadeHit(const float* lattice, const PreparedBox& prepared, const Hit& hit,
