@@ -112,7 +112,7 @@ int main(int argc, char** argv)
     std::vector<RegistrationMethod> methods;
     for (const std::string& name : options.methods)
     {
-      RegistrationMethod method;
+      RegistrationMethod method = RegistrationMethod::Icp;
       parseRegistrationMethod(name, &method);
       methods.push_back(method);
     }

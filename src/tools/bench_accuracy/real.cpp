@@ -1,6 +1,7 @@
 #include "real.h"
 
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
