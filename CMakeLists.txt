@@ -136,7 +136,7 @@ install(TARGETS kinect_mapping_capture LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_
 
 # Tools: one executable per file in src/tools/, named after the file, with the parts in the
 # folder of that name (src/tools/map_bag.cpp and src/tools/map_bag/*.cpp make map_bag).
-set(OPEN3D_TOOLS bench_registration bench_fbr)
+set(OPEN3D_TOOLS bench_registration bench_fbr bench_accuracy)
 if(KINECT_MAPPING_WITH_OPEN3D)
   find_package(Open3D QUIET)
 endif()

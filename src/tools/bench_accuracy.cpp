@@ -122,6 +122,13 @@ int main(int argc, char** argv)
     playback.frames = options.frames > 0 ? options.frames : options.quick ? kQuickFrames : 0;
     playback.step = options.step > 0 ? options.step : options.quick ? 1 : kDefaultStep;
     playback.loop_closure_off = !options.quick;
+    if (!options.local_models.empty()) playback.local_models.clear();
+    for (const std::string& name : options.local_models)
+    {
+      LocalModelType type = LocalModelType::Fused;
+      parseLocalModelType(name, &type);
+      playback.local_models.push_back(type);
+    }
     // The peer runs once, on the loop with the camera's default noise model (or the first one chosen).
     const std::string peer_noise =
         std::find(noise_models.begin(), noise_models.end(), quickNoiseModel()) != noise_models.end()

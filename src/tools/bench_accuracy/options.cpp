@@ -2,6 +2,7 @@
 
 #include <sstream>
 
+#include <kinect_mapping/local_model.h>
 #include <kinect_mapping/verified_registration.h>
 
 #include "../command_line.h"
@@ -17,7 +18,7 @@ namespace
 {
 const char* const kUsage =
     "Usage: bench_accuracy [--quick] [--frames N] [--step K] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
-    "                      [--data DIR] [--out FILE.md]\n"
+    "                      [--local-models LIST] [--data DIR] [--out FILE.md]\n"
     "\n"
     "Accuracy of the mapping chain in one markdown table: the simulated Kinect rendered in-process along\n"
     "each path with each noise model, through the mapping pipeline per registration method with loop\n"
@@ -83,6 +84,8 @@ Options parseOptions(int argc, char** argv)
        listFlag("--noise-models", "simulated noise models", noiseModelNames(), defaultNoiseModels(),
                 &options.noise_models),
        listFlag("--methods", "registration methods", methods, methods, &options.methods),
+       listFlag("--local-models", "the odometry's local models", {"keyframe", "window", "fused"},
+                {toString(LocalModelSettings().type)}, &options.local_models),
        Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing, no real rows",
                   &options.data),
        Flag::text("--out", "FILE.md", "also write the report there", &options.out)},

@@ -19,7 +19,7 @@ struct Options
   int frames = 0;
   /// Every step-th frame of the 30 Hz camera; 0 = the run's default.
   int step = 0;
-  std::vector<std::string> paths, noise_models, methods;
+  std::vector<std::string> paths, noise_models, methods, local_models;
   std::string data = "../shared/data";
   std::string out;
   /// The command line as typed, for the report's header.

@@ -24,6 +24,7 @@ constexpr double kRate = 30.0;
 struct PipelineRun
 {
   RegistrationMethod method;
+  LocalModelType local_model;
   bool loop_closure;
   std::unique_ptr<MappingPipeline> pipeline;
   double milliseconds = 0.0;
@@ -87,14 +88,16 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
 {
   std::vector<PipelineRun> runs;
   for (RegistrationMethod method : methods)
-    for (bool loop_closure : {true, false})
-    {
-      if (!loop_closure && !playback.loop_closure_off) continue;
-      PipelineSettings settings;
-      settings.odometry.method = method;
-      settings.loop_closure.enabled = loop_closure;
-      runs.push_back({method, loop_closure, std::make_unique<MappingPipeline>(settings)});
-    }
+    for (LocalModelType local_model : playback.local_models)
+      for (bool loop_closure : {true, false})
+      {
+        if (!loop_closure && !playback.loop_closure_off) continue;
+        PipelineSettings settings;
+        settings.odometry.method = method;
+        settings.odometry.local_model.type = local_model;
+        settings.loop_closure.enabled = loop_closure;
+        runs.push_back({method, local_model, loop_closure, std::make_unique<MappingPipeline>(settings)});
+      }
 
   const PathChoice path = simulatedPath(path_name, noise_model);
   const SimulatedScene scene = makeIndoorRoom(1);
@@ -134,7 +137,8 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
     Row row;
     row.input = input;
     row.method = toString(run.method);
-    row.setting = run.loop_closure ? "loop closure on" : "loop closure off";
+    row.setting = std::string(playback.local_models.size() > 1 ? "local model " + toString(run.local_model) + ", " : "") +
+                  (run.loop_closure ? "loop closure on" : "loop closure off");
     addTrajectoryErrors(truth, run.pipeline->trajectory(), &row);
     row.frames_per_second = run.milliseconds > 0.0 ? 1e3 * frames / run.milliseconds : std::nan("");
     row.tracked = run.tracked;

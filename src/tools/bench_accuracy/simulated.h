@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include <kinect_mapping/local_model.h>
 #include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/verified_registration.h>
@@ -61,6 +62,9 @@ struct Playback
   int step = 1;
   /// Also run every method with loop closure off.
   bool loop_closure_off = true;
+  /// The odometry's local models to compare (odometry/local_model/type); the setting column names
+  /// them when there is more than one.
+  std::vector<LocalModelType> local_models = {LocalModelSettings().type};
 
   /// The frames played of a path lasting `duration` seconds.
   int framesFor(double duration) const;
@@ -68,8 +72,8 @@ struct Playback
 
 /// The rows of one path and noise model: the frames of `playback` rendered once (with the kinect
 /// model's rolling shutter: each row at its own time, the truth the middle row's) and played through a
-/// MappingPipeline (default settings) per method, with loop closure on (and off); then through each
-/// peer.
+/// MappingPipeline (default settings) per method and local model, with loop closure on (and off);
+/// then through each peer.
 std::vector<Row> simulatedRows(const std::string& path_name, const std::string& noise_model,
                                const std::vector<RegistrationMethod>& methods, const Playback& playback,
                                const std::vector<PeerOdometry>& peers);
