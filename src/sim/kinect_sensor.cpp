@@ -22,11 +22,13 @@ constexpr double kDegToRad = M_PI / 180.0;
 // Kinect v1 IR camera: focal length (px) and projector baseline (m) define the disparity the
 // quantization acts on (as in sensor_model.cpp).
 constexpr double kIrFocalBaseline = 580.0 * 0.075;
+// KinectSensorSettings::depth_bias is the bias at 2 m (squared here).
+constexpr double kBiasDepth2 = 4.0;
 // Steepest incidence the angle term is evaluated at: it diverges at 90 degrees.
 constexpr double kMaxNoiseIncidence = 85.0 * kDegToRad;
 
 // The fixed bias field of one camera seed: a radial bowl plus two products of low-frequency
-// cosines, in units of KinectSensorSettings::depth_bias at 1 m. Separable, so an image of it
+// cosines, in units of KinectSensorSettings::depth_bias at 2 m. Separable, so an image of it
 // costs a few cosines per row and column.
 struct BiasField
 {
@@ -95,7 +97,7 @@ double kinectDepthBias(const SimulatedCameraSettings& settings, double u, double
   const double x = normalizedX(settings.intrinsics, u), y = normalizedY(settings.intrinsics, v);
   const double wx[4] = {field.wave(0, x), 0.0, field.wave(2, x), 0.0};
   const double wy[4] = {0.0, field.wave(1, y), 0.0, field.wave(3, y)};
-  return settings.kinect.depth_bias * z * z * field.combine(x, y, wx, wy);
+  return settings.kinect.depth_bias * (z * z / kBiasDepth2) * field.combine(x, y, wx, wy);
 }
 
 namespace sim_internal
@@ -197,7 +199,8 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
                            (kinect.angle_sigma > 0.0 ? kinect.angle_sigma / std::sqrt(z) * steepness(steep, cos_incidence) : 0.0);
       z += sigma * gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
       if (kinect.depth_bias != 0.0)
-        z += kinect.depth_bias * z * z * field.combine(column_waves[4 * u + 1], y, &column_waves[4 * u], row_waves);
+        z += kinect.depth_bias * (z * z / kBiasDepth2) *
+             field.combine(column_waves[4 * u + 1], y, &column_waves[4 * u], row_waves);
       if (kinect.disparity_subpixel > 0.0)
       {
         const double disparity = kIrFocalBaseline / std::max(z, 1e-3);

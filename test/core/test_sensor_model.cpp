@@ -297,7 +297,7 @@ TEST(SensorModel, DarkSurfacesLoseMoreDepth)
   EXPECT_LT(light, 0.001);
 }
 
-// A fixed field per camera seed: a few millimetres at 1 m, smooth, larger in the corners.
+// A fixed field per camera seed: a few millimetres at 2 m, smooth, larger in the corners.
 TEST(SensorModel, DepthBiasIsSmoothAndAFewMillimetres)
 {
   const SimulatedCameraSettings settings;
@@ -305,28 +305,29 @@ TEST(SensorModel, DepthBiasIsSmoothAndAFewMillimetres)
   for (int v = 0; v < 480; v += 4)
     for (int u = 0; u < 640; u += 4)
     {
-      const double bias = kinectDepthBias(settings, u, v, 1.0);
+      const double bias = kinectDepthBias(settings, u, v, 2.0);
       max_bias = std::max(max_bias, std::abs(bias));
-      max_step = std::max(max_step, std::abs(kinectDepthBias(settings, u + 1, v, 1.0) - bias));
-      max_step = std::max(max_step, std::abs(kinectDepthBias(settings, u, v + 1, 1.0) - bias));
+      max_step = std::max(max_step, std::abs(kinectDepthBias(settings, u + 1, v, 2.0) - bias));
+      max_step = std::max(max_step, std::abs(kinectDepthBias(settings, u, v + 1, 2.0) - bias));
     }
   for (const auto& corner : {Eigen::Vector2d(10, 10), Eigen::Vector2d(630, 10), Eigen::Vector2d(10, 470),
                              Eigen::Vector2d(630, 470)})
-    corners += std::abs(kinectDepthBias(settings, corner.x(), corner.y(), 1.0)) / 4.0;
-  middle = std::abs(kinectDepthBias(settings, 320, 240, 1.0));
-  std::printf("depth bias at 1 m: max %.2f mm, corners %.2f mm, middle %.2f mm, max step %.4f mm/px\n",
+    corners += std::abs(kinectDepthBias(settings, corner.x(), corner.y(), 2.0)) / 4.0;
+  middle = std::abs(kinectDepthBias(settings, 320, 240, 2.0));
+  std::printf("depth bias at 2 m: max %.2f mm, corners %.2f mm, middle %.2f mm, max step %.4f mm/px\n",
               1000 * max_bias, 1000 * corners, 1000 * middle, 1000 * max_step);
-  EXPECT_GT(max_bias, 0.0015);
+  EXPECT_GT(max_bias, 0.002);
   EXPECT_LE(max_bias, 1.3 * settings.kinect.depth_bias);
   EXPECT_GT(corners, 1.5 * middle);
-  EXPECT_LT(max_step, 0.00005);
+  EXPECT_LT(max_step, 0.0001);
   // It grows with z^2, as an error in disparity does.
   EXPECT_NEAR(kinectDepthBias(settings, 600, 50, 3.0), 9.0 * kinectDepthBias(settings, 600, 50, 1.0), 1e-12);
   SimulatedCameraSettings other = settings;
   other.seed = 2;
   EXPECT_NE(kinectDepthBias(other, 600, 50, 1.0), kinectDepthBias(settings, 600, 50, 1.0));
 
-  // In the image: a wall at 1 m without the random errors reads 1 m plus the bias.
+  // In the image: a wall at 1 m without the random errors reads 1 m plus the bias (a quarter of
+  // the bias at 2 m).
   SimulatedCameraSettings quiet = settings;
   quiet.kinect.axial_sigma = quiet.kinect.angle_sigma = quiet.kinect.disparity_subpixel = 0.0;
   const RenderedFrame frame = renderFrame(wallAt(1.0), kFacingX, quiet, 1);

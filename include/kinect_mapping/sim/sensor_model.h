@@ -53,9 +53,9 @@ struct KinectSensorSettings
   double dark_albedo = 0.25;
   double dark_dropout = 0.9;
   /// Smooth fixed depth bias of the uncalibrated sensor, an error in disparity and hence
-  /// growing with z^2: up to this much (m) at 1 m in the image corners, about a third of it in
-  /// the middle; one field per camera seed (kinectDepthBias).
-  double depth_bias = 0.003;
+  /// growing with z^2: up to this much (m) at 2 m in the image corners (1 mm at 1 m, 9 mm at
+  /// 3 m), about a third of it in the middle; one field per camera seed (kinectDepthBias).
+  double depth_bias = 0.004;
   /// Rolling shutter: rows are exposed one after another over this time (s), the middle row at
   /// the frame's stamp. Needs the pose as a function of time (renderFrame with a PoseAtTime).
   double readout_time = 0.03;
