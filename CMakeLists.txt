@@ -192,7 +192,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # Python nodes, run with the interpreter catkin was configured with.
-catkin_install_python(PROGRAMS nodes/play_bag nodes/plot_trajectory nodes/plot_soak DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS nodes/play_bag nodes/plot_trajectory nodes/plot_soak nodes/plot_sensor_model DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # Real captures live beside the checkout, never inside it.

@@ -21,7 +21,7 @@ rosrun kinect_mapping render_map --map "$out/map.pcd" --output "$out/map.png"
 echo "demo: the simulated Kinect beside a real one"
 rosrun kinect_mapping sensor_model_report --output "$out/sensor_model" --data "$KM_ROOT/../shared/data" \
   --noise-model "$noise_model"
-/usr/bin/python3 "$KM_ROOT/nodes/plot_sensor_model" "$out/sensor_model" --output "$out/sensor_model.png"
+rosrun kinect_mapping plot_sensor_model "$out/sensor_model" --output "$out/sensor_model.png"
 cat <<EOT
 
 demo: done. Written to $out/:
