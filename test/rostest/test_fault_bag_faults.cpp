@@ -314,7 +314,7 @@ TEST_F(FaultBagFaultsTest, ASecondOfWallLeavesOneSegment)
 TEST_F(FaultBagFaultsTest, AfterALongPauseTheReturnToAMappedPlaceJoinsTheTrajectory)
 {
   const fs::path bag_path = dir_ / "long_pause.bag", out = dir_ / "long_pause";
-  ASSERT_EQ(run("make_fault_bag", "--output " + bag_path.string() + " --seconds 40 --rate 10 --pause 40:2"), 0);
+  ASSERT_EQ(run("make_fault_bag", "--output " + bag_path.string() + " --seconds 36 --rate 6 --pause 24:2"), 0);
   ASSERT_EQ(run("map_bag", "--bag " + bag_path.string() + " --output " + out.string() + " --method icp"), 0);
   const std::string summary = readFile((out / "summary.json").string());
   EXPECT_EQ(jsonNumber(summary, "segments"), 1) << summary;

@@ -66,10 +66,13 @@ std::string groundTruthPath(const std::string& bag)
 int prepareBag(const std::string& bag)
 {
   const fs::path log = bag + ".log";
+  // The basic sensor model, uncompressed: the test is of relocalization, not of the sensor, and
+  // the bag renders and writes faster.
   char arguments[256];
   std::snprintf(arguments, sizeof(arguments),
-                " --duration %g --rate %g --skip %g:%g --depth-encoding 32FC1 --groundtruth ", kDuration, kFrameRate,
-                kSkipStart, kSkipSeconds);
+                " --duration %g --rate %g --skip %g:%g --depth-encoding 32FC1 --noise-model basic --compression none"
+                " --groundtruth ",
+                kDuration, kFrameRate, kSkipStart, kSkipSeconds);
   const int status = runCommand(toolPath("simulate_bag") + " --output " + bag + arguments + groundTruthPath(bag), log);
   if (status != 0)
     std::fprintf(stderr, "test_relocalization: simulate_bag failed (exit status %d):\n%s", status,
