@@ -260,18 +260,10 @@ if(CATKIN_ENABLE_TESTING)
 
   find_package(rostest REQUIRED)
   file(GLOB ROSTEST_SOURCES CONFIGURE_DEPENDS test/rostest/*.cpp)
-  # run_tests starts the tests in the order they are added: the longest first keeps both of
-  # `make test`'s jobs busy to the end instead of leaving one long test running alone.
-  set(LONGEST_ROSTESTS test_soak test_relocalization test_fault_bag_faults test_map_bag test_replay test_fault_replay
-    test_tum_to_bag)
-  set(ordered_sources)
-  foreach(test_name ${LONGEST_ROSTESTS})
-    list(APPEND ordered_sources ${CMAKE_CURRENT_SOURCE_DIR}/test/rostest/${test_name}.cpp)
-  endforeach()
-  list(REMOVE_ITEM ROSTEST_SOURCES ${ordered_sources})
-  set(ROSTEST_SOURCES ${ordered_sources} ${ROSTEST_SOURCES})
   # Rostests whose test is a Python script beside them.
   add_rostest(test/rostest/test_new_user.test)
+  # In name order: the two longest live chains (test_relocalization, test_soak) then never run at
+  # the same time; together on two cores the odometry falls behind and loses track.
   foreach(test_source ${ROSTEST_SOURCES})
     get_filename_component(test_name ${test_source} NAME_WE)
     add_rostest_gtest(${test_name} test/rostest/${test_name}.test ${test_source})
