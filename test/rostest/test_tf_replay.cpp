@@ -42,7 +42,11 @@ constexpr double kLag = 1.0;
 int prepareBag(const std::string& bag)
 {
   const fs::path log = bag + ".log";
-  const int status = runCommand(toolPath("simulate_bag") + " --output " + bag + " --duration 3 --rate 30 --depth-encoding 32FC1", log);
+  // The basic sensor model, uncompressed: the test is of tf through the jumps back, and a chain
+  // that lags less behind the 30 Hz bag leaves fewer frames of one pass to finish after the next began.
+  const int status = runCommand(toolPath("simulate_bag") + " --output " + bag +
+                                    " --duration 3 --rate 30 --depth-encoding 32FC1 --noise-model basic --compression none",
+                                log);
   if (status != 0)
     std::fprintf(stderr, "test_tf_replay: simulate_bag failed (exit status %d):\n%s", status, readText(log).c_str());
   fs::remove(log);
