@@ -6,8 +6,14 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-# RelWithDebInfo defaults to -O2; registration inner loops gain from -O3 and are still debuggable.
-string(REPLACE "-O2" "-O3" CMAKE_CXX_FLAGS_RELWITHDEBINFO "${CMAKE_CXX_FLAGS_RELWITHDEBINFO}")
+# RelWithDebInfo defaults to -O2 -g. Registration's inner loops gain from -O3. Line tables (-g1)
+# give backtraces, perf and gdb their file:line; full debug info (-g) is a third of the compile
+# time of this code's PCL templates (icp.cpp 25 s with -g, 16 s with -g1), and -O3 optimizes
+# most local variables out anyway. A flags value of one's own is kept:
+# -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O3 -g -DNDEBUG" for full debug info.
+if(CMAKE_CXX_FLAGS_RELWITHDEBINFO STREQUAL "-O2 -g -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g1 -DNDEBUG")
+endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 option(KINECT_MAPPING_WITH_OPEN3D "Build the benchmarks against Open3D when it is found" ON)
@@ -144,7 +150,6 @@ file(GLOB TOOL_SOURCES CONFIGURE_DEPENDS src/tools/*.cpp)
 # What most tools include, precompiled once for all of them.
 add_library(kinect_mapping_tool_headers OBJECT cmake/precompiled_headers.cpp)
 target_link_libraries(kinect_mapping_tool_headers kinect_mapping_ros ${catkin_LIBRARIES} Boost::program_options)
-target_compile_options(kinect_mapping_tool_headers PRIVATE -g1)
 target_precompile_headers(kinect_mapping_tool_headers PRIVATE <ros/ros.h> <rosbag/bag.h> <rosbag/view.h>
   <tf2_eigen/tf2_eigen.h> <tf2_msgs/TFMessage.h> <sensor_msgs/Image.h> <pcl/point_types.h> <pcl/point_cloud.h>
   <pcl/io/pcd_io.h> <Eigen/Geometry> <boost/program_options.hpp> <algorithm> <fstream> <map> <sstream> <string>
@@ -153,10 +158,6 @@ foreach(tool_source ${TOOL_SOURCES})
   get_filename_component(tool ${tool_source} NAME_WE)
   file(GLOB tool_parts CONFIGURE_DEPENDS src/tools/${tool}/*.cpp)
   add_executable(${tool} ${tool_source} ${tool_parts})
-  # Line tables only (backtraces, profiles and gdb's file:line): the tools' code is PCL and Open3D
-  # templates, whose full debug info is a third of their compile time (bench_fbr's methods.cpp 39 s
-  # with -g, 26 s with -g1). The libraries they call keep theirs.
-  target_compile_options(${tool} PRIVATE -g1)
   target_link_libraries(${tool} kinect_mapping_ros kinect_mapping_sim ${catkin_LIBRARIES} Boost::program_options)
   add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
   if(tool IN_LIST OPEN3D_TOOLS AND Open3D_FOUND)

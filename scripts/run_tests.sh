@@ -5,7 +5,10 @@ source "$(dirname "$0")/ros_env.sh"
 km_source_workspace
 cd "$KM_WS"
 rm -rf build/test_results
-make -C build run_tests -j"${JOBS:-2}" >"$KM_WS/run_tests.log" 2>&1
+# Every test program is built before the first test starts: a compiler beside a rostest's live
+# chain takes the core the chain's timing depends on.
+make -C build tests -j"${JOBS:-2}" >"$KM_WS/run_tests.log" 2>&1 &&
+  make -C build run_tests -j"${JOBS:-2}" >>"$KM_WS/run_tests.log" 2>&1
 run_status=$?
 grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[ROSUNIT\]|^SUMMARY|^ \* RESULT|^\[Testcase' "$KM_WS/run_tests.log" || true
 echo
