@@ -120,6 +120,14 @@ public:
   /// or after its stamp; until that one comes, with nextSegment() and the newest correction.
   /// `after_loss` is empty or as long as `odometry`.
   std::map<int, Trajectory> correctedSegments(const Trajectory& odometry, const std::vector<bool>& after_loss) const;
+  /// A pose as correctedSegments() places it: its segment and its pose in the map frame.
+  struct PlacedPose
+  {
+    int segment;
+    StampedPose corrected;
+  };
+  /// Every pose of `odometry` placed, in order (the arguments as for correctedSegments()).
+  std::vector<PlacedPose> placePoses(const Trajectory& odometry, const std::vector<bool>& after_loss) const;
   /// Memory held by loop closure and this mapper (the map's is VoxelMap::bytes()).
   size_t bytes() const { return loop_closure_.bytes() + map_nodes_.capacity() * sizeof(size_t); }
   /// Forgets the keyframes and the loops.

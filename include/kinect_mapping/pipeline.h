@@ -92,7 +92,6 @@ private:
   {
     double stamp;
     Isometry T_odom_camera;
-    long keyframe;    // index in mapper_ of the newest keyframe at the frame, -1 before the first
     bool after_loss;  // tracked after a loss of tracking, before the next keyframe was inserted
   };
   struct SegmentPose

@@ -159,17 +159,16 @@ Trajectory KeyframeMapper::keyframePoses(const Isometry& T_camera_frame) const
   return poses;
 }
 
-std::map<int, Trajectory> KeyframeMapper::correctedSegments(const Trajectory& odometry,
-                                                            const std::vector<bool>& after_loss) const
+std::vector<KeyframeMapper::PlacedPose> KeyframeMapper::placePoses(const Trajectory& odometry,
+                                                                   const std::vector<bool>& after_loss) const
 {
-  std::map<int, Trajectory> segments;
+  std::vector<PlacedPose> placed;
+  placed.reserve(odometry.size());
   size_t next = 0;  // the first keyframe after the pose
   for (size_t k = 0; k < odometry.size(); ++k)
   {
     const StampedPose& pose = odometry[k];
-    for (; next < size() && loop_closure_.stamp(next) <= pose.timestamp; ++next)
-    {
-    }
+    while (next < size() && loop_closure_.stamp(next) <= pose.timestamp) ++next;
     const bool lost = k < after_loss.size() && after_loss[k];
     // The keyframe that places the pose: the newest at or before it, or after a loss the one that
     // followed the loss (at the pose's own stamp when the pose is that keyframe's).
@@ -181,8 +180,16 @@ std::map<int, Trajectory> KeyframeMapper::correctedSegments(const Trajectory& od
     const int segment = owner >= 0 ? this->segment(static_cast<size_t>(owner)) : owner == -2 ? nextSegment() : 0;
     const Isometry correction = owner >= 0 ? this->correction(static_cast<size_t>(owner))
                                 : owner == -2 ? T_map_odom() : Isometry::Identity();
-    segments[segment].push_back({pose.timestamp, orthonormalized(correction * pose.pose)});
+    placed.push_back({segment, {pose.timestamp, orthonormalized(correction * pose.pose)}});
   }
+  return placed;
+}
+
+std::map<int, Trajectory> KeyframeMapper::correctedSegments(const Trajectory& odometry,
+                                                            const std::vector<bool>& after_loss) const
+{
+  std::map<int, Trajectory> segments;
+  for (PlacedPose& pose : placePoses(odometry, after_loss)) segments[pose.segment].push_back(pose.corrected);
   return segments;
 }
 

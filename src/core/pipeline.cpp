@@ -56,23 +56,20 @@ MappingPipeline::MappingPipeline(const PipelineSettings& settings)
 
 std::vector<MappingPipeline::SegmentPose> MappingPipeline::segmented() const
 {
-  std::vector<SegmentPose> poses;
-  poses.reserve(frames_.size());
+  Trajectory odometry;
+  std::vector<bool> after_loss;
+  odometry.reserve(frames_.size());
+  after_loss.reserve(frames_.size());
   for (const TrackedFrame& frame : frames_)
   {
-    // A frame after a loss belongs with the keyframe inserted after it, which started its segment;
-    // until that one comes, with the segment it will start.
-    const long owner = frame.after_loss ? frame.keyframe + 1 : frame.keyframe;
-    const int segment = owner < 0                                     ? 0
-                        : owner < static_cast<long>(mapper_.size()) ? mapper_.segment(owner)
-                                                                      : mapper_.nextSegment();
-    // Its pose is in the odometry frame of that segment, which only that keyframe's correction
-    // places; the keyframe before the loss is of the frame before the restart.
-    const long placed_by = frame.after_loss && owner < static_cast<long>(mapper_.size()) ? owner : frame.keyframe;
-    const Isometry correction = placed_by >= 0 ? mapper_.correction(placed_by) : Isometry::Identity();
-    poses.push_back({segment_offset_ + segment, {frame.stamp, orthonormalized(correction * frame.T_odom_camera)},
-                     {frame.stamp, frame.T_odom_camera}});
+    odometry.push_back({frame.stamp, frame.T_odom_camera});
+    after_loss.push_back(frame.after_loss);
   }
+  const std::vector<KeyframeMapper::PlacedPose> placed = mapper_.placePoses(odometry, after_loss);
+  std::vector<SegmentPose> poses;
+  poses.reserve(placed.size());
+  for (size_t i = 0; i < placed.size(); ++i)
+    poses.push_back({segment_offset_ + placed[i].segment, placed[i].corrected, odometry[i]});
   return poses;
 }
 
@@ -175,9 +172,7 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
                                              lost_since_keyframe_);
     lost_since_keyframe_ = false;
   }
-  if (result.odometry.tracked)
-    frames_.push_back(
-        {stamp, result.odometry.T_odom_camera, static_cast<long>(mapper_.size()) - 1, lost_since_keyframe_});
+  if (result.odometry.tracked) frames_.push_back({stamp, result.odometry.T_odom_camera, lost_since_keyframe_});
   result.times.map = watch.lap();
   finish();
   return result;

@@ -151,17 +151,9 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
       if (!(z > 0.0) || shadowed[u])
         continue;
       const double cos_incidence = incidence_cos[pixel];
-      if (kinect.grazing_dropout)
-      {
-        if (cos_incidence < cos_dropout_full)
-          continue;
-        if (cos_incidence < cos_dropout_start)
-        {
-          const double loss = (cos_dropout_start - cos_incidence) / (cos_dropout_start - cos_dropout_full);
-          if (uniformFromKey(pixelKey(frame_key, pixel, kIncidenceDropoutStream)) < loss)
-            continue;
-        }
-      }
+      if (kinect.grazing_dropout &&
+          grazingDropout(cos_incidence, cos_dropout_start, cos_dropout_full, frame_key, pixel))
+        continue;
       if (kinect.dark_dropout > 0.0 && albedo[pixel] < kinect.dark_albedo)
       {
         const double loss = kinect.dark_dropout * (1.0 - albedo[pixel] / kinect.dark_albedo);
@@ -169,18 +161,7 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
           continue;
       }
       // Depth discontinuities: mixed speckle, then ragged edges.
-      const double jump = std::max(0.03, 0.04 * z);
-      bool on_edge = false;
-      const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
-      for (int k = 0; k < 4 && !on_edge; ++k)
-      {
-        const int nu = u + du[k], nv = v + dv[k];
-        if (nu < 0 || nv < 0 || nu >= width || nv >= height)
-          continue;
-        const float neighbour = clean_depth[static_cast<size_t>(nv) * width + nu];
-        on_edge = neighbour > 0.f && std::abs(z - neighbour) > jump;
-      }
-      if (on_edge)
+      if (besideDepthJump(clean_depth, width, height, u, v, z, false))
       {
         if (uniformFromKey(pixelKey(frame_key, pixel, kEdgeDropoutStream)) < kinect.edge_dropout)
           continue;

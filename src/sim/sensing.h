@@ -2,6 +2,7 @@
 // The simulated Kinect's readings from a noise-free render (sensor_model.cpp), as renderer.cpp
 // applies them.
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -23,6 +24,36 @@ constexpr uint64_t kEdgeDropoutStream = 4;
 constexpr uint64_t kLateralStream = 5;
 constexpr uint64_t kDarkDropoutStream = 6;
 constexpr uint64_t kColorNoiseStream = 10;
+
+/// Whether a surface seen at `cos_incidence` returns no speckle at `pixel`: certainly at or past
+/// `cos_full`, with a probability ramping up from `cos_start` before it.
+inline bool grazingDropout(double cos_incidence, double cos_start, double cos_full, uint64_t frame_key, size_t pixel)
+{
+  if (cos_incidence < cos_full)
+    return true;
+  if (cos_incidence >= cos_start)
+    return false;
+  const double loss = (cos_start - cos_incidence) / (cos_start - cos_full);
+  return uniformFromKey(pixelKey(frame_key, pixel, kIncidenceDropoutStream)) < loss;
+}
+
+/// Whether a 4-neighbour of (u, v) with a reading in `clean_depth` is nearer than `z` by more than a
+/// depth discontinuity (`nearer_only`), or differs from it by more than one either way.
+inline bool besideDepthJump(const float* clean_depth, int width, int height, int u, int v, double z, bool nearer_only)
+{
+  const double jump = std::max(0.03, 0.04 * z);
+  const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
+  for (int k = 0; k < 4; ++k)
+  {
+    const int nu = u + du[k], nv = v + dv[k];
+    if (nu < 0 || nv < 0 || nu >= width || nv >= height)
+      continue;
+    const float neighbour = clean_depth[static_cast<size_t>(nv) * width + nu];
+    if (neighbour > 0.f && (nearer_only ? z - neighbour : std::abs(z - neighbour)) > jump)
+      return true;
+  }
+  return false;
+}
 
 /// The RGB bytes the camera reports at `pixel` for the shaded surface color `color` (0..1):
 /// pixel noise of 2 levels RMS (basic) or settings.kinect.color_noise (kinect).

@@ -70,29 +70,11 @@ void senseDepth(const float* clean_depth, const float* incidence_cos, int width,
         continue;
       if (settings.noise_model != NoiseModel::ideal)
       {
-        // Grazing surfaces return no speckle: certain loss past the limit, a ramp before it.
-        const double cos_incidence = incidence_cos[pixel];
-        if (cos_incidence < cos_dropout_full)
+        if (grazingDropout(incidence_cos[pixel], cos_dropout_start, cos_dropout_full, frame_key, pixel))
           continue;
-        if (cos_incidence < cos_dropout_start)
-        {
-          const double loss = (cos_dropout_start - cos_incidence) / (cos_dropout_start - cos_dropout_full);
-          if (uniformFromKey(pixelKey(frame_key, pixel, kIncidenceDropoutStream)) < loss)
-            continue;
-        }
         // The background just beside a foreground edge is shadowed from the projector.
-        const double jump = std::max(0.03, 0.04 * z);
-        bool behind_edge = false;
-        const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
-        for (int k = 0; k < 4 && !behind_edge; ++k)
-        {
-          const int nu = u + du[k], nv = v + dv[k];
-          if (nu < 0 || nv < 0 || nu >= width || nv >= height)
-            continue;
-          const float neighbour = clean_depth[static_cast<size_t>(nv) * width + nu];
-          behind_edge = neighbour > 0.f && z - neighbour > jump;
-        }
-        if (behind_edge && uniformFromKey(pixelKey(frame_key, pixel, kEdgeShadowStream)) < 0.8)
+        if (besideDepthJump(clean_depth, width, height, u, v, z, true) &&
+            uniformFromKey(pixelKey(frame_key, pixel, kEdgeShadowStream)) < 0.8)
           continue;
         z += kinectDepthSigma(z) * gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
         const double disparity = kIrFocal * kBaseline / std::max(z, 1e-3);
