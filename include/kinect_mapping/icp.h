@@ -55,6 +55,13 @@ struct IcpSettings
   /// At most this many source points, evenly spread over the cloud, take part at the input
   /// resolution (0 = all): a few thousand constrain a rigid motion as well as a hundred thousand.
   int max_source_points = 6000;
+  /// Weight of the photometric term of colored ICP (Park, Zhou and Koltun, ICCV 2017) against the
+  /// geometric one: the squared intensity residual (intensity (r + g + b) / 3 in [0, 1]) counts this
+  /// many square metres of plane distance, in either variant; their sigma = 0.968 is about 0.033.
+  /// It constrains the motion along a textured surface where geometry alone leaves it free; points
+  /// without color (all zero) take no part. 0 turns it off, and the target's intensity gradients are
+  /// then not computed. The degeneracy measure stays geometric.
+  double photometric_weight = 0.0;
   /// Fewer inliers than this is a failure rather than a result.
   int min_inliers = 30;
   int num_threads = 2;

@@ -15,7 +15,7 @@ enum class LocalModelType
 {
   Keyframe,  ///< the newest keyframe's cloud alone
   Window,    ///< the points of the recent keyframes, side by side
-  Fused      ///< the points of the recent keyframes averaged per voxel (position and normal)
+  Fused      ///< the points of the recent keyframes averaged per voxel (position, normal and color)
 };
 
 /// "keyframe" | "window" | "fused".

@@ -14,6 +14,8 @@
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/skew.h>
 
+#include "photometric_term.h"
+
 namespace kinect_mapping
 {
 namespace
@@ -67,10 +69,30 @@ private:
 };
 
 // Plane-like covariance: small along the normal, unit in the plane (the GICP surface model).
+constexpr float kPlaneEpsilon = 1e-3f;
 Eigen::Matrix3f planeCovariance(const Vec3& normal)
 {
-  constexpr float epsilon = 1e-3f;
-  return Eigen::Matrix3f::Identity() - (1.0f - epsilon) * normal * normal.transpose();
+  return Eigen::Matrix3f::Identity() - (1.0f - kPlaneEpsilon) * normal * normal.transpose();
+}
+
+// What the generalized variant's squared residual weighs a plane distance by: the information along
+// the normal of two such covariances. The photometric weight is relative to the squared plane
+// distance, so that one weight means the same balance in both variants.
+constexpr double kPlaneInformation = 1.0 / (2.0 * kPlaneEpsilon);
+
+// Scale of the Geman-McClure kernel on the photometric residual (intensity, 0..1), on whenever the
+// geometric one is. The linear model of the intensity fails across a sharp color edge, where a
+// voxel mixes two surfaces and where the color was taken a moment after the depth: those residuals
+// are large and this narrow kernel leaves them out, while an uncorrected motion along a textured
+// surface still pulls through its many small ones (a textured wall 2 cm off is recovered).
+constexpr double kIntensityKernelScale = 0.03;
+
+// Neighbours within this radius (m) fit the intensity gradients of the input resolution when its
+// planes are not refitted: the normals' own default.
+double gradientRadius(double voxel_size, const IcpSettings& settings)
+{
+  if (voxel_size > 0.0) return 2.5 * voxel_size;
+  return settings.target_plane_radius > 0.0 ? settings.target_plane_radius : NormalSettings().radius;
 }
 
 Isometry expSE3(const Vec6& xi)
@@ -141,23 +163,42 @@ struct IcpTarget::Level
   std::vector<Vec3> points;
   std::vector<Vec3> normals;
   std::vector<Eigen::Matrix3f> covariances;  // only for the generalized variant
+  // Only with the photometric term: each point's color sample (its intensity and where it was
+  // measured: empty when that is the point itself) and the intensity gradient on its tangent plane.
+  std::vector<float> intensities;
+  std::vector<Vec3> anchors;
+  std::vector<Vec3> gradients;
   PointsAdaptor adaptor{&points};
   KdTree tree{3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12)};
 
-  Level(const CloudNormal& cloud, double voxel, bool with_covariances) : voxel_size(voxel)
+  // `measured`: the cloud whose points `cloud`'s were moved from (onto fitted planes), or null.
+  Level(const CloudNormal& cloud, double voxel, const IcpSettings& settings, const CloudNormal* measured = nullptr)
+    : voxel_size(voxel)
   {
+    const bool photometric = settings.photometric_weight > 0.0;
     points.reserve(cloud.size());
     normals.reserve(cloud.size());
+    if (photometric) intensities.reserve(cloud.size());
     for (const auto& p : cloud.points)
     {
       if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
       points.emplace_back(p.getVector3fMap());
       normals.emplace_back(p.getNormalVector3fMap());
+      if (photometric) intensities.push_back(photometric::intensity(p));
     }
-    if (with_covariances)
+    if (settings.variant == IcpVariant::Generalized)
     {
       covariances.reserve(normals.size());
       for (const auto& n : normals) covariances.push_back(planeCovariance(n));
+    }
+    if (photometric)
+    {
+      // A plane refit moves a point by up to its radius, and its color would then be compared as
+      // if it had been measured there: a texture shifted at every edge.
+      if (measured)
+        photometric::measuredSamples(points, *measured, settings.target_plane_radius, &anchors, &intensities);
+      gradients = photometric::tangentGradients(anchors.empty() ? points : anchors, normals, intensities,
+                                                gradientRadius(voxel, settings), settings.num_threads);
     }
     if (!points.empty()) tree.buildIndex();
   }
@@ -178,7 +219,6 @@ std::string toString(IcpVariant variant)
 
 IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) : cloud_(std::move(cloud))
 {
-  const bool with_covariances = settings.variant == IcpVariant::Generalized;
   if (!cloud_) return;
   for (double voxel : settings.coarse_levels)
   {
@@ -187,7 +227,7 @@ IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) :
     coarse.voxel_size = voxel;
     coarse.min_range = 0.0;
     coarse.max_range = 1e6;
-    levels_.push_back(std::make_unique<Level>(*downsample(*cloud_, coarse), voxel, with_covariances));
+    levels_.push_back(std::make_unique<Level>(*downsample(*cloud_, coarse), voxel, settings));
   }
   if (settings.target_plane_radius > 0.0)
   {
@@ -197,10 +237,10 @@ IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) :
     planes.radius = settings.target_plane_radius;
     planes.smooth_positions = true;
     planes.num_threads = settings.num_threads;
-    levels_.push_back(std::make_unique<Level>(*computeNormals(positions, planes), 0.0, with_covariances));
+    levels_.push_back(std::make_unique<Level>(*computeNormals(positions, planes), 0.0, settings, cloud_.get()));
   }
   else
-    levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, with_covariances));
+    levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, settings));
 }
 
 IcpTarget::~IcpTarget() = default;
@@ -213,11 +253,12 @@ struct SourceLevel
 {
   std::vector<Vec3> points;
   std::vector<Vec3> normals;
+  std::vector<float> intensities;  // only with the photometric term
 };
 
 // The valid points of `cloud`, thinned by an even stride to at most `max_points` (0 = all).
 // Only the kept points are copied: a frame has ~100k points and keeps a few thousand.
-SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
+SourceLevel sourceLevel(const CloudNormal& cloud, int max_points, bool with_intensities)
 {
   const auto valid = [](const PointNormal& p) {
     return p.getVector3fMap().allFinite() && p.getNormalVector3fMap().allFinite();
@@ -227,6 +268,7 @@ SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
   SourceLevel level;
   level.points.reserve(kept);
   level.normals.reserve(kept);
+  if (with_intensities) level.intensities.reserve(kept);
   // The k-th kept point is the floor(k * count / kept)-th valid one.
   const double stride = kept > 0 ? static_cast<double>(count) / kept : 1.0;
   size_t valid_index = 0;
@@ -237,6 +279,7 @@ SourceLevel sourceLevel(const CloudNormal& cloud, int max_points = 0)
     if (valid_index++ != static_cast<size_t>(level.points.size() * stride)) continue;
     level.points.emplace_back(p.getVector3fMap());
     level.normals.emplace_back(p.getNormalVector3fMap());
+    if (with_intensities) level.intensities.push_back(photometric::intensity(p));
   }
   return level;
 }
@@ -263,6 +306,9 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
   const float max_sq = static_cast<float>(max_distance * max_distance);
   const bool generalized = settings.variant == IcpVariant::Generalized;
   const int n = static_cast<int>(source.points.size());
+  const bool photometric =
+      settings.photometric_weight > 0.0 && !target.gradients.empty() && !source.intensities.empty();
+  const double photometric_scale = settings.photometric_weight * (generalized ? kPlaneInformation : 1.0);
   const float min_normal_cosine = static_cast<float>(std::cos(settings.max_normal_angle_deg * M_PI / 180.0));
 
   const int threads = std::max(1, settings.num_threads);
@@ -284,8 +330,8 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
-    const double w = robustWeight(squared, kernel_scale) *
-                     (settings.depth_noise_weighting ? depthNoiseWeight(source.points[i].z()) : 1.0);
+    const double depth_weight = settings.depth_noise_weighting ? depthNoiseWeight(source.points[i].z()) : 1.0;
+    const double w = robustWeight(squared, kernel_scale) * depth_weight;
 
     if (!generalized)
     {
@@ -306,6 +352,21 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
       const Eigen::Matrix<double, 6, 3> JtO = J.transpose() * information;
       acc.H.noalias() += w * JtO * J;
       acc.b.noalias() += w * JtO * d;
+    }
+    if (photometric && source.intensities[i] >= 0.0f && target.intensities[j] >= 0.0f &&
+        target.gradients[j].squaredNorm() > 0.0f)
+    {
+      // The same form as a point-to-plane row, the gradient in place of the normal.
+      const Vec3& gradient = target.gradients[j];
+      const Vec3& sample = target.anchors.empty() ? q : target.anchors[j];
+      const double r = photometric::residual(p, source.intensities[i], sample, nq, target.intensities[j], gradient);
+      const double wc = photometric_scale * depth_weight *
+                        robustWeight(r * r, kernel_scale > 0.0 ? kIntensityKernelScale : 0.0);
+      Vec6 J;
+      J.head<3>() = pd.cross(gradient.cast<double>());
+      J.tail<3>() = gradient.cast<double>();
+      acc.H.noalias() += wc * J * J.transpose();
+      acc.b.noalias() += wc * r * J;
     }
     acc.squared_residuals += squared;
     ++acc.inliers;
@@ -377,7 +438,8 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   if (target.size() < 6)
     return failure("target has " + std::to_string(target.size()) + " valid points", init_T_target_source);
 
-  const SourceLevel full_source = sourceLevel(source, settings.max_source_points);
+  const bool photometric = settings.photometric_weight > 0.0;
+  const SourceLevel full_source = sourceLevel(source, settings.max_source_points, photometric);
   if (full_source.points.size() < 6)
     return failure("source has " + std::to_string(full_source.points.size()) + " valid points",
                    init_T_target_source);
@@ -406,7 +468,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
       down.voxel_size = level.voxel_size;
       down.min_range = 0.0;
       down.max_range = 1e6;
-      coarse = sourceLevel(*downsample(source, down), settings.max_source_points);
+      coarse = sourceLevel(*downsample(source, down), settings.max_source_points, photometric);
       src = &coarse;
     }
     const bool finest = level_index + 1 == levels.size();

@@ -92,15 +92,19 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
   else
   {
     // One point per voxel: the mean position and mean normal (its sign set by the newest
-    // observation) of the keyframes' points in it, the newest one's color. Measured on the
-    // simulated loop, this beat both the window and a fusion along each point's normal (which
-    // rounds the edges ICP holds on to): the target's own plane fit (icp/target_plane_radius)
-    // does the averaging across views.
+    // observation) of the keyframes' points in it. Measured on the simulated loop, this beat both
+    // the window and a fusion along each point's normal (which rounds the edges ICP holds on to):
+    // the target's own plane fit (icp/target_plane_radius) does the averaging across views.
+    // The color is the mean of the points that have one (all channels zero is none), as the
+    // downsampling's is: the color of the mean position, which the photometric term of ICP
+    // compares, where the newest point's would be of a point up to a voxel away.
     struct Cell
     {
       Eigen::Vector3f position_sum = Eigen::Vector3f::Zero();
       Eigen::Vector3f normal_sum = Eigen::Vector3f::Zero();
+      Eigen::Vector3f color_sum = Eigen::Vector3f::Zero();
       int count = 0;
+      int colored = 0;
       const PointNormal* newest = nullptr;
     };
     std::unordered_map<uint64_t, Cell> cells;
@@ -124,15 +128,29 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
         cell.normal_sum += cell.newest->getNormalVector3fMap().dot(n) < 0.f ? -n : n;
         cell.position_sum += p.getVector3fMap();
         ++cell.count;
+        if (p.r != 0 || p.g != 0 || p.b != 0)
+        {
+          cell.color_sum += Eigen::Vector3f(p.r, p.g, p.b);
+          ++cell.colored;
+        }
       }
     result->reserve(order.size());
     for (const uint64_t key : order)
     {
       const Cell& cell = cells[key];
       const float length = cell.normal_sum.norm();
+      PointNormal look = *cell.newest;
+      if (cell.colored > 0)
+      {
+        // Means of channels in [0, 255]: adding 0.5 and truncating rounds to nearest.
+        const Eigen::Vector3f color = cell.color_sum / static_cast<float>(cell.colored);
+        look.r = static_cast<uint8_t>(color.x() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+        look.g = static_cast<uint8_t>(color.y() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+        look.b = static_cast<uint8_t>(color.z() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+      }
       emit(cell.position_sum / static_cast<float>(cell.count),
            length > 1e-6f ? Eigen::Vector3f(cell.normal_sum / length) : cell.newest->getNormalVector3fMap(),
-           *cell.newest);
+           look);
     }
   }
   result->width = static_cast<uint32_t>(result->size());

@@ -160,6 +160,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "icp/min_inliers", &icp.min_inliers, 0, 100000000, &problems);
   read(source, "icp/target_plane_radius", &icp.target_plane_radius, 0.0, 10.0, &problems);
   read(source, "icp/max_source_points", &icp.max_source_points, 0, 100000000, &problems);
+  read(source, "icp/photometric_weight", &icp.photometric_weight, 0.0, kHuge, &problems);
   read(source, "num_threads", &icp.num_threads, 1, 256, &problems);
   std::vector<double> levels;
   if (source.get("icp/coarse_levels", &levels))

@@ -122,6 +122,8 @@ int main(int argc, char** argv)
     playback.frames = options.frames > 0 ? options.frames : options.quick ? kQuickFrames : 0;
     playback.step = options.step > 0 ? options.step : options.quick ? 1 : kDefaultStep;
     playback.loop_closure_off = !options.quick;
+    playback.photometric_weights = options.photometric_weights;
+    playback.color_offset = options.color_offset;
     if (!options.local_models.empty()) playback.local_models.clear();
     for (const std::string& name : options.local_models)
     {
@@ -143,7 +145,7 @@ int main(int argc, char** argv)
         const std::vector<Row> more = simulatedRows(path_name, noise_model, methods, playback, peers);
         rows.insert(rows.end(), more.begin(), more.end());
       }
-    const std::vector<Row> real = realRows(options.data, methods);
+    const std::vector<Row> real = realRows(options.data, methods, options.photometric_weights);
     rows.insert(rows.end(), real.begin(), real.end());
 
     std::string md = "# Accuracy benchmark\n\n`" + options.command + "`, " + now() + ", commit " + gitCommit() +

@@ -56,8 +56,8 @@ TEST(LocalModel, NamesParseBack)
 }
 
 // Five keyframes of one wall, each 1 mm nearer than the last, within one layer of voxels: fused,
-// one point per voxel at the mean of the five, with the newest's color; side by side (window),
-// all five walls.
+// one point per voxel at the mean of the five, with the mean color of those that have one (one
+// keyframe has none: all channels zero); side by side (window), all five walls.
 TEST(LocalModel, FusedKeepsOnePointPerVoxelAtTheMeanOfItsObservations)
 {
   LocalModelSettings fused_settings;
@@ -70,7 +70,12 @@ TEST(LocalModel, FusedKeepsOnePointPerVoxelAtTheMeanOfItsObservations)
     Isometry T_odom_camera = Isometry::Identity();
     T_odom_camera.translation().z() = 0.0015 + 0.001 * k;
     CloudNormal wall = noisyWall(0.0, 1);
-    for (PointNormal& p : wall.points) p.r = static_cast<uint8_t>(k);
+    for (PointNormal& p : wall.points)
+    {
+      p.r = k == 2 ? 0 : static_cast<uint8_t>(10 + 10 * k);
+      p.g = k == 2 ? 0 : 100;
+      p.b = 0;
+    }
     fused.add(wall, T_odom_camera);
     window.add(wall, T_odom_camera);
   }
@@ -82,7 +87,9 @@ TEST(LocalModel, FusedKeepsOnePointPerVoxelAtTheMeanOfItsObservations)
   for (const PointNormal& p : fused_cloud->points)
   {
     ASSERT_NEAR(p.normal_z, -1.f, 1e-5f);
-    ASSERT_EQ(p.r, 4) << "the newest keyframe's color";
+    ASSERT_EQ(p.r, 30) << "the mean of 10, 20, 40 and 50: the keyframe without color left out";
+    ASSERT_EQ(p.g, 100);
+    ASSERT_EQ(p.b, 0);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <kinect_mapping/local_model.h>
 #include <kinect_mapping/verified_registration.h>
 
+#include "../bench_common.h"
 #include "../command_line.h"
 #include "simulated.h"
 
@@ -18,7 +19,8 @@ namespace
 {
 const char* const kUsage =
     "Usage: bench_accuracy [--quick] [--frames N] [--step K] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
-    "                      [--local-models LIST] [--data DIR] [--out FILE.md]\n"
+    "                      [--local-models LIST] [--photometric-weights LIST] [--color-offset S] [--data DIR]\n"
+    "                      [--out FILE.md]\n"
     "\n"
     "Accuracy of the mapping chain in one markdown table: the simulated Kinect rendered in-process along\n"
     "each path with each noise model, through the mapping pipeline per registration method with loop\n"
@@ -86,6 +88,23 @@ Options parseOptions(int argc, char** argv)
        listFlag("--methods", "registration methods", methods, methods, &options.methods),
        listFlag("--local-models", "the odometry's local models", {"keyframe", "window", "fused"},
                 {toString(LocalModelSettings().type)}, &options.local_models),
+       Flag::custom("--photometric-weights", "LIST",
+                    "icp/photometric_weight values compared (e.g. 0,0.03,0.1); every run then gets the\n"
+                    "color images, the real rows only the sequences with color (default: the default\n"
+                    "weight, no color)",
+                    [&options](const char* value) {
+                      options.photometric_weights.clear();
+                      for (const std::string& item : splitList("--photometric-weights", value))
+                      {
+                        const double weight = numberFlag("--photometric-weights", item.c_str());
+                        if (!(weight >= 0.0)) throw UsageError("--photometric-weights: '" + item + "' is negative");
+                        options.photometric_weights.push_back(weight);
+                      }
+                    }),
+       Flag::number("--color-offset", "S",
+                    "the kinect noise model's color image this long after its depth image (default " +
+                        format("%g", KinectSensorSettings().color_offset) + "; 0 = at the\nsame time)",
+                    &options.color_offset),
        Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing, no real rows",
                   &options.data),
        Flag::text("--out", "FILE.md", "also write the report there", &options.out)},

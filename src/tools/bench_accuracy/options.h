@@ -1,5 +1,6 @@
 #pragma once
 // bench_accuracy's command line.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,11 @@ struct Options
   /// Every step-th frame of the 30 Hz camera; 0 = the run's default.
   int step = 0;
   std::vector<std::string> paths, noise_models, methods, local_models;
+  /// icp/photometric_weight values to compare, each run with the color images; empty = the
+  /// default settings without color, as the rows always were.
+  std::vector<double> photometric_weights;
+  /// The kinect noise model's color_offset (s); NaN = the model's own.
+  double color_offset = std::nan("");
   std::string data = "../shared/data";
   std::string out;
   /// The command line as typed, for the report's header.

@@ -36,19 +36,28 @@ CloudNormal::Ptr prepared(const Cloud& organized, const PipelineSettings& settin
   return downsampleWithNormals(organized, settings.normals, settings.downsample);
 }
 
+// With `color_path`, the color image is read too, pixel for pixel with the depth image.
 CloudNormal::Ptr fromDepthImage(const std::string& path, const CameraIntrinsics& intrinsics,
-                                const PipelineSettings& settings)
+                                const PipelineSettings& settings, const std::string& color_path = "")
 {
   const Image16 depth = readDepthImage(path);
   const DepthImageView view{reinterpret_cast<const uint8_t*>(depth.data.data()), depth.width, depth.height,
                             2 * depth.width, DepthEncoding::Millimetres16};
+  Image8 rgb;
+  ColorImageView color;
+  if (!color_path.empty())
+  {
+    rgb = readColorImage(color_path, 3);
+    color = {rgb.data.data(), rgb.width, rgb.height, 3 * rgb.width, false};
+  }
   std::string error;
-  const Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings.depth_to_cloud, nullptr, &error);
+  const Cloud::Ptr cloud =
+      depthToCloud(view, intrinsics, settings.depth_to_cloud, color_path.empty() ? nullptr : &color, &error);
   if (!cloud) throw std::runtime_error(path + ": " + error);
   return prepared(*cloud, settings);
 }
 
-std::vector<Sequence> loadSequences(const std::string& data, const PipelineSettings& settings)
+std::vector<Sequence> loadSequences(const std::string& data, const PipelineSettings& settings, bool with_color)
 {
   std::vector<Sequence> sequences;
   const auto load = [&](const std::string& name, const std::function<void(Sequence*)>& read) {
@@ -64,13 +73,15 @@ std::vector<Sequence> loadSequences(const std::string& data, const PipelineSetti
       std::fprintf(stderr, "bench_accuracy: warning: %s skipped: %s\n", name.c_str(), error.what());
     }
   };
-  load("pcl/pairwise", [&](Sequence* s) {
-    for (int i = 1; i <= 5; ++i)
-    {
-      s->frame_names.push_back(std::to_string(i));
-      s->clouds.push_back(prepared(*loadPcd(data + "/pcl/pairwise/capture000" + std::to_string(i) + ".pcd"), settings));
-    }
-  });
+  if (!with_color)
+    load("pcl/pairwise", [&](Sequence* s) {
+      for (int i = 1; i <= 5; ++i)
+      {
+        s->frame_names.push_back(std::to_string(i));
+        s->clouds.push_back(
+            prepared(*loadPcd(data + "/pcl/pairwise/capture000" + std::to_string(i) + ".pcd"), settings));
+      }
+    });
   load("pcl/grabber_sequences/tiff", [&](Sequence* s) {
     CameraIntrinsics grabber;
     grabber.cx = 320.0;
@@ -78,9 +89,10 @@ std::vector<Sequence> loadSequences(const std::string& data, const PipelineSetti
     const char* const stamps[] = {"20121214T142255.814212", "20121214T142256.068683", "20121214T142256.332395"};
     for (int i = 0; i < 3; ++i)
     {
+      const std::string frame = data + "/pcl/grabber_sequences/tiff/frame_" + stamps[i];
       s->frame_names.push_back(std::to_string(i + 1));
-      s->clouds.push_back(fromDepthImage(
-          data + "/pcl/grabber_sequences/tiff/frame_" + stamps[i] + "_depth.tiff", grabber, settings));
+      s->clouds.push_back(
+          fromDepthImage(frame + "_depth.tiff", grabber, settings, with_color ? frame + "_rgb.tiff" : ""));
     }
   });
   load("slambook2/ch5_rgbd", [&](Sequence* s) {
@@ -92,8 +104,9 @@ std::vector<Sequence> loadSequences(const std::string& data, const PipelineSetti
     for (int i = 1; i <= 5; ++i)
     {
       s->frame_names.push_back(std::to_string(i));
-      s->clouds.push_back(
-          fromDepthImage(data + "/slambook2/ch5_rgbd/depth/" + std::to_string(i) + ".pgm", slambook, settings));
+      const std::string folder = data + "/slambook2/ch5_rgbd/";
+      s->clouds.push_back(fromDepthImage(folder + "depth/" + std::to_string(i) + ".pgm", slambook, settings,
+                                         with_color ? folder + "color/" + std::to_string(i) + ".png" : ""));
     }
   });
   return sequences;
@@ -163,59 +176,68 @@ Trajectory slambookPoses(const std::string& data)
 }
 }  // namespace
 
-std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods)
+std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods,
+                          const std::vector<double>& photometric_weights)
 {
-  const PipelineSettings settings;
-  const std::vector<Sequence> sequences = loadSequences(data, settings);
+  const bool with_color = !photometric_weights.empty();
+  const std::vector<Sequence> sequences = loadSequences(data, PipelineSettings(), with_color);
+  const std::vector<double> weights =
+      with_color ? photometric_weights : std::vector<double>{IcpSettings().photometric_weight};
+  const auto named = [with_color](const std::string& setting, double weight) {
+    return with_color ? setting + ", photometric " + format("%g", weight) : setting;
+  };
   std::vector<Row> rows, coarse;
   for (const Sequence& sequence : sequences)
     for (RegistrationMethod method : methods)
-    {
-      Registrations registrations(sequence, method, settings);
-      for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)
+      for (double weight : weights)
       {
-        const RegistrationResult& ab = registrations.between(a, a + 1);
-        const RegistrationResult& bc = registrations.between(a + 1, a + 2);
-        const RegistrationResult& ac = registrations.between(a, a + 2);
-        Row row;
-        row.input = sequence.name + " " + sequence.frame_names[a] + "-" + sequence.frame_names[a + 1] + "-" +
-                    sequence.frame_names[a + 2];
-        row.method = toString(method);
-        row.setting = "chained triple, from the identity";
-        const Isometry chained = ab.T_target_source * bc.T_target_source;
-        row.chain_translation_m = translationError(chained, ac.T_target_source);
-        row.chain_rotation_deg = rotationErrorDeg(chained, ac.T_target_source);
-        row.tracked = (ab.converged ? 1 : 0) + (bc.converged ? 1 : 0) + (ac.converged ? 1 : 0);
-        row.total = 3;
-        rows.push_back(row);
-      }
-      if (sequence.name != "slambook2/ch5_rgbd") continue;
-      try
-      {
-        const Trajectory truth = slambookPoses(data);
-        Trajectory estimate = {{1.0, Isometry::Identity()}};
-        Row row;
-        row.input = "slambook2/ch5_rgbd against pose.txt (**coarse reference**, 4–11 cm off)";
-        row.method = toString(method);
-        row.setting = "consecutive pairs chained";
-        row.tracked = 0;
-        row.total = static_cast<long>(sequence.clouds.size()) - 1;
-        for (size_t a = 0; a + 1 < sequence.clouds.size(); ++a)
+        PipelineSettings settings;
+        settings.odometry.icp.photometric_weight = weight;
+        Registrations registrations(sequence, method, settings);
+        for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)
         {
-          const RegistrationResult& step = registrations.between(a, a + 1);
-          row.tracked += step.converged ? 1 : 0;
-          estimate.push_back({estimate.back().timestamp + 1.0, estimate.back().pose * step.T_target_source});
+          const RegistrationResult& ab = registrations.between(a, a + 1);
+          const RegistrationResult& bc = registrations.between(a + 1, a + 2);
+          const RegistrationResult& ac = registrations.between(a, a + 2);
+          Row row;
+          row.input = sequence.name + " " + sequence.frame_names[a] + "-" + sequence.frame_names[a + 1] + "-" +
+                      sequence.frame_names[a + 2];
+          row.method = toString(method);
+          row.setting = named("chained triple, from the identity", weight);
+          const Isometry chained = ab.T_target_source * bc.T_target_source;
+          row.chain_translation_m = translationError(chained, ac.T_target_source);
+          row.chain_rotation_deg = rotationErrorDeg(chained, ac.T_target_source);
+          row.tracked = (ab.converged ? 1 : 0) + (bc.converged ? 1 : 0) + (ac.converged ? 1 : 0);
+          row.total = 3;
+          rows.push_back(row);
         }
-        addTrajectoryErrors(truth, estimate, &row);
-        // The frames are no time apart that a rate could be read from.
-        row.rpe_translation_m = row.rpe_rotation_deg = std::nan("");
-        coarse.push_back(row);
+        if (sequence.name != "slambook2/ch5_rgbd") continue;
+        try
+        {
+          const Trajectory truth = slambookPoses(data);
+          Trajectory estimate = {{1.0, Isometry::Identity()}};
+          Row row;
+          row.input = "slambook2/ch5_rgbd against pose.txt (**coarse reference**, 4–11 cm off)";
+          row.method = toString(method);
+          row.setting = named("consecutive pairs chained", weight);
+          row.tracked = 0;
+          row.total = static_cast<long>(sequence.clouds.size()) - 1;
+          for (size_t a = 0; a + 1 < sequence.clouds.size(); ++a)
+          {
+            const RegistrationResult& step = registrations.between(a, a + 1);
+            row.tracked += step.converged ? 1 : 0;
+            estimate.push_back({estimate.back().timestamp + 1.0, estimate.back().pose * step.T_target_source});
+          }
+          addTrajectoryErrors(truth, estimate, &row);
+          // The frames are no time apart that a rate could be read from.
+          row.rpe_translation_m = row.rpe_rotation_deg = std::nan("");
+          coarse.push_back(row);
+        }
+        catch (const std::exception& error)
+        {
+          std::fprintf(stderr, "bench_accuracy: warning: slambook2 coarse reference skipped: %s\n", error.what());
+        }
       }
-      catch (const std::exception& error)
-      {
-        std::fprintf(stderr, "bench_accuracy: warning: slambook2 coarse reference skipped: %s\n", error.what());
-      }
-    }
   rows.insert(rows.end(), coarse.begin(), coarse.end());
   return rows;
 }

@@ -25,6 +25,7 @@ struct PipelineRun
 {
   RegistrationMethod method;
   LocalModelType local_model;
+  double photometric_weight;
   bool loop_closure;
   std::unique_ptr<MappingPipeline> pipeline;
   double milliseconds = 0.0;
@@ -86,22 +87,29 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
                                const std::vector<RegistrationMethod>& methods, const Playback& playback,
                                const std::vector<PeerOdometry>& peers)
 {
+  const bool with_color = !playback.photometric_weights.empty();
+  const std::vector<double> weights =
+      with_color ? playback.photometric_weights : std::vector<double>{IcpSettings().photometric_weight};
   std::vector<PipelineRun> runs;
   for (RegistrationMethod method : methods)
     for (LocalModelType local_model : playback.local_models)
-      for (bool loop_closure : {true, false})
-      {
-        if (!loop_closure && !playback.loop_closure_off) continue;
-        PipelineSettings settings;
-        settings.odometry.method = method;
-        settings.odometry.local_model.type = local_model;
-        settings.loop_closure.enabled = loop_closure;
-        runs.push_back({method, local_model, loop_closure, std::make_unique<MappingPipeline>(settings)});
-      }
+      for (double weight : weights)
+        for (bool loop_closure : {true, false})
+        {
+          if (!loop_closure && !playback.loop_closure_off) continue;
+          PipelineSettings settings;
+          settings.odometry.method = method;
+          settings.odometry.local_model.type = local_model;
+          settings.odometry.icp.photometric_weight = weight;
+          settings.loop_closure.enabled = loop_closure;
+          runs.push_back({method, local_model, weight, loop_closure, std::make_unique<MappingPipeline>(settings)});
+        }
 
   const PathChoice path = simulatedPath(path_name, noise_model);
   const SimulatedScene scene = makeIndoorRoom(1);
-  const SimulatedCameraSettings camera = cameraWithNoise(noise_model);
+  SimulatedCameraSettings camera = cameraWithNoise(noise_model);
+  const bool color_offset = std::isfinite(playback.color_offset) && camera.noise_model == NoiseModel::kinect;
+  if (color_offset) camera.kinect.color_offset = playback.color_offset;
   RenderedFrame frame;
   Trajectory truth;
   const int frames = playback.framesFor(path.duration);
@@ -117,9 +125,11 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
                 static_cast<unsigned>(index), &frame);
     const DepthImageView view{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
                               2 * frame.width, DepthEncoding::Millimetres16};
+    const ColorImageView color{frame.rgb.data(), frame.width, frame.height, 3 * frame.width, false};
     for (PipelineRun& run : runs)
     {
-      const PipelineFrameResult result = run.pipeline->process(view, camera.intrinsics, nullptr, stamp);
+      const PipelineFrameResult result =
+          run.pipeline->process(view, camera.intrinsics, with_color ? &color : nullptr, stamp);
       run.milliseconds += result.times.total;
       run.tracked += !result.skipped && result.odometry.tracked ? 1 : 0;
     }
@@ -130,15 +140,18 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
   }
 
   std::vector<Row> rows;
+  const std::string timing =
+      color_offset ? " (color " + format("%g", 1e3 * playback.color_offset) + " ms after depth)" : "";
   const std::string input = "sim " + path.name + " (" + std::to_string(frames) + " frames at " +
-                            format("%.3g", kRate / playback.step) + " Hz), noise " + noise_model;
+                            format("%.3g", kRate / playback.step) + " Hz), noise " + noise_model + timing;
   for (const PipelineRun& run : runs)
   {
     Row row;
     row.input = input;
     row.method = toString(run.method);
+    const std::string weight = with_color ? "photometric " + format("%g", run.photometric_weight) + ", " : "";
     row.setting = std::string(playback.local_models.size() > 1 ? "local model " + toString(run.local_model) + ", " : "") +
-                  (run.loop_closure ? "loop closure on" : "loop closure off");
+                  weight + (run.loop_closure ? "loop closure on" : "loop closure off");
     addTrajectoryErrors(truth, run.pipeline->trajectory(), &row);
     row.frames_per_second = run.milliseconds > 0.0 ? 1e3 * frames / run.milliseconds : std::nan("");
     row.tracked = run.tracked;

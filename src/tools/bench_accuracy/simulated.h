@@ -1,6 +1,7 @@
 #pragma once
 // The simulated inputs: the simulator's paths and noise models, rendered in-process into the mapping
 // pipeline with every method and loop closure on and off, against the path's exact poses.
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -65,6 +66,13 @@ struct Playback
   /// The odometry's local models to compare (odometry/local_model/type); the setting column names
   /// them when there is more than one.
   std::vector<LocalModelType> local_models = {LocalModelSettings().type};
+  /// The icp/photometric_weight values to compare, each a run of every method and local model, all
+  /// with the rendered color image; empty = one run at the default weight without color. The setting
+  /// column names the weight.
+  std::vector<double> photometric_weights;
+  /// The kinect noise model's color_offset (s) when finite, else the model's own; the input column
+  /// names it.
+  double color_offset = std::nan("");
 
   /// The frames played of a path lasting `duration` seconds.
   int framesFor(double duration) const;
