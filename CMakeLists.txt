@@ -180,9 +180,10 @@ foreach(tool_source ${TOOL_SOURCES})
 endforeach()
 add_custom_target(benchmarks DEPENDS ${BENCHMARK_TARGETS})
 
-# map_bag and register_pair read --config FILE.yaml (src/tools/yaml_parameters.h).
+# map_bag, register_pair and bench_accuracy read --config FILE.yaml (src/tools/yaml_parameters.h).
 target_link_libraries(map_bag yaml-cpp)
 target_link_libraries(register_pair yaml-cpp)
+target_link_libraries(bench_accuracy yaml-cpp)
 # render_map draws with OpenCV.
 target_link_libraries(render_map ${OpenCV_LIBS})
 

@@ -22,6 +22,7 @@
 #include "bench_accuracy/table.h"
 #include "bench_common.h"
 #include "command_line.h"
+#include "yaml_parameters.h"
 
 using namespace kinect_mapping;
 using namespace kinect_mapping::bench;
@@ -119,6 +120,13 @@ int main(int argc, char** argv)
     if (methods.empty()) methods = benchmarkedMethods();
 
     Playback playback;
+    if (!options.config.empty())
+    {
+      const YamlParameters yaml(options.config);
+      checkConfig("bench_accuracy", yaml, options.config, readPipelineSettings(yaml, &playback.settings),
+                  nodeletOnlyAndColorNames());
+    }
+    playback.local_models = {playback.settings.odometry.local_model.type};
     playback.frames = options.frames > 0 ? options.frames : options.quick ? kQuickFrames : 0;
     playback.step = options.step > 0 ? options.step : options.quick ? 1 : kDefaultStep;
     playback.loop_closure_off = !options.quick;
@@ -145,7 +153,7 @@ int main(int argc, char** argv)
         const std::vector<Row> more = simulatedRows(path_name, noise_model, methods, playback, peers);
         rows.insert(rows.end(), more.begin(), more.end());
       }
-    const std::vector<Row> real = realRows(options.data, methods, options.photometric_weights);
+    const std::vector<Row> real = realRows(options.data, methods, playback.settings, options.photometric_weights);
     rows.insert(rows.end(), real.begin(), real.end());
 
     std::string md = "# Accuracy benchmark\n\n`" + options.command + "`, " + now() + ", commit " + gitCommit() +

@@ -46,12 +46,6 @@ const char* const kEpilogue =
     "a PCD is not necessarily a Kinect frame seen from its own origin.\n"
     "Exit status: 0 a result was printed, 1 bad input (file, config), 2 bad command line.\n";
 
-// Names of config/mapping.yaml that the nodelets or map_bag read but a pair of clouds has no use for.
-const std::set<std::string> kIgnoredNames = {
-    "depth_to_cloud/queue_size",     "depth_to_cloud/use_color",  "depth_to_cloud/max_color_delay",
-    "odometry/odom_frame",       "odometry/publish_tf",   "map_accumulator/map_frame",
-    "map_accumulator/publish_rate"};
-
 struct Options
 {
   std::string source;
@@ -162,7 +156,7 @@ Settings loadSettings(const Options& options)
     const std::vector<std::string> normal_problems =
         readNormalSettings(SectionParameters(yaml, "downsample"), &settings.normals);
     problems.insert(problems.end(), normal_problems.begin(), normal_problems.end());
-    checkConfig("register_pair", yaml, options.config, problems, kIgnoredNames);
+    checkConfig("register_pair", yaml, options.config, problems, nodeletOnlyAndColorNames());
   }
   PipelineSettings& p = settings.pipeline;
   if (!options.method.empty()) parseRegistrationMethod(options.method, &p.odometry.method);

@@ -143,6 +143,23 @@ private:
   mutable std::vector<std::string> problems_;
 };
 
+/// Names of config/mapping.yaml that only the nodelets read (frames, rates, queues): an offline
+/// tool reading a file that sets them is fine.
+inline std::set<std::string> nodeletOnlyNames()
+{
+  return {"depth_to_cloud/queue_size", "odometry/odom_frame",       "odometry/base_frame",
+          "odometry/publish_tf",       "map_accumulator/map_frame", "map_accumulator/publish_rate"};
+}
+
+/// nodeletOnlyNames() and the color settings of depth_to_cloud, for a tool that decides on color
+/// itself.
+inline std::set<std::string> nodeletOnlyAndColorNames()
+{
+  std::set<std::string> names = nodeletOnlyNames();
+  names.insert({"depth_to_cloud/use_color", "depth_to_cloud/max_color_delay"});
+  return names;
+}
+
 /// A tool's verdict on its --config file: throws std::runtime_error listing `problems` (the
 /// readers') and the file's own, if any; warns on stderr, as `tool`, of names no reader took but
 /// those in `ignored` (what only the nodelets read).

@@ -19,8 +19,8 @@ namespace
 {
 const char* const kUsage =
     "Usage: bench_accuracy [--quick] [--frames N] [--step K] [--paths LIST] [--noise-models LIST] [--methods LIST]\n"
-    "                      [--local-models LIST] [--photometric-weights LIST] [--color-offset S] [--data DIR]\n"
-    "                      [--out FILE.md]\n"
+    "                      [--local-models LIST] [--photometric-weights LIST] [--color-offset S] [--config FILE.yaml]\n"
+    "                      [--data DIR] [--out FILE.md]\n"
     "\n"
     "Accuracy of the mapping chain in one markdown table: the simulated Kinect rendered in-process along\n"
     "each path with each noise model, through the mapping pipeline per registration method with loop\n"
@@ -90,7 +90,7 @@ Options parseOptions(int argc, char** argv)
                 {toString(LocalModelSettings().type)}, &options.local_models),
        Flag::custom("--photometric-weights", "LIST",
                     "icp/photometric_weight values compared (e.g. 0,0.03,0.1); every run then gets the\n"
-                    "color images, the real rows only the sequences with color (default: the default\n"
+                    "color images, the real rows only the sequences with color (default: the configured\n"
                     "weight, no color)",
                     [&options](const char* value) {
                       options.photometric_weights.clear();
@@ -105,6 +105,10 @@ Options parseOptions(int argc, char** argv)
                     "the kinect noise model's color image this long after its depth image (default " +
                         format("%g", KinectSensorSettings().color_offset) + "; 0 = at the\nsame time)",
                     &options.color_offset),
+       Flag::text("--config", "FILE.yaml",
+                  "parameters every run starts from, the sections of config/mapping.yaml (default: its\n"
+                  "values); the flags above still choose the method, local model and weight compared",
+                  &options.config),
        Flag::text("--data", "DIR", "the real captures (default: ../shared/data); missing, no real rows",
                   &options.data),
        Flag::text("--out", "FILE.md", "also write the report there", &options.out)},

@@ -26,6 +26,8 @@ struct Options
   std::vector<double> photometric_weights;
   /// The kinect noise model's color_offset (s); NaN = the model's own.
   double color_offset = std::nan("");
+  /// Parameters in the sections of config/mapping.yaml every run starts from; empty = the defaults.
+  std::string config;
   std::string data = "../shared/data";
   std::string out;
   /// The command line as typed, for the report's header.

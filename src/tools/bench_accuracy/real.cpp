@@ -177,12 +177,12 @@ Trajectory slambookPoses(const std::string& data)
 }  // namespace
 
 std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods,
-                          const std::vector<double>& photometric_weights)
+                          const PipelineSettings& base, const std::vector<double>& photometric_weights)
 {
   const bool with_color = !photometric_weights.empty();
-  const std::vector<Sequence> sequences = loadSequences(data, PipelineSettings(), with_color);
+  const std::vector<Sequence> sequences = loadSequences(data, base, with_color);
   const std::vector<double> weights =
-      with_color ? photometric_weights : std::vector<double>{IcpSettings().photometric_weight};
+      with_color ? photometric_weights : std::vector<double>{base.odometry.icp.photometric_weight};
   const auto named = [with_color](const std::string& setting, double weight) {
     return with_color ? setting + ", photometric " + format("%g", weight) : setting;
   };
@@ -191,7 +191,7 @@ std::vector<Row> realRows(const std::string& data, const std::vector<Registratio
     for (RegistrationMethod method : methods)
       for (double weight : weights)
       {
-        PipelineSettings settings;
+        PipelineSettings settings = base;
         settings.odometry.icp.photometric_weight = weight;
         Registrations registrations(sequence, method, settings);
         for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)

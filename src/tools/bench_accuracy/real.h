@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/verified_registration.h>
 
 #include "table.h"
@@ -20,10 +21,10 @@ namespace accuracy
 /// and method with the inconsistency of T_AC against T_AB·T_BC. Then, per method, slambook2's
 /// consecutive registrations chained into a trajectory against its pose.txt, labelled as the coarse
 /// reference it is. A sequence missing from `data` is skipped with a warning.
-/// With `photometric_weights`, the sequences with color (not pcl/pairwise) are read with it and
+/// Every registration starts from `base` (--config). With `photometric_weights`, the sequences with color (not pcl/pairwise) are read with it and
 /// registered once per icp/photometric_weight, the setting column naming it.
 std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods,
-                          const std::vector<double>& photometric_weights = {});
+                          const PipelineSettings& base, const std::vector<double>& photometric_weights = {});
 }  // namespace accuracy
 }  // namespace bench
 }  // namespace kinect_mapping

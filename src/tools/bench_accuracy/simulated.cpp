@@ -89,7 +89,7 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
 {
   const bool with_color = !playback.photometric_weights.empty();
   const std::vector<double> weights =
-      with_color ? playback.photometric_weights : std::vector<double>{IcpSettings().photometric_weight};
+      with_color ? playback.photometric_weights : std::vector<double>{playback.settings.odometry.icp.photometric_weight};
   std::vector<PipelineRun> runs;
   for (RegistrationMethod method : methods)
     for (LocalModelType local_model : playback.local_models)
@@ -97,7 +97,7 @@ std::vector<Row> simulatedRows(const std::string& path_name, const std::string& 
         for (bool loop_closure : {true, false})
         {
           if (!loop_closure && !playback.loop_closure_off) continue;
-          PipelineSettings settings;
+          PipelineSettings settings = playback.settings;
           settings.odometry.method = method;
           settings.odometry.local_model.type = local_model;
           settings.odometry.icp.photometric_weight = weight;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <kinect_mapping/local_model.h>
+#include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/sim/simulated_scene.h>
 #include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/verified_registration.h>
@@ -57,6 +58,9 @@ struct PeerOdometry
 /// Which frames of a 30 Hz camera a simulated run plays.
 struct Playback
 {
+  /// What every run starts from (--config); each run then sets its method, local model, weight
+  /// and loop closure.
+  PipelineSettings settings;
   /// Frames played; 0 = the whole path.
   int frames = 0;
   /// Every step-th frame (1 = all of them, at 30 Hz).
@@ -65,9 +69,9 @@ struct Playback
   bool loop_closure_off = true;
   /// The odometry's local models to compare (odometry/local_model/type); the setting column names
   /// them when there is more than one.
-  std::vector<LocalModelType> local_models = {LocalModelSettings().type};
+  std::vector<LocalModelType> local_models = {PipelineSettings().odometry.local_model.type};
   /// The icp/photometric_weight values to compare, each a run of every method and local model, all
-  /// with the rendered color image; empty = one run at the default weight without color. The setting
+  /// with the rendered color image; empty = one run at the weight of `settings` without color. The setting
   /// column names the weight.
   std::vector<double> photometric_weights;
   /// The kinect noise model's color_offset (s) when finite, else the model's own; the input column
@@ -80,7 +84,7 @@ struct Playback
 
 /// The rows of one path and noise model: the frames of `playback` rendered once (with the kinect
 /// model's rolling shutter: each row at its own time, the truth the middle row's) and played through a
-/// MappingPipeline (default settings) per method and local model, with loop closure on (and off);
+/// MappingPipeline (playback.settings) per method and local model, with loop closure on (and off);
 /// then through each peer.
 std::vector<Row> simulatedRows(const std::string& path_name, const std::string& noise_model,
                                const std::vector<RegistrationMethod>& methods, const Playback& playback,

@@ -1,7 +1,6 @@
 #include "settings.h"
 
 #include <cstdio>
-#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -12,14 +11,6 @@ namespace kinect_mapping
 {
 namespace map_bag
 {
-namespace
-{
-// Names of config/mapping.yaml that only the nodelets use; reading a file that sets them is fine.
-const std::set<std::string> kNodeletOnlyNames = {
-    "depth_to_cloud/queue_size", "odometry/odom_frame", "odometry/base_frame", "odometry/publish_tf",
-    "map_accumulator/map_frame", "map_accumulator/publish_rate"};
-}  // namespace
-
 Settings loadSettings(const Options& options)
 {
   Settings settings;
@@ -29,7 +20,7 @@ Settings loadSettings(const Options& options)
     std::vector<std::string> problems = readPipelineSettings(yaml, &settings.pipeline);
     yaml.get("depth_to_cloud/use_color", &settings.use_color);
     yaml.get("depth_to_cloud/max_color_delay", &settings.max_color_delay);
-    checkConfig("map_bag", yaml, options.config, problems, kNodeletOnlyNames);
+    checkConfig("map_bag", yaml, options.config, problems, nodeletOnlyNames());
   }
   if (!options.method.empty()) parseRegistrationMethod(options.method, &settings.pipeline.odometry.method);
   if (options.no_loop_closure) settings.pipeline.loop_closure.enabled = false;
