@@ -63,7 +63,7 @@ odometry:
     coarse_levels: []                   # m; voxel sizes solved before the input resolution, coarsest first
     degeneracy_threshold: 0.01
     min_inliers: 30
-    target_plane_radius: 0.02           # m; the keyframe's planes are refitted over it; 0 = keep its normals
+    target_plane_radius: 0.03           # m; the keyframe's planes are refitted over it; 0 = keep its normals
     max_source_points: 6000             # source points used at the input resolution; 0 = all
     photometric_weight: 0.0             # colored ICP's intensity term against the geometric one; 0 = off
   fbr:

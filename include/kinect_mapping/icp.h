@@ -51,7 +51,9 @@ struct IcpSettings
   /// The target's planes are refitted over this radius (m) when it is prepared, with its points
   /// moved onto them; 0 keeps the cloud's own normals. Per-pixel normals of a Kinect frame are
   /// too noisy to register against, and a noisy target biases ICP towards its initial guess.
-  double target_plane_radius = 0.02;
+  /// 3 cm: with Kinect v1 noise (bench_accuracy, simulated loop) 0.52 cm ATE against 0.66 at 2.5 cm
+  /// and 0.71 at 2 cm; 4 cm gains nothing more.
+  double target_plane_radius = 0.03;
   /// At most this many source points, evenly spread over the cloud, take part at the input
   /// resolution (0 = all): a few thousand constrain a rigid motion as well as a hundred thousand.
   int max_source_points = 6000;

@@ -87,12 +87,12 @@ constexpr double kPlaneInformation = 1.0 / (2.0 * kPlaneEpsilon);
 // surface still pulls through its many small ones (a textured wall 2 cm off is recovered).
 constexpr double kIntensityKernelScale = 0.03;
 
-// Neighbours within this radius (m) fit the intensity gradients of the input resolution when its
-// planes are not refitted: the normals' own default.
-double gradientRadius(double voxel_size, const IcpSettings& settings)
+// Neighbours within this radius (m) fit the intensity gradients: the linear model of the
+// intensity holds over a few samples only, so at the input resolution the radius is the normals'
+// default rather than the plane refit's, which is wider to average depth noise.
+double gradientRadius(double voxel_size)
 {
-  if (voxel_size > 0.0) return 2.5 * voxel_size;
-  return settings.target_plane_radius > 0.0 ? settings.target_plane_radius : NormalSettings().radius;
+  return voxel_size > 0.0 ? 2.5 * voxel_size : NormalSettings().radius;
 }
 
 Isometry expSE3(const Vec6& xi)
@@ -198,7 +198,7 @@ struct IcpTarget::Level
       if (measured)
         photometric::measuredSamples(points, *measured, settings.target_plane_radius, &anchors, &intensities);
       gradients = photometric::tangentGradients(anchors.empty() ? points : anchors, normals, intensities,
-                                                gradientRadius(voxel, settings), settings.num_threads);
+                                                gradientRadius(voxel), settings.num_threads);
     }
     if (!points.empty()) tree.buildIndex();
   }
