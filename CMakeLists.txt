@@ -80,12 +80,18 @@ target_compile_definitions(kinect_mapping_core PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(kinect_mapping_core PUBLIC ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 target_link_libraries(kinect_mapping_core PRIVATE ${OpenCV_LIBS})
 target_link_libraries(kinect_mapping_core PRIVATE Ceres::ceres)
+# What nearly every core and simulator file includes through types.h, parsed once per library:
+# PCL's point types alone are about 3 s of a typical 4 s file.
+set(KINECT_MAPPING_CORE_HEADERS <pcl/point_types.h> <pcl/point_cloud.h> <Eigen/Core> <Eigen/Geometry>
+  <Eigen/Eigenvalues> <algorithm> <cmath> <memory> <string> <vector>)
+target_precompile_headers(kinect_mapping_core PRIVATE ${KINECT_MAPPING_CORE_HEADERS})
 
 # The simulated Kinect (include/kinect_mapping/sim/, src/sim/): a room, a path through it and a
 # sensor model rendering depth and color, for the demo, the benchmarks and the tests. ROS-free.
 file(GLOB SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
 add_library(kinect_mapping_sim ${SIM_SOURCES})
 target_link_libraries(kinect_mapping_sim PUBLIC kinect_mapping_core)
+target_precompile_headers(kinect_mapping_sim PRIVATE ${KINECT_MAPPING_CORE_HEADERS})
 
 include_directories(include ${catkin_INCLUDE_DIRS})
 
