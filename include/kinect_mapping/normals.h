@@ -1,5 +1,8 @@
 #pragma once
 /// Surface normals for downsampled clouds.
+#include <cstdint>
+#include <vector>
+
 #include <kinect_mapping/types.h>
 
 namespace kinect_mapping
@@ -33,7 +36,9 @@ CloudNormal::Ptr computeOrganizedNormals(const Cloud& organized, const Organized
 
 /// Copies `cloud` into a cloud with normals oriented towards `viewpoint`, dropping points whose
 /// neighbourhood gives no plane. Neighbours are found in a voxel hash of cell `radius`, which on
-/// a downsampled cloud is several times faster than a kd-tree.
+/// a downsampled cloud is several times faster than a kd-tree. `source_indices`, when given,
+/// receives each output point's index in `cloud` (where it was measured, with smooth_positions).
 CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settings,
-                                const Eigen::Vector3f& viewpoint = Eigen::Vector3f::Zero());
+                                const Eigen::Vector3f& viewpoint = Eigen::Vector3f::Zero(),
+                                std::vector<uint32_t>* source_indices = nullptr);
 }  // namespace kinect_mapping

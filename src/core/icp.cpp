@@ -171,20 +171,28 @@ struct IcpTarget::Level
   PointsAdaptor adaptor{&points};
   KdTree tree{3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12)};
 
-  // `measured`: the cloud whose points `cloud`'s were moved from (onto fitted planes), or null.
-  Level(const CloudNormal& cloud, double voxel, const IcpSettings& settings, const CloudNormal* measured = nullptr)
+  // `measured`: for points moved onto fitted planes, where each point of `cloud` was measured (its
+  // color belongs there), or null.
+  Level(const CloudNormal& cloud, double voxel, const IcpSettings& settings,
+        const std::vector<Vec3>* measured = nullptr)
     : voxel_size(voxel)
   {
     const bool photometric = settings.photometric_weight > 0.0;
     points.reserve(cloud.size());
     normals.reserve(cloud.size());
     if (photometric) intensities.reserve(cloud.size());
-    for (const auto& p : cloud.points)
+    // A plane refit moves a point by up to its radius, and its color would then be compared as if
+    // it had been measured there: a texture shifted at every edge.
+    const bool anchored = photometric && measured;
+    if (anchored) anchors.reserve(cloud.size());
+    for (size_t k = 0; k < cloud.size(); ++k)
     {
+      const PointNormal& p = cloud.points[k];
       if (!p.getVector3fMap().allFinite() || !p.getNormalVector3fMap().allFinite()) continue;
       points.emplace_back(p.getVector3fMap());
       normals.emplace_back(p.getNormalVector3fMap());
       if (photometric) intensities.push_back(photometric::intensity(p));
+      if (anchored) anchors.push_back((*measured)[k]);
     }
     if (settings.variant == IcpVariant::Generalized)
     {
@@ -192,14 +200,8 @@ struct IcpTarget::Level
       for (const auto& n : normals) covariances.push_back(planeCovariance(n));
     }
     if (photometric)
-    {
-      // A plane refit moves a point by up to its radius, and its color would then be compared as
-      // if it had been measured there: a texture shifted at every edge.
-      if (measured)
-        photometric::measuredSamples(points, *measured, settings.target_plane_radius, &anchors, &intensities);
-      gradients = photometric::tangentGradients(anchors.empty() ? points : anchors, normals, intensities,
+      gradients = photometric::tangentGradients(anchored ? anchors : points, normals, intensities,
                                                 gradientRadius(voxel), settings.num_threads);
-    }
     if (!points.empty()) tree.buildIndex();
   }
 };
@@ -237,7 +239,15 @@ IcpTarget::IcpTarget(CloudNormal::ConstPtr cloud, const IcpSettings& settings) :
     planes.radius = settings.target_plane_radius;
     planes.smooth_positions = true;
     planes.num_threads = settings.num_threads;
-    levels_.push_back(std::make_unique<Level>(*computeNormals(positions, planes), 0.0, settings, cloud_.get()));
+    // The photometric term compares colors where they were measured, before the refit moved them.
+    const bool photometric = settings.photometric_weight > 0.0;
+    std::vector<uint32_t> source_indices;
+    const CloudNormal::Ptr refit =
+        computeNormals(positions, planes, Eigen::Vector3f::Zero(), photometric ? &source_indices : nullptr);
+    std::vector<Vec3> measured;
+    measured.reserve(source_indices.size());
+    for (const uint32_t index : source_indices) measured.emplace_back(positions.points[index].getVector3fMap());
+    levels_.push_back(std::make_unique<Level>(*refit, 0.0, settings, photometric ? &measured : nullptr));
   }
   else
     levels_.push_back(std::make_unique<Level>(*cloud_, 0.0, settings));

@@ -63,8 +63,9 @@ CloudNormal::Ptr computeOrganizedNormals(const Cloud& organized, const Organized
 }
 
 CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settings,
-                                const Eigen::Vector3f& viewpoint)
+                                const Eigen::Vector3f& viewpoint, std::vector<uint32_t>* source_indices)
 {
+  if (source_indices) source_indices->clear();
   auto out = std::make_shared<CloudNormal>();
   out->header = cloud.header;
   const float radius = static_cast<float>(settings.radius);
@@ -162,9 +163,11 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
   }
 
   out->reserve(n);
+  if (source_indices) source_indices->reserve(n);
   for (int k = 0; k < n; ++k)
   {
     if (!normals[k].allFinite()) continue;
+    if (source_indices) source_indices->push_back(valid[k]);
     const Point& source = cloud.points[valid[k]];
     PointNormal p;
     p.getVector3fMap() = settings.smooth_positions ? means[k] : source.getVector3fMap();

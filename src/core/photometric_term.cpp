@@ -20,33 +20,6 @@ constexpr int kMinNeighbours = 4;
 constexpr double kMinSpread = 0.02;
 }  // namespace
 
-void measuredSamples(const std::vector<Eigen::Vector3f>& points, const CloudNormal& measured, double radius,
-                     std::vector<Eigen::Vector3f>* anchors, std::vector<float>* intensities)
-{
-  std::vector<Eigen::Vector3f> positions;
-  std::vector<float> measured_intensities;
-  positions.reserve(measured.size());
-  measured_intensities.reserve(measured.size());
-  for (const PointNormal& p : measured.points)
-  {
-    if (!p.getVector3fMap().allFinite()) continue;
-    positions.emplace_back(p.getVector3fMap());
-    measured_intensities.push_back(intensity(p));
-  }
-  *anchors = points;
-  intensities->assign(points.size(), kNoIntensity);
-  if (positions.empty()) return;
-  const grid::NeighbourGrid grid(positions, radius);
-  const float radius_sq = static_cast<float>(radius * radius);
-  for (size_t k = 0; k < points.size(); ++k)
-  {
-    const int nearest = grid.nearest(points[k], radius_sq);
-    if (nearest < 0) continue;
-    (*anchors)[k] = positions[nearest];
-    (*intensities)[k] = measured_intensities[nearest];
-  }
-}
-
 std::vector<Eigen::Vector3f> tangentGradients(const std::vector<Eigen::Vector3f>& points,
                                               const std::vector<Eigen::Vector3f>& normals,
                                               const std::vector<float>& intensities, double radius, int num_threads)

@@ -24,13 +24,6 @@ inline float intensity(const PointNormal& p)
   return sum == 0 ? kNoIntensity : static_cast<float>(sum) / (3.0f * 255.0f);
 }
 
-/// For points moved from where they were measured (onto planes fitted to their neighbours): the
-/// nearest of the `measured` points within `radius` of each, whose color belongs to its own
-/// position. Its position goes to `anchors`, its intensity to `intensities` (kNoIntensity where
-/// none is within reach, and the point itself then is the anchor).
-void measuredSamples(const std::vector<Eigen::Vector3f>& points, const CloudNormal& measured, double radius,
-                     std::vector<Eigen::Vector3f>* anchors, std::vector<float>* intensities);
-
 /// Each point's intensity gradient on its tangent plane (per metre, orthogonal to its normal): the
 /// least-squares fit of its neighbours' intensity differences within `radius`, their offsets
 /// projected onto the plane (Park et al., eq. 10). Zero where the point has no usable color or its
