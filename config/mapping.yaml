@@ -49,6 +49,7 @@ odometry:
     type: fused                # keyframe (the keyframe alone) | window (the recent keyframes' points) | fused (those, one mean point per voxel)
     keyframes: 5               # the recent keyframes it holds at most
     max_distance: 2.0          # m; keyframes farther from the newest leave it; 0 = no bound
+    view_margin_deg: 10.0      # deg; what lies farther outside the newest keyframe's field of view is left out; 90 = nothing
   num_threads: 2
   icp:
     variant: generalized       # point_to_plane | generalized

@@ -32,6 +32,10 @@ struct LocalModelSettings
   double max_distance = 2.0;
   /// The voxel edge of fused (m): the chain's downsampling resolution.
   double voxel_size = 0.01;
+  /// Points farther than this angle (deg) outside the newest keyframe's field of view are left
+  /// out of cloudIn(): the next frames, until the next keyframe, see little beyond it. 90 keeps
+  /// everything in front of the camera.
+  double view_margin_deg = 10.0;
 };
 
 /// The recent keyframes in the odometry frame. Memory is bounded by `keyframes` clouds.
@@ -45,7 +49,8 @@ public:
   /// Adds a keyframe: its cloud in the camera frame and the camera's pose; drops the keyframes
   /// beyond the settings' bounds.
   void add(const CloudNormal& cloud, const Isometry& T_odom_camera);
-  /// The model in the frame of the camera at `T_odom_camera`, without the points behind it.
+  /// The model in the frame of the camera at `T_odom_camera`, without the points behind it or
+  /// beyond the newest keyframe's field of view widened by `view_margin_deg`.
   CloudNormal::Ptr cloudIn(const Isometry& T_odom_camera) const;
 
   size_t keyframes() const { return keyframes_.size(); }
@@ -61,5 +66,7 @@ private:
   };
   LocalModelSettings settings_;
   std::deque<Keyframe> keyframes_;
+  // The newest keyframe's field of view: the largest |x| / z and |y| / z of its points.
+  float view_tan_x_ = 0.f, view_tan_y_ = 0.f;
 };
 }  // namespace kinect_mapping

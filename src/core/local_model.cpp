@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
+#include <limits>
+#include <utility>
+#include <vector>
 
 #include "voxel_key.h"
 
@@ -14,6 +16,13 @@ namespace
 constexpr float kMinDepth = 0.05f;
 
 bool valid(const PointNormal& p) { return p.getVector3fMap().allFinite() && p.getNormalVector3fMap().allFinite(); }
+
+// The tangent of a half field of view widened by `margin_deg`; infinite once that reaches 90 deg.
+float widened(float tan_half_angle, double margin_deg)
+{
+  const double angle = std::atan(tan_half_angle) + margin_deg * M_PI / 180.0;
+  return angle >= M_PI / 2 ? std::numeric_limits<float>::infinity() : static_cast<float>(std::tan(angle));
+}
 }  // namespace
 
 bool parseLocalModelType(const std::string& name, LocalModelType* type)
@@ -38,7 +47,11 @@ std::string toString(LocalModelType type)
 
 LocalModel::LocalModel(const LocalModelSettings& settings) : settings_(settings) {}
 
-void LocalModel::clear() { keyframes_.clear(); }
+void LocalModel::clear()
+{
+  keyframes_.clear();
+  view_tan_x_ = view_tan_y_ = 0.f;
+}
 
 void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
 {
@@ -48,9 +61,15 @@ void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
   keyframe.T_odom_camera = T_odom_camera;
   keyframe.points.reserve(cloud.size());
   const Eigen::Affine3f T = T_odom_camera.cast<float>();
+  view_tan_x_ = view_tan_y_ = 0.f;
   for (const PointNormal& p : cloud.points)
   {
     if (!valid(p)) continue;
+    if (p.z >= kMinDepth)
+    {
+      view_tan_x_ = std::max(view_tan_x_, std::fabs(p.x) / p.z);
+      view_tan_y_ = std::max(view_tan_y_, std::fabs(p.y) / p.z);
+    }
     PointNormal q = p;
     q.getVector3fMap() = T * p.getVector3fMap();
     q.getNormalVector3fMap() = T.linear() * p.getNormalVector3fMap();
@@ -73,21 +92,30 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
 {
   auto result = std::make_shared<CloudNormal>();
   const Eigen::Affine3f T_camera_odom = T_odom_camera.inverse().cast<float>();
-  const auto emit = [&](const Eigen::Vector3f& position, const Eigen::Vector3f& normal, const PointNormal& look) {
-    const Eigen::Vector3f p = T_camera_odom * position;
-    if (p.z() < kMinDepth) return;
+  // Less of the model is in view than out of it (a third to a half on the simulated loop), and
+  // every point in it costs its plane fit and its place in the kd-tree at each keyframe.
+  const float tan_x = widened(view_tan_x_, settings_.view_margin_deg);
+  const float tan_y = widened(view_tan_y_, settings_.view_margin_deg);
+  const auto inView = [&](const Eigen::Vector3f& p) {
+    return p.z() >= kMinDepth && std::fabs(p.x()) <= tan_x * p.z() && std::fabs(p.y()) <= tan_y * p.z();
+  };
+  const auto emit = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& normal, const PointNormal& look) {
     PointNormal q = look;
     q.getVector3fMap() = p;
     q.getNormalVector3fMap() = T_camera_odom.linear() * normal;
     result->push_back(q);
   };
+  size_t total = 0;
+  for (const Keyframe& k : keyframes_) total += k.points.size();
   if (settings_.type != LocalModelType::Fused)
   {
-    size_t total = 0;
-    for (const Keyframe& k : keyframes_) total += k.points.size();
     result->reserve(total);
     for (const Keyframe& k : keyframes_)
-      for (const PointNormal& p : k.points) emit(p.getVector3fMap(), p.getNormalVector3fMap(), p);
+      for (const PointNormal& p : k.points)
+      {
+        const Eigen::Vector3f seen = T_camera_odom * p.getVector3fMap();
+        if (inView(seen)) emit(seen, p.getNormalVector3fMap(), p);
+      }
   }
   else
   {
@@ -98,59 +126,56 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
     // The color is the mean of the points that have one (all channels zero is none), as the
     // downsampling's is: the color of the mean position, which the photometric term of ICP
     // compares, where the newest point's would be of a point up to a voxel away.
-    struct Cell
+    // The points in view are sorted by voxel, newest keyframe first within one (a stable sort):
+    // several times faster than a hash map of ~10^5 voxels.
+    struct Entry
     {
-      Eigen::Vector3f position_sum = Eigen::Vector3f::Zero();
-      Eigen::Vector3f normal_sum = Eigen::Vector3f::Zero();
-      Eigen::Vector3f color_sum = Eigen::Vector3f::Zero();
-      int count = 0;
-      int colored = 0;
-      const PointNormal* newest = nullptr;
+      uint64_t key;
+      const PointNormal* point;
     };
-    std::unordered_map<uint64_t, Cell> cells;
-    size_t total = 0;
-    for (const Keyframe& k : keyframes_) total += k.points.size();
-    cells.reserve(total);
-    std::vector<uint64_t> order;  // first-seen (newest first) order: the same cloud on every run
-    order.reserve(total);
+    std::vector<Entry> entries;
+    entries.reserve(total);
     const float inv_leaf = static_cast<float>(1.0 / std::max(settings_.voxel_size, 1e-4));
     for (auto k = keyframes_.rbegin(); k != keyframes_.rend(); ++k)
       for (const PointNormal& p : k->points)
+        if (inView(T_camera_odom * p.getVector3fMap())) entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p});
+    std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+    result->reserve(entries.size() / 2);
+    for (size_t begin = 0; begin < entries.size();)
+    {
+      const PointNormal& newest = *entries[begin].point;
+      Eigen::Vector3f position_sum = Eigen::Vector3f::Zero(), normal_sum = Eigen::Vector3f::Zero();
+      Eigen::Vector3f color_sum = Eigen::Vector3f::Zero();
+      int colored = 0;
+      size_t end = begin;
+      for (; end < entries.size() && entries[end].key == entries[begin].key; ++end)
       {
-        const uint64_t key = voxelKey(p.getVector3fMap(), inv_leaf);
-        Cell& cell = cells[key];
-        if (cell.count == 0)
-        {
-          order.push_back(key);
-          cell.newest = &p;
-        }
+        const PointNormal& p = *entries[end].point;
         const Eigen::Vector3f n = p.getNormalVector3fMap();
-        cell.normal_sum += cell.newest->getNormalVector3fMap().dot(n) < 0.f ? -n : n;
-        cell.position_sum += p.getVector3fMap();
-        ++cell.count;
+        normal_sum += newest.getNormalVector3fMap().dot(n) < 0.f ? -n : n;
+        position_sum += p.getVector3fMap();
         if (p.r != 0 || p.g != 0 || p.b != 0)
         {
-          cell.color_sum += Eigen::Vector3f(p.r, p.g, p.b);
-          ++cell.colored;
+          color_sum += Eigen::Vector3f(p.r, p.g, p.b);
+          ++colored;
         }
       }
-    result->reserve(order.size());
-    for (const uint64_t key : order)
-    {
-      const Cell& cell = cells[key];
-      const float length = cell.normal_sum.norm();
-      PointNormal look = *cell.newest;
-      if (cell.colored > 0)
+      const float count = static_cast<float>(end - begin);
+      begin = end;
+      const Eigen::Vector3f seen = T_camera_odom * Eigen::Vector3f(position_sum / count);
+      // A voxel on the margin's edge or at the near limit may have its mean just outside.
+      if (!(seen.z() >= kMinDepth)) continue;
+      PointNormal look = newest;
+      if (colored > 0)
       {
         // Means of channels in [0, 255]: adding 0.5 and truncating rounds to nearest.
-        const Eigen::Vector3f color = cell.color_sum / static_cast<float>(cell.colored);
+        const Eigen::Vector3f color = color_sum / static_cast<float>(colored);
         look.r = static_cast<uint8_t>(color.x() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
         look.g = static_cast<uint8_t>(color.y() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
         look.b = static_cast<uint8_t>(color.z() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
       }
-      emit(cell.position_sum / static_cast<float>(cell.count),
-           length > 1e-6f ? Eigen::Vector3f(cell.normal_sum / length) : cell.newest->getNormalVector3fMap(),
-           look);
+      const float length = normal_sum.norm();
+      emit(seen, length > 1e-6f ? Eigen::Vector3f(normal_sum / length) : newest.getNormalVector3fMap(), look);
     }
   }
   result->width = static_cast<uint32_t>(result->size());

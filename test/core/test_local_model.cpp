@@ -2,6 +2,7 @@
 // mean of the keyframes' points in it, and in the frame asked for.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -142,4 +143,42 @@ int main(int argc, char** argv)
 {
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
+}
+
+// What lies outside the newest keyframe's field of view, widened by view_margin_deg, is left out;
+// 90 keeps everything in front of the camera. The newest keyframe, the 1 m wall at 2 m, sees
+// 14 deg to each side: 10 deg more reaches a point 21.8 deg off the axis but not one 37 deg off.
+TEST(LocalModel, LeavesOutWhatLiesBeyondTheNewestKeyframesView)
+{
+  CloudNormal aside;
+  for (const float x : {0.8f, 1.5f})
+  {
+    PointNormal p;
+    p.x = x;
+    p.y = 0.f;
+    p.z = 2.f;
+    p.normal_x = p.normal_y = 0.f;
+    p.normal_z = -1.f;
+    aside.push_back(p);
+  }
+  const CloudNormal wall = noisyWall(0.0, 1);
+  for (const LocalModelType type : {LocalModelType::Fused, LocalModelType::Window})
+  {
+    LocalModelSettings settings;
+    settings.type = type;
+    LocalModel margin10(settings);
+    settings.view_margin_deg = 90.0;
+    LocalModel everything(settings);
+    for (LocalModel* model : {&margin10, &everything})
+    {
+      model->add(aside, Isometry::Identity());
+      model->add(wall, Isometry::Identity());
+    }
+    const CloudNormal::Ptr culled = margin10.cloudIn(Isometry::Identity());
+    ASSERT_EQ(culled->size(), wall.size() + 1) << toString(type);
+    EXPECT_TRUE(std::any_of(culled->points.begin(), culled->points.end(),
+                            [](const PointNormal& p) { return std::fabs(p.x - 0.8f) < 1e-5f; }))
+        << toString(type) << ": the point 21.8 deg off the axis";
+    EXPECT_EQ(everything.cloudIn(Isometry::Identity())->size(), wall.size() + 2) << toString(type);
+  }
 }
