@@ -126,8 +126,8 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
     // The color is the mean of the points that have one (all channels zero is none), as the
     // downsampling's is: the color of the mean position, which the photometric term of ICP
     // compares, where the newest point's would be of a point up to a voxel away.
-    // The points in view are sorted by voxel, newest keyframe first within one (a stable sort):
-    // several times faster than a hash map of ~10^5 voxels.
+    // The points in view are sorted by voxel, newest keyframe first within one (a stable sort),
+    // and each voxel is one run of the array: no allocation per voxel, as a hash map's nodes are.
     struct Entry
     {
       uint64_t key;
