@@ -174,6 +174,53 @@ Trajectory slambookPoses(const std::string& data)
   std::fclose(file);
   return poses;
 }
+
+// For each consecutive triple A, B, C of `sequence`: T_AC against T_AB·T_BC.
+void appendTripleRows(const Sequence& sequence, RegistrationMethod method, const std::string& setting,
+                      Registrations* registrations, std::vector<Row>* rows)
+{
+  for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)
+  {
+    const RegistrationResult& ab = registrations->between(a, a + 1);
+    const RegistrationResult& bc = registrations->between(a + 1, a + 2);
+    const RegistrationResult& ac = registrations->between(a, a + 2);
+    Row row;
+    row.input = sequence.name + " " + sequence.frame_names[a] + "-" + sequence.frame_names[a + 1] + "-" +
+                sequence.frame_names[a + 2];
+    row.method = toString(method);
+    row.setting = setting;
+    const Isometry chained = ab.T_target_source * bc.T_target_source;
+    row.chain_translation_m = translationError(chained, ac.T_target_source);
+    row.chain_rotation_deg = rotationErrorDeg(chained, ac.T_target_source);
+    row.tracked = (ab.converged ? 1 : 0) + (bc.converged ? 1 : 0) + (ac.converged ? 1 : 0);
+    row.total = 3;
+    rows->push_back(row);
+  }
+}
+
+// slambook2's consecutive registrations chained into a trajectory against its pose.txt.
+Row slambookCoarseRow(const std::string& data, const Sequence& sequence, RegistrationMethod method,
+                      const std::string& setting, Registrations* registrations)
+{
+  const Trajectory truth = slambookPoses(data);
+  Trajectory estimate = {{1.0, Isometry::Identity()}};
+  Row row;
+  row.input = "slambook2/ch5_rgbd against pose.txt (**coarse reference**, 4–11 cm off)";
+  row.method = toString(method);
+  row.setting = setting;
+  row.tracked = 0;
+  row.total = static_cast<long>(sequence.clouds.size()) - 1;
+  for (size_t a = 0; a + 1 < sequence.clouds.size(); ++a)
+  {
+    const RegistrationResult& step = registrations->between(a, a + 1);
+    row.tracked += step.converged ? 1 : 0;
+    estimate.push_back({estimate.back().timestamp + 1.0, estimate.back().pose * step.T_target_source});
+  }
+  addTrajectoryErrors(truth, estimate, &row);
+  // The frames are no time apart that a rate could be read from.
+  row.rpe_translation_m = row.rpe_rotation_deg = std::nan("");
+  return row;
+}
 }  // namespace
 
 std::vector<Row> realRows(const std::string& data, const std::vector<RegistrationMethod>& methods,
@@ -194,44 +241,12 @@ std::vector<Row> realRows(const std::string& data, const std::vector<Registratio
         PipelineSettings settings = base;
         settings.odometry.icp.photometric_weight = weight;
         Registrations registrations(sequence, method, settings);
-        for (size_t a = 0; a + 2 < sequence.clouds.size(); ++a)
-        {
-          const RegistrationResult& ab = registrations.between(a, a + 1);
-          const RegistrationResult& bc = registrations.between(a + 1, a + 2);
-          const RegistrationResult& ac = registrations.between(a, a + 2);
-          Row row;
-          row.input = sequence.name + " " + sequence.frame_names[a] + "-" + sequence.frame_names[a + 1] + "-" +
-                      sequence.frame_names[a + 2];
-          row.method = toString(method);
-          row.setting = named("chained triple, from the identity", weight);
-          const Isometry chained = ab.T_target_source * bc.T_target_source;
-          row.chain_translation_m = translationError(chained, ac.T_target_source);
-          row.chain_rotation_deg = rotationErrorDeg(chained, ac.T_target_source);
-          row.tracked = (ab.converged ? 1 : 0) + (bc.converged ? 1 : 0) + (ac.converged ? 1 : 0);
-          row.total = 3;
-          rows.push_back(row);
-        }
+        appendTripleRows(sequence, method, named("chained triple, from the identity", weight), &registrations, &rows);
         if (sequence.name != "slambook2/ch5_rgbd") continue;
         try
         {
-          const Trajectory truth = slambookPoses(data);
-          Trajectory estimate = {{1.0, Isometry::Identity()}};
-          Row row;
-          row.input = "slambook2/ch5_rgbd against pose.txt (**coarse reference**, 4–11 cm off)";
-          row.method = toString(method);
-          row.setting = named("consecutive pairs chained", weight);
-          row.tracked = 0;
-          row.total = static_cast<long>(sequence.clouds.size()) - 1;
-          for (size_t a = 0; a + 1 < sequence.clouds.size(); ++a)
-          {
-            const RegistrationResult& step = registrations.between(a, a + 1);
-            row.tracked += step.converged ? 1 : 0;
-            estimate.push_back({estimate.back().timestamp + 1.0, estimate.back().pose * step.T_target_source});
-          }
-          addTrajectoryErrors(truth, estimate, &row);
-          // The frames are no time apart that a rate could be read from.
-          row.rpe_translation_m = row.rpe_rotation_deg = std::nan("");
-          coarse.push_back(row);
+          coarse.push_back(
+              slambookCoarseRow(data, sequence, method, named("consecutive pairs chained", weight), &registrations));
         }
         catch (const std::exception& error)
         {
