@@ -50,6 +50,7 @@ odometry:
     keyframes: 5               # the recent keyframes it holds at most
     max_distance: 2.0          # m; keyframes farther from the newest leave it; 0 = no bound
     view_margin_deg: 10.0      # deg; what lies farther outside the newest keyframe's field of view is left out; 90 = nothing
+    depth_noise_weighting: true  # fused: each view weighs by the inverse variance of Kinect depth noise at its depth
   num_threads: 2
   icp:
     variant: generalized       # point_to_plane | generalized

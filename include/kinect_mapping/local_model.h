@@ -36,6 +36,10 @@ struct LocalModelSettings
   /// out of cloudIn(): the next frames, until the next keyframe, see little beyond it. 90 keeps
   /// everything in front of the camera.
   double view_margin_deg = 10.0;
+  /// fused weighs each point by the inverse variance of a Kinect's depth noise at the depth it was
+  /// measured from (as icp/depth_noise_weighting weighs the source): a surface seen from 1 m and
+  /// from 3 m lies where the near view put it.
+  bool depth_noise_weighting = true;
 };
 
 /// The recent keyframes in the odometry frame. Memory is bounded by `keyframes` clouds.
@@ -63,6 +67,7 @@ private:
   {
     Isometry T_odom_camera;
     CloudNormal points;  // in the odometry frame
+    std::vector<float> weights;  // of each point in fused, from the depth it was measured at
   };
   LocalModelSettings settings_;
   std::deque<Keyframe> keyframes_;

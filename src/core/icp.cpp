@@ -14,6 +14,7 @@
 #include <kinect_mapping/normals.h>
 #include <kinect_mapping/skew.h>
 
+#include "depth_noise.h"
 #include "photometric_term.h"
 
 namespace kinect_mapping
@@ -120,15 +121,6 @@ double spread(const std::vector<Vec3>& points)
   double sum = 0.0;
   for (const auto& p : points) sum += (p - c).squaredNorm();
   return std::sqrt(sum / std::max<size_t>(1, points.size()));
-}
-
-// Inverse variance of Kinect v1 axial noise (Nguyen et al. 2012), 1 at 1 m.
-double depthNoiseWeight(float depth)
-{
-  const auto sigma = [](double z) { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); };
-  const double s = sigma(std::max(0.5, static_cast<double>(depth)));
-  const double s1 = sigma(1.0);
-  return (s1 * s1) / (s * s);
 }
 
 // Squared-residual weight of the Geman-McClure kernel; 1 without a kernel.
@@ -340,7 +332,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
-    const double depth_weight = settings.depth_noise_weighting ? depthNoiseWeight(source.points[i].z()) : 1.0;
+    const double depth_weight = settings.depth_noise_weighting ? depth_noise::weight(source.points[i].z()) : 1.0;
     const double w = robustWeight(squared, kernel_scale) * depth_weight;
 
     if (!generalized)

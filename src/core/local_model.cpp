@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "depth_noise.h"
 #include "voxel_key.h"
 
 namespace kinect_mapping
@@ -60,6 +61,7 @@ void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
   Keyframe keyframe;
   keyframe.T_odom_camera = T_odom_camera;
   keyframe.points.reserve(cloud.size());
+  keyframe.weights.reserve(cloud.size());
   const Eigen::Affine3f T = T_odom_camera.cast<float>();
   view_tan_x_ = view_tan_y_ = 0.f;
   for (const PointNormal& p : cloud.points)
@@ -74,6 +76,7 @@ void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
     q.getVector3fMap() = T * p.getVector3fMap();
     q.getNormalVector3fMap() = T.linear() * p.getNormalVector3fMap();
     keyframe.points.push_back(q);
+    keyframe.weights.push_back(settings_.depth_noise_weighting ? static_cast<float>(depth_noise::weight(p.z)) : 1.f);
   }
   keyframes_.push_back(std::move(keyframe));
   while (keyframes_.size() > capacity) keyframes_.pop_front();
@@ -120,9 +123,10 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
   else
   {
     // One point per voxel: the mean position and mean normal (its sign set by the newest
-    // observation) of the keyframes' points in it. Measured on the simulated loop, this beat both
-    // the window and a fusion along each point's normal (which rounds the edges ICP holds on to):
-    // the target's own plane fit (icp/target_plane_radius) does the averaging across views.
+    // observation) of the keyframes' points in it, weighted by depth_noise_weighting. Measured on
+    // the simulated loop, this beat both the window and a fusion along each point's normal (which
+    // rounds the edges ICP holds on to): the target's own plane fit (icp/target_plane_radius) does
+    // the averaging across views.
     // The color is the mean of the points that have one (all channels zero is none), as the
     // downsampling's is: the color of the mean position, which the photometric term of ICP
     // compares, where the newest point's would be of a point up to a voxel away.
@@ -132,13 +136,18 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
     {
       uint64_t key;
       const PointNormal* point;
+      float weight;
     };
     std::vector<Entry> entries;
     entries.reserve(total);
     const float inv_leaf = static_cast<float>(1.0 / std::max(settings_.voxel_size, 1e-4));
     for (auto k = keyframes_.rbegin(); k != keyframes_.rend(); ++k)
-      for (const PointNormal& p : k->points)
-        if (inView(T_camera_odom * p.getVector3fMap())) entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p});
+      for (size_t i = 0; i < k->points.size(); ++i)
+      {
+        const PointNormal& p = k->points[i];
+        if (inView(T_camera_odom * p.getVector3fMap()))
+          entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p, k->weights[i]});
+      }
     std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
     result->reserve(entries.size() / 2);
     for (size_t begin = 0; begin < entries.size();)
@@ -147,22 +156,24 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
       Eigen::Vector3f position_sum = Eigen::Vector3f::Zero(), normal_sum = Eigen::Vector3f::Zero();
       Eigen::Vector3f color_sum = Eigen::Vector3f::Zero();
       int colored = 0;
+      float weight_sum = 0.f;
       size_t end = begin;
       for (; end < entries.size() && entries[end].key == entries[begin].key; ++end)
       {
         const PointNormal& p = *entries[end].point;
+        const float w = entries[end].weight;
         const Eigen::Vector3f n = p.getNormalVector3fMap();
-        normal_sum += newest.getNormalVector3fMap().dot(n) < 0.f ? -n : n;
-        position_sum += p.getVector3fMap();
+        normal_sum += w * (newest.getNormalVector3fMap().dot(n) < 0.f ? -n : n);
+        position_sum += w * p.getVector3fMap();
+        weight_sum += w;
         if (p.r != 0 || p.g != 0 || p.b != 0)
         {
           color_sum += Eigen::Vector3f(p.r, p.g, p.b);
           ++colored;
         }
       }
-      const float count = static_cast<float>(end - begin);
       begin = end;
-      const Eigen::Vector3f seen = T_camera_odom * Eigen::Vector3f(position_sum / count);
+      const Eigen::Vector3f seen = T_camera_odom * Eigen::Vector3f(position_sum / weight_sum);
       // A voxel on the margin's edge or at the near limit may have its mean just outside.
       if (!(seen.z() >= kMinDepth)) continue;
       PointNormal look = newest;

@@ -190,6 +190,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "local_model/keyframes", &model.keyframes, 1, 1000, &problems);
   read(source, "local_model/max_distance", &model.max_distance, 0.0, kHuge, &problems);
   read(source, "local_model/view_margin_deg", &model.view_margin_deg, 0.0, 90.0, &problems);
+  read(source, "local_model/depth_noise_weighting", &model.depth_noise_weighting);
   model.voxel_size = fbr.voxel_size;
   // The recovery's features, when the chain computes none: the defaults at the cloud's resolution.
   s->features.voxel_size = fbr.voxel_size;

@@ -14,8 +14,8 @@ using namespace kinect_mapping;
 
 namespace
 {
-// A wall 2 m ahead of the camera, 1 m x 1 m at 1 cm spacing, its depth noisy by `sigma` (m).
-CloudNormal noisyWall(double sigma, unsigned seed)
+// A wall `depth` ahead of the camera, 1 m x 1 m at 1 cm spacing, its depth noisy by `sigma` (m).
+CloudNormal noisyWall(double sigma, unsigned seed, float depth = 2.0f)
 {
   std::mt19937 random(seed);
   std::normal_distribution<float> noise(0.f, static_cast<float>(sigma));
@@ -26,7 +26,7 @@ CloudNormal noisyWall(double sigma, unsigned seed)
       PointNormal p;
       p.x = -0.5f + 0.01f * i + 0.005f;
       p.y = -0.5f + 0.01f * j + 0.005f;
-      p.z = 2.0f + noise(random);
+      p.z = depth + noise(random);
       p.normal_x = 0.f;
       p.normal_y = 0.f;
       p.normal_z = -1.f;
@@ -91,6 +91,26 @@ TEST(LocalModel, FusedKeepsOnePointPerVoxelAtTheMeanOfItsObservations)
     ASSERT_EQ(p.r, 30) << "the mean of 10, 20, 40 and 50: the keyframe without color left out";
     ASSERT_EQ(p.g, 100);
     ASSERT_EQ(p.b, 0);
+  }
+}
+
+// One wall seen from 1 m exactly and from 3 m 6 mm too far, in one layer of voxels: fused, it lies
+// where the near view put it, as the depth noise says (weights 1 and 0.018); unweighted, half-way.
+TEST(LocalModel, FusedWeighsEachViewByItsDepthNoise)
+{
+  for (bool weighted : {true, false})
+  {
+    LocalModelSettings settings;
+    settings.depth_noise_weighting = weighted;
+    LocalModel model(settings);
+    Isometry T_odom_near = Isometry::Identity(), T_odom_far = Isometry::Identity();
+    T_odom_near.translation().z() = 1.503;
+    T_odom_far.translation().z() = -0.497;
+    model.add(noisyWall(0.0, 1, 1.0f), T_odom_near);
+    model.add(noisyWall(0.0, 1, 3.006f), T_odom_far);
+    const CloudNormal::Ptr fused = model.cloudIn(Isometry::Identity());
+    ASSERT_EQ(fused->size(), 10000u) << "weighted " << weighted;
+    EXPECT_NEAR(rmsDepthError(*fused, weighted ? 2.5031 : 2.506), 0.0, 5e-5) << "weighted " << weighted;
   }
 }
 
