@@ -34,6 +34,54 @@ bool parseNoiseModel(const std::string& text, NoiseModel* model)
   return false;
 }
 
+namespace
+{
+struct KinectField
+{
+  const char* name;
+  double KinectSensorSettings::*field;
+};
+const KinectField kKinectFields[] = {
+    {"axial_sigma", &KinectSensorSettings::axial_sigma},
+    {"angle_sigma", &KinectSensorSettings::angle_sigma},
+    {"disparity_subpixel", &KinectSensorSettings::disparity_subpixel},
+    {"lateral_sigma_px", &KinectSensorSettings::lateral_sigma_px},
+    {"edge_dropout", &KinectSensorSettings::edge_dropout},
+    {"projector_baseline", &KinectSensorSettings::projector_baseline},
+    {"dark_albedo", &KinectSensorSettings::dark_albedo},
+    {"dark_dropout", &KinectSensorSettings::dark_dropout},
+    {"depth_bias", &KinectSensorSettings::depth_bias},
+    {"readout_time", &KinectSensorSettings::readout_time},
+    {"color_offset", &KinectSensorSettings::color_offset},
+    {"color_noise", &KinectSensorSettings::color_noise},
+};
+}  // namespace
+
+bool setKinectSetting(const std::string& name, double value, KinectSensorSettings* settings)
+{
+  if (!(value >= 0.0)) return false;
+  if (name == "grazing_dropout")
+  {
+    if (value != 0.0 && value != 1.0) return false;
+    settings->grazing_dropout = value == 1.0;
+    return true;
+  }
+  for (const KinectField& f : kKinectFields)
+    if (name == f.name)
+    {
+      settings->*f.field = value;
+      return true;
+    }
+  return false;
+}
+
+std::string kinectSettingNames()
+{
+  std::string names;
+  for (const KinectField& f : kKinectFields) names += std::string(names.empty() ? "" : ", ") + f.name;
+  return names + ", grazing_dropout";
+}
+
 const char* noiseModelName(NoiseModel model)
 {
   switch (model)

@@ -67,12 +67,27 @@ struct Options
   double rate = 30.0;
   long seed = 1;
   NoiseModel noise_model = NoiseModel::kinect;
+  KinectSensorSettings kinect;
+  std::string kinect_changes;  // the --kinect settings, as given, for the summary line
   SimulatedPath path = SimulatedPath::loop;
   long every = 1;
   // --skip: the frames of path time [skip_start, skip_start + skip_seconds) are not written.
   double skip_start = 0.0;
   double skip_seconds = 0.0;
 };
+
+// "NAME=VALUE" of --kinect: one field of KinectSensorSettings.
+void parseKinectSetting(const char* value, Options* options)
+{
+  const std::string text = value;
+  const size_t equals = text.find('=');
+  const std::string name = text.substr(0, equals);
+  if (equals == std::string::npos ||
+      !setKinectSetting(name, numberFlag("--kinect", text.substr(equals + 1).c_str()), &options->kinect))
+    throw UsageError("--kinect expects NAME=VALUE, VALUE >= 0, NAME one of " + kinectSettingNames() + "; got '" +
+                     text + "'");
+  options->kinect_changes += (options->kinect_changes.empty() ? "" : " ") + text;
+}
 
 // "START:SECONDS" of --skip: two numbers, START >= 0 and SECONDS > 0.
 void parseSkip(const char* value, Options* options)
@@ -113,6 +128,11 @@ Options parseOptions(int argc, char** argv)
                                 throw UsageError(std::string("--noise-model must be ideal, basic or kinect, got '") +
                                                  value + "'");
                             }),
+               Flag::custom("--kinect", "NAME=VALUE",
+                            "one effect of the kinect noise model, a field of KinectSensorSettings\n"
+                            "(docs/simulation.md; repeatable): depth_bias=0 renders without the bias,\n"
+                            "readout_time=0 without the rolling shutter",
+                            [&options](const char* value) { parseKinectSetting(value, &options); }),
                Flag::custom("--ideal", "", "exact depth and color: --noise-model ideal",
                             [&options](const char*) { options.noise_model = NoiseModel::ideal; }),
                Flag::custom("--no-noise", "", "former name of --ideal",
@@ -163,6 +183,7 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
 {
   SimulatedCameraSettings camera;
   camera.noise_model = options.noise_model;
+  camera.kinect = options.kinect;
   camera.seed = static_cast<unsigned>(options.seed);
   camera.rate_hz = options.rate;
   const SimulatedScene scene = makeIndoorRoom(camera.seed);
@@ -258,10 +279,11 @@ int main(int argc, char** argv)
       std::snprintf(skipped, sizeof(skipped), " (%zu frames skipped from %g s for %g s)", summary.skipped,
                     options.skip_start, options.skip_seconds);
     std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the %s path%s, depth %s, compression %s, "
-                "noise model %s%s\n",
+                "noise model %s%s%s%s\n",
                 options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
                 options.duration, simulatedPathName(options.path), skipped, options.depth_encoding.c_str(),
                 options.compression.c_str(), noiseModelName(options.noise_model),
+                options.kinect_changes.empty() ? "" : " with ", options.kinect_changes.c_str(),
                 options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());
   }
   catch (const std::exception& error)

@@ -173,6 +173,38 @@ TEST(SensorModel, NamesParse)
   EXPECT_EQ(path, SimulatedPath::desk_sweep);
 }
 
+// simulate_bag --kinect NAME=VALUE: every field named is the one set; unknown names, negative values
+// and a switch other than 0 or 1 change nothing.
+TEST(SensorModel, KinectSettingsAreSetByName)
+{
+  KinectSensorSettings settings;
+  ASSERT_TRUE(setKinectSetting("depth_bias", 0.0, &settings));
+  EXPECT_EQ(settings.depth_bias, 0.0);
+  ASSERT_TRUE(setKinectSetting("readout_time", 0.01, &settings));
+  EXPECT_EQ(settings.readout_time, 0.01);
+  ASSERT_TRUE(setKinectSetting("grazing_dropout", 0.0, &settings));
+  EXPECT_FALSE(settings.grazing_dropout);
+  const KinectSensorSettings before = settings;
+  EXPECT_FALSE(setKinectSetting("grazing_dropout", 0.5, &settings));
+  EXPECT_FALSE(setKinectSetting("axial_sigma", -1.0, &settings));
+  EXPECT_FALSE(setKinectSetting("bias", 0.0, &settings));
+  EXPECT_EQ(settings.axial_sigma, before.axial_sigma);
+  EXPECT_EQ(settings.grazing_dropout, before.grazing_dropout);
+  // Every name listed is accepted.
+  const std::string names = kinectSettingNames();
+  size_t start = 0;
+  int count = 0;
+  while (start < names.size())
+  {
+    const size_t end = std::min(names.find(", ", start), names.size());
+    KinectSensorSettings any;
+    EXPECT_TRUE(setKinectSetting(names.substr(start, end - start), 1.0, &any)) << names.substr(start, end - start);
+    start = end + 2;
+    ++count;
+  }
+  EXPECT_EQ(count, 13);
+}
+
 // The residual about a fitted plane is the axial noise with the disparity quantization added:
 // sqrt(sigma^2 + q^2 / 12), sigma = 1.5 mm z^2 facing the wall.
 TEST(SensorModel, WallResidualMatchesTheAxialModel)

@@ -66,6 +66,12 @@ struct KinectSensorSettings
   double color_noise = 2.0;
 };
 
+/// Sets the field of KinectSensorSettings called `name` ("depth_bias", ...; grazing_dropout takes 0
+/// or 1) to `value`; false, and nothing changed, for an unknown name or a negative value.
+bool setKinectSetting(const std::string& name, double value, KinectSensorSettings* settings);
+/// The field names setKinectSetting knows, comma-separated.
+std::string kinectSettingNames();
+
 /// The simulated camera: intrinsics, working range, error model and threads.
 struct SimulatedCameraSettings
 {
