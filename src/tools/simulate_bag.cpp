@@ -68,6 +68,7 @@ struct Options
   long seed = 1;
   NoiseModel noise_model = NoiseModel::kinect;
   KinectSensorSettings kinect;
+  bool shake = true;           // the kinect model's hand-held shake on the path
   std::string kinect_changes;  // the --kinect settings, as given, for the summary line
   SimulatedPath path = SimulatedPath::loop;
   long every = 1;
@@ -133,6 +134,12 @@ Options parseOptions(int argc, char** argv)
                             "(docs/simulation.md; repeatable): depth_bias=0 renders without the bias,\n"
                             "readout_time=0 without the rolling shutter",
                             [&options](const char* value) { parseKinectSetting(value, &options); }),
+               Flag::custom("--no-shake", "", "the kinect model's path without the hand-held shake",
+                            [&options](const char*) {
+                              options.shake = false;
+                              options.kinect_changes += std::string(options.kinect_changes.empty() ? "" : " ") +
+                                                        "no shake";
+                            }),
                Flag::custom("--ideal", "", "exact depth and color: --noise-model ideal",
                             [&options](const char*) { options.noise_model = NoiseModel::ideal; }),
                Flag::custom("--no-noise", "", "former name of --ideal",
@@ -216,7 +223,9 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
     }
     // Under a rolling shutter the stamp's pose is the middle row's.
     const auto pose_at = [&options, path_time](double offset) {
-      return simulatedCameraPose(options.path, path_time + offset, options.noise_model);
+      // The shake is the only difference between the kinect path and the basic one.
+      return simulatedCameraPose(options.path, path_time + offset,
+                                 options.shake ? options.noise_model : NoiseModel::basic);
     };
     const Isometry T_world_camera = pose_at(0.0);
     renderFrame(scene, pose_at, camera, static_cast<unsigned>(i), &frame);

@@ -342,6 +342,28 @@ TEST_F(MapBagTest, ReadsMetresDepthWithConfigAndTimeRange)
   EXPECT_EQ(jsonNumber(summary, "tracked"), frames);
 }
 
+// --kinect sets one effect of the kinect model and says so; --no-shake takes the basic model's path,
+// whose ground truth differs from the shaking kinect path's.
+TEST_F(MapBagTest, SimulateBagSetsKinectEffectsAndTheShake)
+{
+  const auto path = [this](const std::string& name) { return (dir_ / name).string(); };
+  EXPECT_EQ(run("simulate_bag", "--output " + path("a.bag") + " --kinect bias=0", 2), 2);
+  EXPECT_EQ(run("simulate_bag", "--output " + path("a.bag") + " --kinect depth_bias=-1", 2), 2);
+  EXPECT_EQ(run("simulate_bag", "--output " + path("a.bag") + " --kinect depth_bias", 2), 2);
+  EXPECT_FALSE(fs::exists(path("a.bag")));
+
+  const std::string short_run = " --duration 0.2 --rate 30 --groundtruth ";
+  ASSERT_EQ(run("simulate_bag", "--output " + path("k.bag") + short_run + path("k.txt") +
+                                    " --kinect depth_bias=0 --kinect readout_time=0"),
+            0);
+  EXPECT_NE(readFile(dir_ / "simulate_bag.log").find("noise model kinect with depth_bias=0 readout_time=0"),
+            std::string::npos);
+  ASSERT_EQ(run("simulate_bag", "--output " + path("still.bag") + short_run + path("still.txt") + " --no-shake"), 0);
+  ASSERT_EQ(run("simulate_bag", "--output " + path("b.bag") + short_run + path("b.txt") + " --noise-model basic"), 0);
+  EXPECT_EQ(readFile(dir_ / "still.txt"), readFile(dir_ / "b.txt"));
+  EXPECT_NE(readFile(dir_ / "still.txt"), readFile(dir_ / "k.txt"));
+}
+
 TEST_F(MapBagTest, BadInputFails)
 {
   const std::string out = " --output " + (dir_ / "out").string();
