@@ -36,10 +36,18 @@ protected:
     info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("camera/depth/camera_info", 5);
     odom_sub_ = nh_.subscribe("odom", 50, &ChainTest::odomCallback, this);
     map_sub_ = nh_.subscribe("map_cloud", 2, &ChainTest::mapCallback, this);
-    // The chain subscribes lazily, from the odometry nodelet back to depth_to_cloud.
+    // The chain subscribes lazily, from the odometry nodelet back to depth_to_cloud. Every
+    // connection is up before the first frame: a message sent before its subscriber is connected
+    // is lost (the first camera_info, and with it the first frame; the first odometry).
+    const auto connected = [this] {
+      return depth_pub_.getNumSubscribers() > 0 && info_pub_.getNumSubscribers() > 0 &&
+             odom_sub_.getNumPublishers() > 0 && map_sub_.getNumPublishers() > 0;
+    };
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);
-    while (depth_pub_.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
-    ASSERT_GT(depth_pub_.getNumSubscribers(), 0u) << "depth_to_cloud never subscribed";
+    while (!connected() && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
+    ASSERT_TRUE(connected()) << "the chain is not connected: depth " << depth_pub_.getNumSubscribers()
+                             << ", camera_info " << info_pub_.getNumSubscribers() << ", odom "
+                             << odom_sub_.getNumPublishers() << ", map_cloud " << map_sub_.getNumPublishers();
     // The camera's mount, from pipeline.launch.xml's static frames.
     std::string error;
     ASSERT_TRUE(tf_buffer_.canTransform("base_link", kCameraFrame, ros::Time(0), ros::Duration(10.0), &error)) << error;

@@ -31,7 +31,11 @@ dynamic_reconfigure::Config reconfigure(const std::string& node, const std::map<
     p.value = i.second;
     call.request.config.ints.push_back(p);
   }
-  EXPECT_TRUE(ros::service::call(node + "/set_parameters", call)) << node << "/set_parameters failed";
+  // Each call opens a connection of its own; right after a burst of frames the manager can be slow
+  // to take it, so a call that fails is made once more before the test fails.
+  const std::string service = node + "/set_parameters";
+  EXPECT_TRUE(ros::service::waitForService(service, ros::Duration(kWait))) << service << " is not advertised";
+  EXPECT_TRUE(ros::service::call(service, call) || ros::service::call(service, call)) << service << " failed";
   return call.response.config;
 }
 
