@@ -4,6 +4,7 @@
 depth_to_cloud:
   min_depth: 0.3            # m of depth (z along the optical axis); nearer readings become NaN
   max_depth: 8.0            # m of depth; farther readings become NaN
+  depth_correction: ""      # this camera's depth correction file (calibrate_depth, from views of a flat wall); "" = none
   use_color: false          # color the cloud from rgb/image (registered to the depth image)
   max_color_delay: 0.02     # s; farthest color stamp from the depth stamp that is still used
   queue_size: 5

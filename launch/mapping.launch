@@ -26,6 +26,7 @@
   <arg name="camera_manager" default="none" doc="Run the camera in a nodelet manager of this name of its own, /camera/NAME (the capture, or simulation.launch's simulated camera, loads into it): its images reach the chain serialized; none = in the chain's manager, zero-copy"/>
   <arg name="camera_machine" default="default" doc="With camera_manager: machine (a &lt;machine&gt; tag of the including file, see split_machines.launch) to run the camera's manager and capture on; default = the default machine"/>
 
+  <arg name="depth_correction" default="config" doc="This camera's depth correction file (calibrate_depth writes it from views of a flat wall); config = the config file's depth_to_cloud/depth_correction (none by default); none = no correction"/>
   <arg name="load_map" default="none" doc="Map file (.pcd / .ply, from ~save_map or the autosave) to continue mapping on; none = start from an empty map"/>
   <arg name="autosave_period" default="0" doc="Seconds between saves of the map to autosave_path (atomic: a crash loses at most this much); 0 = off"/>
   <arg name="autosave_path" default="none" doc="Map file (.pcd / .ply) the autosave writes; restart with load_map:=the same path; none = no autosave"/>
@@ -52,6 +53,7 @@
       <arg name="publish_camera_tf" value="$(arg publish_camera_tf)"/>
       <arg name="base_to_camera" value="$(arg base_to_camera)"/>
     </include>
+    <param if="$(eval depth_correction != 'config')" name="depth_to_cloud/depth_correction" type="str" value="$(eval '' if depth_correction in ('', 'none') else depth_correction)"/>
     <param name="map_accumulator/load_map" type="str" value="$(eval '' if load_map in ('', 'none') else load_map)"/>
     <param name="map_accumulator/autosave_period" type="double" value="$(arg autosave_period)"/>
     <param name="map_accumulator/autosave_path" type="str" value="$(eval '' if autosave_path in ('', 'none') else autosave_path)"/>

@@ -21,6 +21,7 @@
   <arg name="rgb_image" default="auto" doc="Color image topic in the bag (or its .../compressed); auto = found in the bag: /camera/rgb/image_raw, /camera/rgb/image_color (TUM), ..., else the same with /compressed"/>
   <arg name="rgb_camera_info" default="auto" doc="camera_info of the color image in the bag; auto = the one beside it"/>
   <arg name="use_color" default="false" doc="Color the map from the bag's color image (white without it)"/>
+  <arg name="depth_correction" default="config" doc="The recording camera's depth correction file (calibrate_depth); config = the config file's (none by default); none = no correction"/>
   <arg name="load_map" default="none" doc="Map file (.pcd / .ply) to continue mapping on; none = an empty map"/>
   <arg name="autosave_period" default="0" doc="Seconds between atomic saves of the map to autosave_path; 0 = off"/>
   <arg name="autosave_path" default="none" doc="Map file (.pcd / .ply) the autosave writes; none = no autosave"/>
@@ -53,6 +54,7 @@
     <arg name="use_color" value="$(arg use_color)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="capture" value="false"/>
+    <arg name="depth_correction" value="$(arg depth_correction)"/>
     <arg name="load_map" value="$(arg load_map)"/>
     <arg name="autosave_period" value="$(arg autosave_period)"/>
     <arg name="autosave_path" value="$(arg autosave_path)"/>

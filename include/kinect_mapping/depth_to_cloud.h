@@ -1,18 +1,26 @@
 #pragma once
 /// Back-projection of a depth image into an organized cloud.
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include <kinect_mapping/types.h>
 
 namespace kinect_mapping
 {
+struct DepthCorrectionTable;
+
 struct DepthToCloudSettings
 {
   /// Readings whose depth (z along the optical axis, m) is outside [min_depth, max_depth] become
   /// NaN points.
   double min_depth = 0.3;
   double max_depth = 8.0;
+  /// File of the camera's depth correction (calibrate_depth writes it; depth_correction.h);
+  /// empty: the depth is used as it is read.
+  std::string depth_correction;
+  /// That file's correction, read by readDepthToCloudSettings; null: none.
+  std::shared_ptr<const DepthCorrectionTable> depth_correction_table;
 };
 
 /// How the depth values are stored.

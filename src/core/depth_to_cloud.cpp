@@ -1,28 +1,15 @@
 #include <kinect_mapping/depth_to_cloud.h>
 
 #include <cmath>
-#include <cstring>
 #include <limits>
+#include <vector>
+
+#include <kinect_mapping/depth_correction.h>
+
+#include "depth_image_access.h"
 
 namespace kinect_mapping
 {
-namespace
-{
-float depthAt(const DepthImageView& depth, int u, int v)
-{
-  const uint8_t* row = depth.data + static_cast<size_t>(v) * depth.step;
-  if (depth.encoding == DepthEncoding::Millimetres16)
-  {
-    uint16_t mm;
-    std::memcpy(&mm, row + 2 * u, sizeof(mm));
-    return mm == 0 ? std::numeric_limits<float>::quiet_NaN() : mm * 0.001f;
-  }
-  float m;
-  std::memcpy(&m, row + 4 * u, sizeof(m));
-  return m;
-}
-}  // namespace
-
 Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
                         const DepthToCloudSettings& settings, const ColorImageView* color,
                         std::string* error)
@@ -59,13 +46,30 @@ Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& int
   const float inv_fx = 1.0f / intrinsics.fx, inv_fy = 1.0f / intrinsics.fy;
   const float cx = intrinsics.cx, cy = intrinsics.cy;
   const float min_depth = settings.min_depth, max_depth = settings.max_depth;
+  // The correction's offsets for this image: its own table at the calibrated size, else computed
+  // at the same relative positions.
+  const float* offsets = nullptr;
+  std::vector<float> resized_offsets;
+  if (const DepthCorrectionTable* table = settings.depth_correction_table.get())
+  {
+    if (depth.width == table->correction.image_width && depth.height == table->correction.image_height)
+    {
+      offsets = table->pixel_offsets.data();
+    }
+    else
+    {
+      resized_offsets = pixelOffsets(table->correction, depth.width, depth.height);
+      offsets = resized_offsets.data();
+    }
+  }
   for (int v = 0; v < depth.height; ++v)
   {
     const uint8_t* color_row = color ? color->data + static_cast<size_t>(v) * color->step : nullptr;
     for (int u = 0; u < depth.width; ++u)
     {
       Point& p = cloud->points[static_cast<size_t>(v) * depth.width + u];
-      const float z = depthAt(depth, u, v);
+      float z = depthAt(depth, u, v);
+      if (offsets && z > 0.0f) z = 1.0f / (1.0f / z + offsets[static_cast<size_t>(v) * depth.width + u]);
       // The negated comparison also rejects NaN readings.
       if (!(z >= min_depth && z <= max_depth))
       {

@@ -1,5 +1,7 @@
 #include <kinect_mapping/parameters.h>
 
+#include <kinect_mapping/depth_correction.h>
+
 namespace kinect_mapping
 {
 namespace
@@ -66,6 +68,30 @@ std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source,
   read(source, "min_depth", &s->min_depth, 0.0, kHuge, &problems);
   read(source, "max_depth", &s->max_depth, 0.0, kHuge, &problems);
   checkRange("min_depth", &s->min_depth, before.min_depth, "max_depth", &s->max_depth, before.max_depth, &problems);
+  std::string correction_file = s->depth_correction;
+  // Read once: a source without the name (a reconfigure of the depth range) keeps the table.
+  if (source.get("depth_correction", &correction_file) &&
+      (correction_file != s->depth_correction || (!correction_file.empty() && !s->depth_correction_table)))
+  {
+    DepthCorrection correction;
+    std::string error;
+    if (correction_file.empty())
+    {
+      s->depth_correction.clear();
+      s->depth_correction_table.reset();
+    }
+    else if (readDepthCorrection(correction_file, &correction, &error))
+    {
+      s->depth_correction = correction_file;
+      s->depth_correction_table = makeDepthCorrectionTable(correction);
+    }
+    else
+    {
+      const std::string outcome =
+          s->depth_correction_table ? ": keeping " + s->depth_correction : ": the depth is used uncorrected";
+      problems.push_back("parameter depth_correction: " + error + outcome);
+    }
+  }
   return problems;
 }
 

@@ -11,6 +11,7 @@ constexpr double kDegToRad = M_PI / 180.0;
 constexpr double kPathDuration = 30.0;
 constexpr double kDeskSweepDuration = 24.0;
 constexpr double kFastRotationDuration = 24.0;
+constexpr double kCalibrationWallDuration = 40.0;
 
 // Camera-to-world pose at `position` looking along `forward` (not vertical), rolled by `roll`
 // about the optical axis.
@@ -131,6 +132,21 @@ const char* simulatedPathName(SimulatedPath path)
       return "fast_rotation";
   }
   return "unknown";
+}
+
+double calibrationWallDuration() { return kCalibrationWallDuration; }
+
+Isometry calibrationWallPose(double t_seconds)
+{
+  // The wall is the plane x = 0, seen from +x; distance, yaw and pitch on incommensurate periods,
+  // so every part of the image sees the wall from near and far.
+  const double phase = 2.0 * M_PI * t_seconds / kCalibrationWallDuration;
+  const double distance = 1.9 - 1.3 * std::cos(phase);
+  const double yaw = 15.0 * kDegToRad * std::sin(3.0 * phase + 0.4);
+  const double pitch = 12.0 * kDegToRad * std::sin(5.0 * phase + 1.1);
+  const Eigen::Vector3d position(distance, 0.3 * std::sin(2.0 * phase), 1.5 + 0.2 * std::sin(7.0 * phase));
+  const Eigen::Vector3d forward(-std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
+  return lookAlong(position, forward, 5.0 * kDegToRad * std::sin(4.0 * phase));
 }
 
 double scriptedPathDuration() { return kPathDuration; }

@@ -203,6 +203,18 @@ void addPlant(SimulatedScene* scene, SceneRandom* random, const Eigen::Vector2d&
 }
 }  // namespace
 
+SimulatedScene makeCalibrationWall(unsigned seed)
+{
+  SimulatedScene scene;
+  scene.texture_seed = seed;
+  SceneBox wall;
+  wall.center = Eigen::Vector3d(-0.5, 0.0, 1.5);
+  wall.half_extents = Eigen::Vector3d(0.5, 5.0, 4.0);
+  wall.look = {{0.85f, 0.83f, 0.78f}, SurfacePattern::kNoise, 0.4};
+  scene.boxes.push_back(wall);
+  return scene;
+}
+
 SimulatedScene makeIndoorRoom(unsigned seed)
 {
   SimulatedScene scene;

@@ -71,6 +71,7 @@ struct Options
   bool shake = true;           // the kinect model's hand-held shake on the path
   std::string kinect_changes;  // the --kinect settings, as given, for the summary line
   SimulatedPath path = SimulatedPath::loop;
+  bool wall = false;  // --path wall: the calibration wall instead of the room
   long every = 1;
   // --skip: the frames of path time [skip_start, skip_start + skip_seconds) are not written.
   double skip_start = 0.0;
@@ -115,10 +116,12 @@ Options parseOptions(int argc, char** argv)
                             &options.duration),
                Flag::custom("--path", "P",
                             "loop (default; around the room's center), desk_sweep (over a table from\n"
-                            "0.8-1.5 m) or fast_rotation (turning in place, up to 90 deg/s)",
+                            "0.8-1.5 m), fast_rotation (turning in place, up to 90 deg/s) or wall (a\n"
+                            "bare wall from 0.6-3.2 m, 40 s, without the shake: calibrate_depth's input)",
                             [&options](const char* value) {
-                              if (!parseSimulatedPath(value, &options.path))
-                                throw UsageError(std::string("--path must be loop, desk_sweep or fast_rotation, got '") +
+                              options.wall = std::string(value) == "wall";
+                              if (!options.wall && !parseSimulatedPath(value, &options.path))
+                                throw UsageError(std::string("--path must be loop, desk_sweep, fast_rotation or wall, got '") +
                                                  value + "'");
                             }),
                Flag::custom("--noise-model", "M",
@@ -145,7 +148,7 @@ Options parseOptions(int argc, char** argv)
                Flag::custom("--no-noise", "", "former name of --ideal",
                             [&options](const char*) { options.noise_model = NoiseModel::ideal; }),
                Flag::number("--rate", "HZ", "frame rate (default 30)", &options.rate),
-               Flag::integer("--seed", "N", "room and noise seed (default 1)", &options.seed, 0),
+               Flag::integer("--seed", "N", "room, noise and depth-bias seed (default 1): one seed, one camera", &options.seed, 0),
                Flag::integer("--every", "N", "keep every Nth frame: larger motion between frames (default 1)",
                              &options.every, 1),
                Flag::custom("--skip", "START:SECONDS",
@@ -166,7 +169,8 @@ Options parseOptions(int argc, char** argv)
     throw UsageError("--depth-encoding must be 16UC1 or 32FC1");
   if (options.compression != "none" && options.compression != "lz4" && options.compression != "bz2")
     throw UsageError("--compression must be none, lz4 or bz2");
-  if (options.duration == 0.0) options.duration = simulatedPathDuration(options.path);
+  if (options.duration == 0.0)
+    options.duration = options.wall ? calibrationWallDuration() : simulatedPathDuration(options.path);
   if (!(options.duration > 0.0)) throw UsageError("--duration must be positive");
   if (!(options.rate > 0.0 && options.rate <= 1000.0)) throw UsageError("--rate must be in (0, 1000] Hz");
   return options;
@@ -193,7 +197,7 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
   camera.kinect = options.kinect;
   camera.seed = static_cast<unsigned>(options.seed);
   camera.rate_hz = options.rate;
-  const SimulatedScene scene = makeIndoorRoom(camera.seed);
+  const SimulatedScene scene = options.wall ? makeCalibrationWall(camera.seed) : makeIndoorRoom(camera.seed);
   const std::string frame_id = "camera_rgb_optical_frame";
   const bool metres = options.depth_encoding == "32FC1";
   const std::string depth_topic = metres ? "/camera/depth/image" : "/camera/depth/image_raw";
@@ -224,6 +228,7 @@ Summary simulate(const Options& options, const std::string& bag_path, Trajectory
     // Under a rolling shutter the stamp's pose is the middle row's.
     const auto pose_at = [&options, path_time](double offset) {
       // The shake is the only difference between the kinect path and the basic one.
+      if (options.wall) return calibrationWallPose(path_time + offset);
       return simulatedCameraPose(options.path, path_time + offset,
                                  options.shake ? options.noise_model : NoiseModel::basic);
     };
@@ -290,7 +295,7 @@ int main(int argc, char** argv)
     std::printf("%s: %zu frames %dx%d at %g Hz (every %ld), %.3f s of the %s path%s, depth %s, compression %s, "
                 "noise model %s%s%s%s\n",
                 options.output.c_str(), summary.frames, summary.width, summary.height, options.rate, options.every,
-                options.duration, simulatedPathName(options.path), skipped, options.depth_encoding.c_str(),
+                options.duration, options.wall ? "wall" : simulatedPathName(options.path), skipped, options.depth_encoding.c_str(),
                 options.compression.c_str(), noiseModelName(options.noise_model),
                 options.kinect_changes.empty() ? "" : " with ", options.kinect_changes.c_str(),
                 options.groundtruth.empty() ? "" : (", ground truth in " + options.groundtruth).c_str());

@@ -66,9 +66,9 @@ protected:
     char pattern[] = "/tmp/test_map_bag.XXXXXX";
     ASSERT_NE(::mkdtemp(pattern), nullptr);
     dir_ = pattern;
-    for (const char* tool : {"simulate_bag", "map_bag", "render_map", "map_to_mesh"})
+    for (const char* tool : {"simulate_bag", "map_bag", "render_map", "map_to_mesh", "calibrate_depth"})
       ASSERT_TRUE(fs::exists(toolPath(tool))) << toolPath(tool) << " is missing: build the tools first "
-                                              << "(make simulate_bag map_bag render_map map_to_mesh)";
+                                              << "(make simulate_bag map_bag render_map map_to_mesh calibrate_depth)";
   }
 
   void TearDown() override
@@ -362,6 +362,41 @@ TEST_F(MapBagTest, SimulateBagSetsKinectEffectsAndTheShake)
   ASSERT_EQ(run("simulate_bag", "--output " + path("b.bag") + short_run + path("b.txt") + " --noise-model basic"), 0);
   EXPECT_EQ(readFile(dir_ / "still.txt"), readFile(dir_ / "b.txt"));
   EXPECT_NE(readFile(dir_ / "still.txt"), readFile(dir_ / "k.txt"));
+}
+
+// simulate_bag --path wall renders the views calibrate_depth learns the camera's depth correction
+// from; map_bag reads it through its --config and says so, and a file that is not one is an error.
+TEST_F(MapBagTest, CalibrateDepthLearnsACorrectionThatMapBagApplies)
+{
+  const auto path = [this](const std::string& name) { return (dir_ / name).string(); };
+  ASSERT_EQ(run("simulate_bag", "--output " + path("wall.bag") + " --path wall --rate 2"), 0);
+  EXPECT_NE(readFile(dir_ / "simulate_bag.log").find("80 frames 640x480 at 2 Hz (every 1), 40.000 s of the wall path"),
+            std::string::npos);
+  ASSERT_EQ(run("calibrate_depth", "--bag " + path("wall.bag") + " --output " + path("correction.yaml")), 0);
+  const std::string report = readFile(dir_ / "calibrate_depth.log");
+  EXPECT_NE(report.find("80 of 80 frames of /camera/depth/image_raw used (0 left out), 32x24 cells over 640x480"),
+            std::string::npos);
+  const std::string correction = readFile(dir_ / "correction.yaml");
+  EXPECT_NE(correction.find("model: inverse_depth_offset"), std::string::npos) << correction;
+
+  ASSERT_EQ(run("simulate_bag", "--output " + path("loop.bag") + " --duration 0.3"), 0);
+  std::ofstream(path("corrected.yaml")) << "depth_to_cloud:\n  depth_correction: " << path("correction.yaml") << "\n";
+  ASSERT_EQ(run("map_bag", "--bag " + path("loop.bag") + " --output " + path("out") + " --config " + path("corrected.yaml")), 0);
+  const std::string summary = readFile(dir_ / "out" / "summary.json");
+  EXPECT_NE(summary.find("\"depth_correction\": \"" + path("correction.yaml") + "\""), std::string::npos) << summary;
+  EXPECT_EQ(jsonNumber(summary, "tracked"), jsonNumber(summary, "frames"));
+
+  // Not a correction: a bag, a missing file, a room instead of a wall.
+  std::ofstream(path("wrong.yaml")) << "depth_to_cloud:\n  depth_correction: " << path("loop.bag") << "\n";
+  EXPECT_EQ(run("map_bag", "--bag " + path("loop.bag") + " --output " + path("out2") + " --config " + path("wrong.yaml"), 1), 1);
+  EXPECT_NE(readFile(dir_ / "map_bag.log").find("parameter depth_correction: depth correction " + path("loop.bag") +
+                                                " is not an OpenCV FileStorage file"),
+            std::string::npos);
+  EXPECT_EQ(run("calibrate_depth", "--bag " + path("missing.bag") + " --output " + path("c.yaml"), 1), 1);
+  EXPECT_EQ(run("calibrate_depth", "--bag " + path("loop.bag") + " --output " + path("c.yaml"), 1), 1);
+  EXPECT_NE(readFile(dir_ / "calibrate_depth.log").find("wall views used"), std::string::npos);
+  EXPECT_FALSE(fs::exists(path("c.yaml")));
+  EXPECT_EQ(run("calibrate_depth", "--bag " + path("wall.bag"), 2), 2);
 }
 
 TEST_F(MapBagTest, BadInputFails)

@@ -35,6 +35,12 @@ double simulatedPathDuration(SimulatedPath path);
 bool parseSimulatedPath(const std::string& text, SimulatedPath* path);
 /// "loop", "desk_sweep" or "fast_rotation".
 const char* simulatedPathName(SimulatedPath path);
+/// Camera-to-world pose at time t (s) in front of the bare wall of makeCalibrationWall, as one
+/// calibrates a depth camera: backing away from 0.6 to 3.2 m and coming back, turning up to 15 deg,
+/// the wall filling the view; periodic with calibrationWallDuration(). No shake.
+Isometry calibrationWallPose(double t_seconds);
+/// Period of calibrationWallPose (s).
+double calibrationWallDuration();
 /// The hand's shake at time t (s): a camera-frame rotation, deterministic and smooth.
 Eigen::Matrix3d handHeldJitter(double t_seconds);
 }  // namespace kinect_mapping

@@ -10,4 +10,8 @@ namespace kinect_mapping
 /// chairs, an armchair, plants, cushions, a bench) so that every view of the scripted path
 /// constrains all six degrees of freedom. Same seed, same room.
 SimulatedScene makeIndoorRoom(unsigned seed = 1);
+
+/// A bare flat wall, the plane x = 0 facing +x, 10 m wide and 8 m high around z = 1.5 (for
+/// calibrationWallPose): what a depth camera is calibrated against.
+SimulatedScene makeCalibrationWall(unsigned seed = 1);
 }  // namespace kinect_mapping

@@ -106,9 +106,10 @@ void BagMapper::open()
 
 RunResult BagMapper::run()
 {
-  std::fprintf(stderr, "map_bag: %s: %zu depth images on %s, method %s%s\n", options_.bag.c_str(), result_.total,
+  const std::string& correction = settings_.pipeline.depth_to_cloud.depth_correction;
+  std::fprintf(stderr, "map_bag: %s: %zu depth images on %s, method %s%s%s%s\n", options_.bag.c_str(), result_.total,
                result_.depth_topic.c_str(), toString(settings_.pipeline.odometry.method).c_str(),
-               use_color_ ? ", with color" : "");
+               use_color_ ? ", with color" : "", correction.empty() ? "" : ", depth correction ", correction.c_str());
   progress_ = std::make_unique<Progress>(result_.total);
   const auto start = std::chrono::steady_clock::now();
 

@@ -114,6 +114,7 @@ std::string summaryJson(const Options& options, const Settings& settings, const 
        << "  \"camera_frame\": " << jsonString(run.camera_frame) << ",\n"
        << "  \"mount_source\": " << jsonString(run.mount_source) << ",\n"
        << "  \"use_color\": " << (settings.use_color ? "true" : "false") << ",\n"
+       << "  \"depth_correction\": " << jsonString(settings.pipeline.depth_to_cloud.depth_correction) << ",\n"
        << "  \"method\": " << jsonString(toString(settings.pipeline.odometry.method)) << ",\n"
        << "  \"frames\": " << summary.frames << ",\n"
        << "  \"frames_in_bag\": " << run.total << ",\n"
