@@ -7,6 +7,7 @@
   by a path relative to the current directory and nothing else, is mapped.
 - Every command of the README's "Commands for the running chain" block runs against that chain.
 - A bag that does not exist ends the launch with a message that names the file.
+- The depth_correction arg of mapping.launch and replay.launch reaches depth_to_cloud.
 
 The launches run in roslaunch processes of their own, each with its own master, in a scratch
 directory, exactly as from a user's shell.
@@ -149,6 +150,22 @@ class NewUser(unittest.TestCase):
             self.assertEqual(required, allowed, launch_file + " lists as required:\n" + output)
             self.assertNotIn("_flag", output, launch_file + " shows internal args:\n" + output)
             self.assertNotIn("undocumented", output, launch_file + " has args without doc=:\n" + output)
+
+    def test_depth_correction_arg_reaches_depth_to_cloud(self):
+        def depth_correction(*args):
+            output = subprocess.run(["roslaunch", PACKAGE] + list(args) + ["--dump-params"], stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, universal_newlines=True, timeout=60).stdout
+            found = re.findall(r"^/mapping/depth_to_cloud/depth_correction: (.*)$", output, re.M)
+            self.assertEqual(len(found), 1, " ".join(args) + ":\n" + output)
+            return found[0].strip()
+
+        self.assertEqual(depth_correction("mapping.launch", "capture:=false", "depth_correction:=/tmp/kinect.yaml"),
+                         "/tmp/kinect.yaml")
+        self.assertEqual(depth_correction("replay.launch", "bag:=x.bag", "depth_correction:=/tmp/kinect.yaml"),
+                         "/tmp/kinect.yaml")
+        # Not given: the config file's, which is none; none: no correction whatever the config says.
+        self.assertEqual(depth_correction("mapping.launch", "capture:=false"), "''")
+        self.assertEqual(depth_correction("replay.launch", "bag:=x.bag", "depth_correction:=none"), "''")
 
     def test_missing_bag_ends_the_launch_naming_the_file(self):
         launch = Launch(self.directory, [PACKAGE, "replay.launch", "bag:=no_such.bag"])
