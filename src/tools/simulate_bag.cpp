@@ -69,7 +69,7 @@ struct Options
   NoiseModel noise_model = NoiseModel::kinect;
   KinectSensorSettings kinect;
   bool shake = true;           // the kinect model's hand-held shake on the path
-  std::string kinect_changes;  // the --kinect settings, as given, for the summary line
+  std::string kinect_changes;  // the --kinect settings as given and --no-shake, for the summary line
   SimulatedPath path = SimulatedPath::loop;
   bool wall = false;  // --path wall: the calibration wall instead of the room
   long every = 1;
