@@ -11,8 +11,10 @@ method="${METHOD:-icp}"
 noise_model="${NOISE_MODEL:-kinect}"
 mkdir -p "$out"
 echo "demo: rendering one loop of the simulated Kinect ($noise_model model) into $out/simulated.bag"
+# Uncompressed, as rosbag record writes: lz4 saves a fifth of the bag's size on noisy depth and costs
+# map_bag about a sixth of its speed in decompression.
 rosrun kinect_mapping simulate_bag --output "$out/simulated.bag" --groundtruth "$out/groundtruth.txt" \
-  --noise-model "$noise_model"
+  --noise-model "$noise_model" --compression none
 echo "demo: mapping it with $method"
 rosrun kinect_mapping map_bag --bag "$out/simulated.bag" --output "$out" --method "$method"
 echo "demo: trajectory against ground truth"

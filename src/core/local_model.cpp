@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "depth_noise.h"
+#include "radix_sort.h"
 #include "voxel_key.h"
 
 namespace kinect_mapping
@@ -148,7 +149,7 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
         if (inView(T_camera_odom * p.getVector3fMap()))
           entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p, k->weights[i]});
       }
-    std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+    stableSortByKey(&entries, [](const Entry& e) { return e.key; });
     result->reserve(entries.size() / 2);
     for (size_t begin = 0; begin < entries.size();)
     {

@@ -133,7 +133,8 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
       const Eigen::Vector3f p = sorted[slot];
       const uint32_t k = sorted_index[slot];
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+      // The lower triangle alone (xx, yx, zx, yy, zy, zz): the solver reads no more of it.
+      double xx = 0.0, yx = 0.0, zx = 0.0, yy = 0.0, zy = 0.0, zz = 0.0;
       int neighbours = 0;
       for (int r = 0; r < neighbour_cells; ++r)
         for (uint32_t j = neighbour_ranges[r].first; j < neighbour_ranges[r].second; ++j)
@@ -142,12 +143,19 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
           if (d.squaredNorm() > radius_sq) continue;
           const Eigen::Vector3d q = d.cast<double>();
           sum += q;
-          sum_sq.noalias() += q * q.transpose();
+          xx += q.x() * q.x();
+          yx += q.y() * q.x();
+          zx += q.z() * q.x();
+          yy += q.y() * q.y();
+          zy += q.z() * q.y();
+          zz += q.z() * q.z();
           ++neighbours;
         }
       normals[k].setConstant(std::numeric_limits<float>::quiet_NaN());
       if (neighbours < settings.min_neighbours) continue;
       const Eigen::Vector3d mean = sum / neighbours;
+      Eigen::Matrix3d sum_sq;
+      sum_sq << xx, 0.0, 0.0, yx, yy, 0.0, zx, zy, zz;
       const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
       solver.computeDirect(covariance);

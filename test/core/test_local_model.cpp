@@ -10,6 +10,8 @@
 #include <kinect_mapping/local_model.h>
 #include <kinect_mapping/sim/path.h>
 
+#include "../../src/core/radix_sort.h"
+
 using namespace kinect_mapping;
 
 namespace
@@ -42,6 +44,24 @@ double rmsDepthError(const CloudNormal& cloud, double depth)
   return std::sqrt(sum / std::max<size_t>(cloud.size(), 1));
 }
 }  // namespace
+
+// The fused model's voxel sort: the order std::stable_sort gives, on keys that share their high
+// bytes (one room's voxels) and on keys that differ in every byte.
+TEST(LocalModel, RadixSortIsStableSort)
+{
+  std::mt19937_64 random(7);
+  for (const uint64_t mask : {uint64_t{0x3FF}, ~uint64_t{0}})
+  {
+    std::vector<std::pair<uint64_t, int>> items;
+    for (int i = 0; i < 5000; ++i) items.emplace_back((random() & mask) | (uint64_t{42} << 50), i);
+    for (int i = 0; i < 500; ++i) items.push_back({items[random() % items.size()].first, 5000 + i});
+    std::vector<std::pair<uint64_t, int>> expected = items;
+    std::stable_sort(expected.begin(), expected.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    stableSortByKey(&items, [](const std::pair<uint64_t, int>& item) { return item.first; });
+    EXPECT_EQ(items, expected);
+  }
+}
 
 TEST(LocalModel, NamesParseBack)
 {
