@@ -96,19 +96,19 @@ struct View
     std::vector<int> finite;
     finite.reserve(cloud.size());
     size_t in_view = 0;
+    // One pass: the image is filled before it is known whether the cloud is a camera's view.
+    image = DepthImage(settings.visibility_cell);
     for (int i = 0; i < static_cast<int>(cloud.size()); ++i)
     {
       const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
       if (!p.allFinite()) continue;
       finite.push_back(i);
-      in_view += inView(p);
+      if (!inView(p)) continue;
+      ++in_view;
+      image.add(p);
     }
     camera = !finite.empty() && in_view >= 0.9 * finite.size();
-    if (camera)
-    {
-      image = DepthImage(settings.visibility_cell);
-      for (const int i : finite) image.add(cloud.points[i].getVector3fMap());
-    }
+    if (!camera) image = DepthImage();
     const std::vector<int> spread_indices = spread(finite.size(), settings.max_points);
     const auto keep = [&](int i) {
       points.push_back(cloud.points[i].getVector3fMap());
