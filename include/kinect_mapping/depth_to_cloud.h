@@ -55,4 +55,10 @@ struct ColorImageView
 Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics,
                         const DepthToCloudSettings& settings, const ColorImageView* color,
                         std::string* error);
+
+/// The same into `cloud`, whose points are kept when it already holds width x height of them: a
+/// caller that converts frame after frame into one cloud saves constructing 300k points each
+/// time. False and `error` where the other returns nullptr; the header is left as it is.
+bool depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics, const DepthToCloudSettings& settings,
+                  const ColorImageView* color, Cloud* cloud, std::string* error);
 }  // namespace kinect_mapping

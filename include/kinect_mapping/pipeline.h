@@ -103,6 +103,8 @@ private:
   std::vector<SegmentPose> segmented() const;
 
   PipelineSettings settings_;
+  // Each frame's organized cloud, only used within process(): its points are reused.
+  Cloud organized_;
   Odometry odometry_;
   VoxelMap map_;
   KeyframeMapper mapper_;

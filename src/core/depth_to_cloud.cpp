@@ -14,9 +14,16 @@ Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& int
                         const DepthToCloudSettings& settings, const ColorImageView* color,
                         std::string* error)
 {
+  auto cloud = std::make_shared<Cloud>();
+  return depthToCloud(depth, intrinsics, settings, color, cloud.get(), error) ? cloud : nullptr;
+}
+
+bool depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsics, const DepthToCloudSettings& settings,
+                  const ColorImageView* color, Cloud* cloud, std::string* error)
+{
   auto fail = [error](const std::string& why) {
     if (error) *error = why;
-    return Cloud::Ptr();
+    return false;
   };
   if (!intrinsics.valid() || !std::isfinite(intrinsics.fx) || !std::isfinite(intrinsics.fy) ||
       !std::isfinite(intrinsics.cx) || !std::isfinite(intrinsics.cy))
@@ -36,10 +43,10 @@ Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& int
                 color->step < 3 * color->width))
     return fail("color image size differs from the depth image");
 
-  auto cloud = std::make_shared<Cloud>();
   cloud->width = depth.width;
   cloud->height = depth.height;
   cloud->is_dense = false;
+  // Every field the loop does not write (the padding) is the same in a kept point as in a new one.
   cloud->points.resize(static_cast<size_t>(depth.width) * depth.height);
 
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -95,6 +102,6 @@ Cloud::Ptr depthToCloud(const DepthImageView& depth, const CameraIntrinsics& int
       p.a = 255;
     }
   }
-  return cloud;
+  return true;
 }
 }  // namespace kinect_mapping

@@ -133,11 +133,11 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   };
 
   std::string error;
-  const Cloud::Ptr organized = depthToCloud(depth, intrinsics, settings_.depth_to_cloud, color, &error);
+  const bool converted = depthToCloud(depth, intrinsics, settings_.depth_to_cloud, color, &organized_, &error);
   result.times.depth_to_cloud = watch.lap();
-  if (!organized) return skip(error);
+  if (!converted) return skip(error);
 
-  const CloudNormal::Ptr with_normals = downsampleWithNormals(*organized, settings_.normals, settings_.downsample);
+  const CloudNormal::Ptr with_normals = downsampleWithNormals(organized_, settings_.normals, settings_.downsample);
   result.times.downsample = watch.lap();
   if (with_normals->size() < 3) return skip("no valid point with a normal in range");
 

@@ -1,7 +1,7 @@
 // The depth correction (depth_correction.h): learned from simulated Kinect views of a flat wall,
 // it matches the camera's own bias field less its affine part; a camera without a bias learns
-// none; a view that is not a wall is left out; depthToCloud applies it; the file round-trips and
-// the depth_to_cloud parameter reads it.
+// none; a view that is not a wall is left out; depthToCloud applies it, also into a cloud it
+// reuses; the file round-trips and the depth_to_cloud parameter reads it.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -174,6 +174,59 @@ TEST(DepthCorrection, DepthToCloudAddsTheOffsetToTheInverseDepth)
   ASSERT_TRUE(larger) << error;
   EXPECT_NEAR(larger->points[0].z, 1.0 / (0.5 + 0.01), 1e-6);
   EXPECT_NEAR(larger->points[7].z, 1.0 / (0.5 + 0.03), 1e-6);
+}
+
+// The pipeline converts every frame into one cloud: a pixel valid in one frame and not in the next,
+// and the corrected depth, must come out as a fresh conversion gives them.
+TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
+{
+  DepthCorrection correction;
+  correction.image_width = 4;
+  correction.image_height = 2;
+  correction.grid_columns = 2;
+  correction.grid_rows = 1;
+  correction.inverse_depth_offset = {0.01f, 0.03f};
+  CameraIntrinsics intrinsics;
+  intrinsics.width = 4;
+  intrinsics.height = 2;
+  intrinsics.cx = 1.5;
+  intrinsics.cy = 0.5;
+  DepthToCloudSettings settings;
+  settings.depth_correction_table = makeDepthCorrectionTable(correction);
+  const auto viewOf = [](const std::vector<uint16_t>& mm) {
+    DepthImageView view;
+    view.data = reinterpret_cast<const uint8_t*>(mm.data());
+    view.width = 4;
+    view.height = 2;
+    view.step = 8;
+    return view;
+  };
+  const std::vector<uint16_t> first = {1000, 2000, 3000, 0, 1500, 2500, 0, 900};
+  const std::vector<uint16_t> second = {0, 2100, 0, 1200, 1600, 0, 3100, 950};
+  Cloud reused;
+  std::string error;
+  ASSERT_TRUE(depthToCloud(viewOf(first), intrinsics, settings, nullptr, &reused, &error)) << error;
+  ASSERT_TRUE(depthToCloud(viewOf(second), intrinsics, settings, nullptr, &reused, &error)) << error;
+  const Cloud::Ptr fresh = depthToCloud(viewOf(second), intrinsics, settings, nullptr, &error);
+  ASSERT_TRUE(fresh) << error;
+  ASSERT_EQ(reused.size(), fresh->size());
+  EXPECT_EQ(reused.width, 4u);
+  EXPECT_EQ(reused.height, 2u);
+  for (size_t i = 0; i < fresh->size(); ++i)
+  {
+    const Point& a = reused.points[i];
+    const Point& b = fresh->points[i];
+    EXPECT_EQ(std::isnan(a.z), std::isnan(b.z)) << "pixel " << i;
+    if (!std::isnan(b.z)) EXPECT_EQ(a.getVector4fMap(), b.getVector4fMap()) << "pixel " << i;
+    EXPECT_EQ(a.rgba, b.rgba) << "pixel " << i;
+  }
+  EXPECT_TRUE(std::isnan(reused.points[0].z));  // valid in the first frame, not in the second
+
+  // A wrong image leaves the cloud as it was and says why.
+  intrinsics.width = 5;
+  EXPECT_FALSE(depthToCloud(viewOf(second), intrinsics, settings, nullptr, &reused, &error));
+  EXPECT_NE(error.find("camera_info"), std::string::npos) << error;
+  EXPECT_EQ(reused.size(), fresh->size());
 }
 
 TEST(DepthCorrection, FileRoundTripsAndABadFileIsReportedByTheParameter)
