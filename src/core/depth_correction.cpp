@@ -99,7 +99,7 @@ bool writeDepthCorrection(const std::string& path, const DepthCorrection& correc
 bool readDepthCorrection(const std::string& path, DepthCorrection* correction, std::string* error)
 {
   auto fail = [error, &path](const std::string& why) {
-    if (error) *error = "depth correction " + path + ": " + why;
+    if (error) *error = "depth correction " + path + " " + why;
     return false;
   };
   // Checked first: OpenCV logs its own error for a missing file.

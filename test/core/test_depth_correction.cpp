@@ -79,6 +79,38 @@ double rms(const std::vector<float>& values)
   for (const float value : values) squares += double(value) * value;
   return std::sqrt(squares / values.size());
 }
+
+// A 4 x 2 camera and a correction of two cells across it, 0.01 and 0.03 in inverse depth.
+CameraIntrinsics smallCamera()
+{
+  CameraIntrinsics intrinsics;
+  intrinsics.width = 4;
+  intrinsics.height = 2;
+  intrinsics.cx = 1.5;
+  intrinsics.cy = 0.5;
+  return intrinsics;
+}
+
+DepthCorrection twoCellCorrection()
+{
+  DepthCorrection correction;
+  correction.image_width = 4;
+  correction.image_height = 2;
+  correction.grid_columns = 2;
+  correction.grid_rows = 1;
+  correction.inverse_depth_offset = {0.01f, 0.03f};
+  return correction;
+}
+
+DepthImageView smallView(const std::vector<uint16_t>& depth_mm)
+{
+  DepthImageView view;
+  view.data = reinterpret_cast<const uint8_t*>(depth_mm.data());
+  view.width = 4;
+  view.height = 2;
+  view.step = 8;
+  return view;
+}
 }  // namespace
 
 TEST(DepthCorrection, LearnsTheKinectBiasFieldFromViewsOfAWall)
@@ -133,25 +165,11 @@ TEST(DepthCorrection, AViewOfTheRoomIsNotAWallAndIsLeftOut)
 
 TEST(DepthCorrection, DepthToCloudAddsTheOffsetToTheInverseDepth)
 {
-  DepthCorrection correction;
-  correction.image_width = 4;
-  correction.image_height = 2;
-  correction.grid_columns = 2;
-  correction.grid_rows = 1;
-  correction.inverse_depth_offset = {0.01f, 0.03f};
-  CameraIntrinsics intrinsics;
-  intrinsics.width = 4;
-  intrinsics.height = 2;
-  intrinsics.cx = 1.5;
-  intrinsics.cy = 0.5;
+  CameraIntrinsics intrinsics = smallCamera();
   const std::vector<uint16_t> depth_mm(8, 2000);
-  DepthImageView view;
-  view.data = reinterpret_cast<const uint8_t*>(depth_mm.data());
-  view.width = 4;
-  view.height = 2;
-  view.step = 8;
+  DepthImageView view = smallView(depth_mm);
   DepthToCloudSettings settings;
-  settings.depth_correction_table = makeDepthCorrectionTable(correction);
+  settings.depth_correction_table = makeDepthCorrectionTable(twoCellCorrection());
   std::string error;
   const Cloud::Ptr cloud = depthToCloud(view, intrinsics, settings, nullptr, &error);
   ASSERT_TRUE(cloud) << error;
@@ -180,34 +198,16 @@ TEST(DepthCorrection, DepthToCloudAddsTheOffsetToTheInverseDepth)
 // and the corrected depth, must come out as a fresh conversion gives them.
 TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
 {
-  DepthCorrection correction;
-  correction.image_width = 4;
-  correction.image_height = 2;
-  correction.grid_columns = 2;
-  correction.grid_rows = 1;
-  correction.inverse_depth_offset = {0.01f, 0.03f};
-  CameraIntrinsics intrinsics;
-  intrinsics.width = 4;
-  intrinsics.height = 2;
-  intrinsics.cx = 1.5;
-  intrinsics.cy = 0.5;
+  CameraIntrinsics intrinsics = smallCamera();
   DepthToCloudSettings settings;
-  settings.depth_correction_table = makeDepthCorrectionTable(correction);
-  const auto viewOf = [](const std::vector<uint16_t>& mm) {
-    DepthImageView view;
-    view.data = reinterpret_cast<const uint8_t*>(mm.data());
-    view.width = 4;
-    view.height = 2;
-    view.step = 8;
-    return view;
-  };
+  settings.depth_correction_table = makeDepthCorrectionTable(twoCellCorrection());
   const std::vector<uint16_t> first = {1000, 2000, 3000, 0, 1500, 2500, 0, 900};
   const std::vector<uint16_t> second = {0, 2100, 0, 1200, 1600, 0, 3100, 950};
   Cloud reused;
   std::string error;
-  ASSERT_TRUE(depthToCloud(viewOf(first), intrinsics, settings, nullptr, &reused, &error)) << error;
-  ASSERT_TRUE(depthToCloud(viewOf(second), intrinsics, settings, nullptr, &reused, &error)) << error;
-  const Cloud::Ptr fresh = depthToCloud(viewOf(second), intrinsics, settings, nullptr, &error);
+  ASSERT_TRUE(depthToCloud(smallView(first), intrinsics, settings, nullptr, &reused, &error)) << error;
+  ASSERT_TRUE(depthToCloud(smallView(second), intrinsics, settings, nullptr, &reused, &error)) << error;
+  const Cloud::Ptr fresh = depthToCloud(smallView(second), intrinsics, settings, nullptr, &error);
   ASSERT_TRUE(fresh) << error;
   ASSERT_EQ(reused.size(), fresh->size());
   EXPECT_EQ(reused.width, 4u);
@@ -224,7 +224,7 @@ TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
 
   // A wrong image leaves the cloud as it was and says why.
   intrinsics.width = 5;
-  EXPECT_FALSE(depthToCloud(viewOf(second), intrinsics, settings, nullptr, &reused, &error));
+  EXPECT_FALSE(depthToCloud(smallView(second), intrinsics, settings, nullptr, &reused, &error));
   EXPECT_NE(error.find("camera_info"), std::string::npos) << error;
   EXPECT_EQ(reused.size(), fresh->size());
 }
