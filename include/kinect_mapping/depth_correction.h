@@ -7,8 +7,11 @@
 /// and tilt, so the learned correction has no affine part: it straightens the bowl, it does not
 /// rescale depth.
 #include <cstddef>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <kinect_mapping/types.h>
@@ -36,6 +39,14 @@ struct DepthCorrectionTable
   DepthCorrection correction;
   /// image_height x image_width offsets, row-major (1/m).
   std::vector<float> pixel_offsets;
+
+  /// The offsets of a width x height image, row-major: pixel_offsets at the calibrated size,
+  /// else computed on the first call for that size and kept as long as the table (thread-safe).
+  const float* offsetsFor(int width, int height) const;
+
+private:
+  mutable std::mutex mutex_;
+  mutable std::map<std::pair<int, int>, std::vector<float>> other_sizes_;
 };
 
 /// The table of a valid `correction`.

@@ -64,6 +64,15 @@ std::vector<float> pixelOffsets(const DepthCorrection& correction, int width, in
   return offsets;
 }
 
+const float* DepthCorrectionTable::offsetsFor(int width, int height) const
+{
+  if (width == correction.image_width && height == correction.image_height) return pixel_offsets.data();
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<float>& offsets = other_sizes_[{width, height}];
+  if (offsets.empty()) offsets = pixelOffsets(correction, width, height);
+  return offsets.data();
+}
+
 std::shared_ptr<const DepthCorrectionTable> makeDepthCorrectionTable(const DepthCorrection& correction)
 {
   auto table = std::make_shared<DepthCorrectionTable>();
@@ -202,15 +211,18 @@ DepthCalibrationFrame DepthCalibration::addFrame(const DepthImageView& depth, co
     for (size_t i = 0; i < samples.size(); ++i) inlier[i] = deviations[i] <= band;
   }
 
+  // The residual's sign: the offset that brings the reading onto the plane.
+  std::vector<double> residuals(samples.size());
+  for (size_t i = 0; i < samples.size(); ++i)
+    residuals[i] = plane.dot(affineBasis(samples[i].u, samples[i].v, depth.width, depth.height)) -
+                   samples[i].inverse_depth;
   size_t inliers = 0;
   double squares = 0.0;
   std::vector<double> depths;
   for (size_t i = 0; i < samples.size(); ++i)
     if (inlier[i])
     {
-      const double residual = plane.dot(affineBasis(samples[i].u, samples[i].v, depth.width, depth.height)) -
-                              samples[i].inverse_depth;
-      squares += residual * residual;
+      squares += residuals[i] * residuals[i];
       depths.push_back(1.0 / samples[i].inverse_depth);
       ++inliers;
     }
@@ -221,7 +233,6 @@ DepthCalibrationFrame DepthCalibration::addFrame(const DepthImageView& depth, co
     return leave_out("one plane explains only " + std::to_string(static_cast<int>(100 * frame.plane_fraction)) +
                      " % of the readings: not a view of a flat wall");
 
-  // The residual's sign: the offset that brings the reading onto the plane.
   for (size_t i = 0; i < samples.size(); ++i)
     if (inlier[i])
     {
@@ -230,8 +241,7 @@ DepthCalibrationFrame DepthCalibration::addFrame(const DepthImageView& depth, co
       const int cy = std::min(static_cast<int>((samples[i].v + 0.5) * settings_.grid_rows / depth.height),
                               settings_.grid_rows - 1);
       const size_t cell = static_cast<size_t>(cy) * settings_.grid_columns + cx;
-      cell_sum_[cell] += plane.dot(affineBasis(samples[i].u, samples[i].v, depth.width, depth.height)) -
-                         samples[i].inverse_depth;
+      cell_sum_[cell] += residuals[i];
       cell_count_[cell] += 1.0;
     }
   ++frames_used_;

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <limits>
-#include <vector>
 
 #include <kinect_mapping/depth_correction.h>
 
@@ -53,22 +52,9 @@ bool depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsic
   const float inv_fx = 1.0f / intrinsics.fx, inv_fy = 1.0f / intrinsics.fy;
   const float cx = intrinsics.cx, cy = intrinsics.cy;
   const float min_depth = settings.min_depth, max_depth = settings.max_depth;
-  // The correction's offsets for this image: its own table at the calibrated size, else computed
-  // at the same relative positions.
-  const float* offsets = nullptr;
-  std::vector<float> resized_offsets;
-  if (const DepthCorrectionTable* table = settings.depth_correction_table.get())
-  {
-    if (depth.width == table->correction.image_width && depth.height == table->correction.image_height)
-    {
-      offsets = table->pixel_offsets.data();
-    }
-    else
-    {
-      resized_offsets = pixelOffsets(table->correction, depth.width, depth.height);
-      offsets = resized_offsets.data();
-    }
-  }
+  // At another size than the calibrated one, the correction at the same relative positions.
+  const DepthCorrectionTable* table = settings.depth_correction_table.get();
+  const float* offsets = table ? table->offsetsFor(depth.width, depth.height) : nullptr;
   for (int v = 0; v < depth.height; ++v)
   {
     const uint8_t* color_row = color ? color->data + static_cast<size_t>(v) * color->step : nullptr;
