@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <omp.h>
+
 #include "organized_normal.h"
 #include "voxel_key.h"
 
@@ -28,11 +30,22 @@ struct Voxel
   }
 };
 
+// A voxel of one chunk's table that an earlier chunk's table also has: its index here, and that
+// table and the index there.
+struct SharedVoxel
+{
+  uint32_t index;
+  uint32_t table;
+  uint32_t earlier_index;
+};
+
 // Sums per voxel, found through 4x4x4 blocks of voxels: a hash of the blocks gives each one a
 // dense array of 64 voxel indices. A frame touches a few thousand blocks, whose hash stays in
 // cache, where a flat hash of its ~100k voxels would miss the cache on nearly every new voxel.
-// Voxels stay in first-seen order, which keeps the output deterministic.
-class VoxelTable
+// Voxels stay in first-seen order, which keeps the output deterministic. Aligned to a cache
+// line: the chunks' tables sit side by side, and each thread writes its own table's members on
+// every pixel.
+class alignas(64) VoxelTable
 {
 public:
   /// Empties the table, keeping its memory: on this class of machine a fresh page costs more
@@ -57,13 +70,11 @@ public:
     last_key_ = last_block_ = kEmpty;
   }
 
-  /// The voxel of `key` if the table has it.
-  Voxel* find(uint64_t key)
+  /// The index of the voxel of `key`, or kNone if the table does not have it.
+  uint32_t existingIndexOf(uint64_t key) const
   {
     const size_t slot = slotOf(key & ~kLocalBits);
-    if (blocks_[slot].key == kEmpty) return nullptr;
-    const uint32_t index = block_voxels_[blocks_[slot].first + local(key)];
-    return index == kNone ? nullptr : &voxels_[index];
+    return blocks_[slot].key == kEmpty ? kNone : block_voxels_[blocks_[slot].first + local(key)];
   }
 
   /// The index of the voxel of `key`, created empty on first sight. Neighbouring pixels of an
@@ -105,25 +116,28 @@ public:
   Voxel& at(uint64_t key) { return voxels_[indexOf(key)]; }
   Voxel& voxel(uint32_t index) { return voxels_[index]; }
 
-  /// Moves the sums of the voxels that `earlier` also has into it and empties them here. Chunks
-  /// of an image share only the voxels along their seam, so `earlier` is searched, never grown.
-  void mergeSharedInto(VoxelTable* earlier)
+  /// The voxels of this table that one of the `count` tables at `earlier` also has, each with
+  /// the first of them that has it. Reads the tables only, so that every chunk can look for its
+  /// own in parallel: chunks of an image share only the voxels along their seam.
+  void findShared(const VoxelTable* earlier, int count, std::vector<SharedVoxel>* shared) const
   {
-    for (size_t i = 0; i < voxels_.size(); ++i)
-    {
-      if (voxels_[i].count == 0) continue;
-      Voxel* shared = earlier->find(keys_[i]);
-      if (!shared) continue;
-      shared->add(voxels_[i]);
-      voxels_[i] = Voxel();
-    }
+    shared->clear();
+    for (uint32_t i = 0; i < voxels_.size(); ++i)
+      for (int table = 0; table < count; ++table)
+      {
+        const uint32_t index = earlier[table].existingIndexOf(keys_[i]);
+        if (index == kNone) continue;
+        shared->push_back({i, static_cast<uint32_t>(table), index});
+        break;
+      }
   }
 
   const std::vector<Voxel>& voxels() const { return voxels_; }
 
+  static constexpr uint32_t kNone = ~uint32_t(0);
+
 private:
   static constexpr uint64_t kEmpty = ~uint64_t(0);
-  static constexpr uint32_t kNone = ~uint32_t(0);
   static constexpr int kBlockVoxels = 64;
   // The two low bits of each axis of a voxel key (see voxelKey) index the voxel in its block.
   static constexpr uint64_t kLocalBits = 0x3ull | (0x3ull << 21) | (0x3ull << 42);
@@ -206,65 +220,106 @@ void accumulate(Voxel* voxel, const Eigen::Vector3f& p, const PointNormal& point
   ++voxel->count;
 }
 
-// Runs `fill(table, begin, end)` over `items` split into one contiguous chunk per thread, then
-// moves each voxel that two chunks share into the earlier one: the voxels are the chunks' in
-// order, which does not depend on scheduling. The tables belong to the calling thread and are
-// reused by its next call; the result is valid until then.
-template <typename Fill>
-const std::vector<VoxelTable>& parallelTables(size_t items, size_t points_per_item, int num_threads, const Fill& fill)
+// False for a voxel that is left out: emptied by a merge (a count of 0), with fewer points than
+// the settings ask, or, with normals, without a surface (its points had no normal between them).
+bool kept(const Voxel& voxel, const DownsampleSettings& settings, bool with_normals)
 {
-  const int chunks = static_cast<int>(std::max<size_t>(1, std::min<size_t>(std::max(1, num_threads), items)));
-  thread_local std::vector<VoxelTable> calling_thread_tables;
-  // Named outside the parallel region: there, the thread_local would be each worker's own.
-  std::vector<VoxelTable>& tables = calling_thread_tables;
-  if (tables.size() != static_cast<size_t>(chunks)) tables.resize(chunks);
-  for (int c = 0; c < chunks; ++c) tables[c].reset(items * points_per_item / chunks);
-#pragma omp parallel for num_threads(chunks) schedule(static, 1)
-  for (int c = 0; c < chunks; ++c) fill(&tables[c], items * c / chunks, items * (c + 1) / chunks);
-  for (int c = 1; c < chunks; ++c)
-    for (int earlier = 0; earlier < c; ++earlier) tables[c].mergeSharedInto(&tables[earlier]);
-  return tables;
+  if (voxel.count == 0 || voxel.count < settings.min_points_per_voxel) return false;
+  return !with_normals || voxel.normal.norm() > 1e-6f;
+}
+
+// The point of a kept voxel's means.
+template <typename PointT>
+PointT voxelPoint(const Voxel& voxel, bool with_normals)
+{
+  PointT q;
+  q.getVector3fMap() = voxel.position / voxel.count;
+  const Eigen::Vector3f color = voxel.color / voxel.count;
+  // A mean of channels is in [0, 255], where adding 0.5 and truncating rounds to nearest; lround
+  // would be a library call per channel of ~100k voxels a frame.
+  q.r = static_cast<uint8_t>(color.x() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+  q.g = static_cast<uint8_t>(color.y() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+  q.b = static_cast<uint8_t>(color.z() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
+  q.a = 255;
+  if constexpr (std::is_same<PointT, PointNormal>::value)
+  {
+    if (with_normals)
+    {
+      q.getNormalVector3fMap() = voxel.normal / voxel.normal.norm();
+      q.curvature = 0.0f;
+    }
+  }
+  return q;
 }
 
 template <typename PointT>
-typename pcl::PointCloud<PointT>::Ptr toCloud(const std::vector<VoxelTable>& tables, const DownsampleSettings& settings,
-                                              bool with_normals, const pcl::PCLHeader& header)
+typename pcl::PointCloud<PointT>::Ptr emptyCloud(const pcl::PCLHeader& header)
 {
   auto out = std::make_shared<pcl::PointCloud<PointT>>();
   out->header = header;
-  size_t total = 0;
-  for (const VoxelTable& table : tables) total += table.voxels().size();
-  out->reserve(total);
-  for (const VoxelTable& table : tables)
+  out->is_dense = true;
+  return out;
+}
+
+// The voxel grid of `items` (rows of an image, or points) split into one contiguous chunk per
+// thread: each thread runs `fill(table, begin, end)` on its chunk, finds the voxels it shares
+// with earlier chunks, and writes its voxels' points; the shared ones are moved into the earlier
+// chunk's in between. The points are the chunks' in order, which does not depend on scheduling.
+// Each table stays with the thread that fills it, also for the output: read by another core, a
+// table's megabyte would move between the cores' caches twice a frame, which cost more than the
+// fill itself.
+template <typename PointT, typename Fill>
+typename pcl::PointCloud<PointT>::Ptr voxelize(size_t items, size_t points_per_item, const DownsampleSettings& settings,
+                                               bool with_normals, const pcl::PCLHeader& header, const Fill& fill)
+{
+  const int chunks = static_cast<int>(std::max<size_t>(1, std::min<size_t>(std::max(1, settings.num_threads), items)));
+  // The tables belong to the calling thread and are reused by its next call, keeping their memory.
+  thread_local std::vector<VoxelTable> calling_thread_tables;
+  thread_local std::vector<std::vector<SharedVoxel>> calling_thread_shared;
+  // Named outside the parallel region: there, a thread_local would be each worker's own.
+  std::vector<VoxelTable>& tables = calling_thread_tables;
+  std::vector<std::vector<SharedVoxel>>& shared = calling_thread_shared;
+  if (tables.size() != static_cast<size_t>(chunks)) tables.resize(chunks);
+  if (shared.size() != static_cast<size_t>(chunks)) shared.resize(chunks);
+  std::vector<size_t> first_point(chunks + 1, 0);
+  auto out = emptyCloud<PointT>(header);
+#pragma omp parallel num_threads(chunks)
   {
-    for (const Voxel& voxel : table.voxels())
+    // Fewer threads than chunks (in a nested region, say) take several chunks each, in the same order.
+    const int threads = omp_get_num_threads(), thread = omp_get_thread_num();
+    for (int c = thread; c < chunks; c += threads)
     {
-      // A voxel emptied by a merge has a count of 0.
-      if (voxel.count == 0 || voxel.count < settings.min_points_per_voxel) continue;
-      PointT q;
-      q.getVector3fMap() = voxel.position / voxel.count;
-      const Eigen::Vector3f color = voxel.color / voxel.count;
-      // A mean of channels is in [0, 255], where adding 0.5 and truncating rounds to nearest; lround
-      // would be a library call per channel of ~100k voxels a frame.
-      q.r = static_cast<uint8_t>(color.x() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
-      q.g = static_cast<uint8_t>(color.y() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
-      q.b = static_cast<uint8_t>(color.z() + 0.5f);  // NOLINT(bugprone-incorrect-roundings)
-      q.a = 255;
-      if constexpr (std::is_same<PointT, PointNormal>::value)
+      tables[c].reset(items * points_per_item / chunks);
+      fill(&tables[c], items * c / chunks, items * (c + 1) / chunks);
+    }
+#pragma omp barrier
+    for (int c = thread; c < chunks; c += threads) tables[c].findShared(tables.data(), c, &shared[c]);
+#pragma omp barrier
+#pragma omp single
+    for (int c = 1; c < chunks; ++c)
+      for (const SharedVoxel& s : shared[c])
       {
-        if (with_normals)
-        {
-          // A voxel whose points had no normal between them has no surface to register against.
-          const float norm = voxel.normal.norm();
-          if (!(norm > 1e-6f)) continue;
-          q.getNormalVector3fMap() = voxel.normal / norm;
-          q.curvature = 0.0f;
-        }
+        tables[s.table].voxel(s.earlier_index).add(tables[c].voxel(s.index));
+        tables[c].voxel(s.index) = Voxel();
       }
-      out->push_back(q);
+    for (int c = thread; c < chunks; c += threads)
+      first_point[c + 1] = static_cast<size_t>(std::count_if(tables[c].voxels().begin(), tables[c].voxels().end(),
+                                                             [&](const Voxel& v) { return kept(v, settings, with_normals); }));
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int c = 0; c < chunks; ++c) first_point[c + 1] += first_point[c];
+      out->points.resize(first_point[chunks]);
+    }
+    for (int c = thread; c < chunks; c += threads)
+    {
+      size_t k = first_point[c];
+      for (const Voxel& voxel : tables[c].voxels())
+        if (kept(voxel, settings, with_normals)) out->points[k++] = voxelPoint<PointT>(voxel, with_normals);
     }
   }
-  out->is_dense = true;
+  out->width = static_cast<uint32_t>(out->points.size());
+  out->height = 1;
   return out;
 }
 
@@ -273,18 +328,18 @@ typename pcl::PointCloud<PointT>::Ptr downsampleImpl(const pcl::PointCloud<Point
                                                      const DownsampleSettings& settings)
 {
   const float leaf = static_cast<float>(settings.voxel_size);
-  if (!(leaf > 0.0f)) return toCloud<PointT>({}, settings, false, cloud.header);
+  if (!(leaf > 0.0f)) return emptyCloud<PointT>(cloud.header);
   const float inv_leaf = 1.0f / leaf;
   const RangeFilter range(settings);
-  const std::vector<VoxelTable>& tables =
-      parallelTables(cloud.size(), 1, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
+  return voxelize<PointT>(
+      cloud.size(), 1, settings, std::is_same<PointT, PointNormal>::value, cloud.header,
+      [&](VoxelTable* chunk, size_t begin, size_t end) {
         for (size_t i = begin; i < end; ++i)
         {
           const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
           if (range.accepts(p)) accumulate(&chunk->at(voxelKey(p, inv_leaf)), p, cloud.points[i]);
         }
       });
-  return toCloud<PointT>(tables, settings, std::is_same<PointT, PointNormal>::value, cloud.header);
 }
 }  // namespace
 
@@ -327,7 +382,7 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
 {
   const float leaf = static_cast<float>(settings.voxel_size);
   if (organized.height <= 1 || !(leaf > 0.0f))
-    return toCloud<PointNormal>({}, settings, true, organized.header);
+    return emptyCloud<PointNormal>(organized.header);
   const float inv_leaf = 1.0f / leaf;
   const RangeFilter range(settings);
   const OrganizedNormalEstimator estimator(organized, normal_settings);
@@ -337,8 +392,9 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
   // them are skipped.
   const float angle = stride > 1 ? pixelAngle(organized) : 0.0f;
   const float all_pixels_from = angle > 0.0f ? leaf / (stride * angle) : 0.0f;
-  const std::vector<VoxelTable>& tables = parallelTables(
-      organized.height, organized.width, settings.num_threads, [&](VoxelTable* chunk, size_t begin, size_t end) {
+  return voxelize<PointNormal>(
+      organized.height, organized.width, settings, true, organized.header,
+      [&](VoxelTable* chunk, size_t begin, size_t end) {
         // The pixel above usually shares the voxel when the one to the left does not: remember
         // the previous row's voxels and look in the table only for the rest.
         constexpr uint64_t kNone = ~uint64_t(0);
@@ -373,6 +429,5 @@ CloudNormal::Ptr downsampleWithNormals(const Cloud& organized, const OrganizedNo
           above_voxel.swap(row_voxel);
         }
       });
-  return toCloud<PointNormal>(tables, settings, true, organized.header);
 }
 }  // namespace kinect_mapping

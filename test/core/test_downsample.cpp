@@ -235,6 +235,30 @@ TEST(Downsample, ThreadCountDoesNotChangeTheVoxels)
   for (size_t i = 0; i < one->size(); ++i)
     ASSERT_LT((one->points[i].getVector3fMap() - two->points[i].getVector3fMap()).norm(), 1e-5f) << i;
 }
+
+// Called from threads of a parallel region (a tool mapping several bags at once, say), the chunks
+// of each call run on fewer threads than asked for, one thread taking several in order: the
+// voxels are still those of a call from one thread.
+TEST(Downsample, CallsFromParallelThreadsGiveTheSameVoxels)
+{
+  const Cloud office = loadOffice();
+  DownsampleSettings settings;
+  settings.max_range = 5.0;
+  settings.num_threads = 3;
+  const CloudNormal::Ptr alone = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
+  std::vector<CloudNormal::Ptr> concurrent(2);
+#pragma omp parallel for num_threads(2)
+  for (int i = 0; i < 2; ++i) concurrent[i] = downsampleWithNormals(office, OrganizedNormalSettings(), settings);
+  for (const CloudNormal::Ptr& cloud : concurrent)
+  {
+    ASSERT_EQ(cloud->size(), alone->size());
+    for (size_t i = 0; i < cloud->size(); ++i)
+    {
+      ASSERT_EQ(cloud->points[i].getVector3fMap(), alone->points[i].getVector3fMap()) << i;
+      ASSERT_EQ(cloud->points[i].getNormalVector3fMap(), alone->points[i].getNormalVector3fMap()) << i;
+    }
+  }
+}
 }  // namespace
 }  // namespace kinect_mapping
 
