@@ -132,7 +132,9 @@ double robustWeight(double squared_residual, double scale)
   return k * k / (d * d);
 }
 
-struct Accumulator
+// Aligned to a cache line: each thread adds into its own, on every correspondence, and the
+// threads' accumulators lie side by side.
+struct alignas(64) Accumulator
 {
   Mat6 H = Mat6::Zero();
   Vec6 b = Vec6::Zero();
@@ -294,6 +296,12 @@ SourceLevel sourceLevel(const CloudNormal& cloud, int max_points, bool with_inte
 // the target's normal there.
 using PlaneMatch = std::pair<Vec3, Vec3>;
 
+// One thread's correspondences, its vector's ends on a cache line of their own (see Accumulator).
+struct alignas(64) ThreadMatches
+{
+  std::vector<PlaneMatch> matches;
+};
+
 // With `matches`, the accepted correspondences are also returned, in source order.
 Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source, const Isometry& T,
                       const Vec3& pivot, double max_distance, const IcpSettings& settings,
@@ -315,7 +323,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
 
   const int threads = std::max(1, settings.num_threads);
   std::vector<Accumulator> partial(threads);
-  std::vector<std::vector<PlaneMatch>> partial_matches(matches ? threads : 0);
+  std::vector<ThreadMatches> partial_matches(matches ? threads : 0);
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int i = 0; i < n; ++i)
   {
@@ -328,7 +336,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
     const Vec3& q = target.points[j];
     const Vec3& nq = target.normals[j];
     if (std::abs(nq.dot(R * source.normals[i])) < min_normal_cosine) continue;
-    if (matches) partial_matches[omp_get_thread_num()].emplace_back(p, nq);
+    if (matches) partial_matches[omp_get_thread_num()].matches.emplace_back(p, nq);
     const Eigen::Vector3d pd = (p - pivot).cast<double>();
     const double plane_residual = nq.dot(p - q);
     const double squared = plane_residual * plane_residual;
@@ -379,7 +387,7 @@ Accumulator linearize(const IcpTarget::Level& target, const SourceLevel& source,
   {
     // A static schedule hands each thread one contiguous range, in thread order.
     matches->clear();
-    for (const auto& part : partial_matches) matches->insert(matches->end(), part.begin(), part.end());
+    for (const auto& part : partial_matches) matches->insert(matches->end(), part.matches.begin(), part.matches.end());
   }
   return total;
 }
