@@ -7,6 +7,7 @@ depth_to_cloud:
   depth_correction: ""      # this camera's depth correction file (calibrate_depth, from views of a flat wall); "" = none
   use_color: false          # color the cloud from rgb/image (registered to the depth image)
   max_color_delay: 0.02     # s; farthest color stamp from the depth stamp that is still used
+  num_threads: 2            # the image's rows are split into this many parts, converted in parallel
   queue_size: 5
 
 downsample:

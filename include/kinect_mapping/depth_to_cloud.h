@@ -21,6 +21,9 @@ struct DepthToCloudSettings
   std::string depth_correction;
   /// That file's correction, read by readDepthToCloudSettings; null: none.
   std::shared_ptr<const DepthCorrectionTable> depth_correction_table;
+  /// The image's rows are split into this many contiguous parts, converted in parallel. The
+  /// downsampling splits them alike, so that each thread reads the points it wrote itself.
+  int num_threads = 2;
 };
 
 /// How the depth values are stored.

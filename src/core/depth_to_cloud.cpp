@@ -1,5 +1,6 @@
 #include <kinect_mapping/depth_to_cloud.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -55,6 +56,7 @@ bool depthToCloud(const DepthImageView& depth, const CameraIntrinsics& intrinsic
   // At another size than the calibrated one, the correction at the same relative positions.
   const DepthCorrectionTable* table = settings.depth_correction_table.get();
   const float* offsets = table ? table->offsetsFor(depth.width, depth.height) : nullptr;
+#pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(static)
   for (int v = 0; v < depth.height; ++v)
   {
     const uint8_t* color_row = color ? color->data + static_cast<size_t>(v) * color->step : nullptr;

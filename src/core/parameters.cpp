@@ -68,6 +68,7 @@ std::vector<std::string> readDepthToCloudSettings(const ParameterSource& source,
   read(source, "min_depth", &s->min_depth, 0.0, kHuge, &problems);
   read(source, "max_depth", &s->max_depth, 0.0, kHuge, &problems);
   checkRange("min_depth", &s->min_depth, before.min_depth, "max_depth", &s->max_depth, before.max_depth, &problems);
+  read(source, "num_threads", &s->num_threads, 1, 256, &problems);
   std::string correction_file = s->depth_correction;
   // Read once: a source without the name (a reconfigure of the depth range) keeps the table.
   if (source.get("depth_correction", &correction_file) &&

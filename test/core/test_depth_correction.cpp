@@ -195,7 +195,8 @@ TEST(DepthCorrection, DepthToCloudAddsTheOffsetToTheInverseDepth)
 }
 
 // The pipeline converts every frame into one cloud: a pixel valid in one frame and not in the next,
-// and the corrected depth, must come out as a fresh conversion gives them.
+// and the corrected depth, must come out as a fresh conversion gives them, however many threads
+// share the rows.
 TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
 {
   CameraIntrinsics intrinsics = smallCamera();
@@ -207,7 +208,11 @@ TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
   std::string error;
   ASSERT_TRUE(depthToCloud(smallView(first), intrinsics, settings, nullptr, &reused, &error)) << error;
   ASSERT_TRUE(depthToCloud(smallView(second), intrinsics, settings, nullptr, &reused, &error)) << error;
-  const Cloud::Ptr fresh = depthToCloud(smallView(second), intrinsics, settings, nullptr, &error);
+  // The fresh one on one thread, where the reused one's rows were split between two.
+  DepthToCloudSettings one_thread = settings;
+  one_thread.num_threads = 1;
+  ASSERT_EQ(settings.num_threads, 2);
+  const Cloud::Ptr fresh = depthToCloud(smallView(second), intrinsics, one_thread, nullptr, &error);
   ASSERT_TRUE(fresh) << error;
   ASSERT_EQ(reused.size(), fresh->size());
   EXPECT_EQ(reused.width, 4u);
@@ -217,7 +222,10 @@ TEST(DepthCorrection, AReusedCloudHoldsWhatAFreshOneWould)
     const Point& a = reused.points[i];
     const Point& b = fresh->points[i];
     EXPECT_EQ(std::isnan(a.z), std::isnan(b.z)) << "pixel " << i;
-    if (!std::isnan(b.z)) EXPECT_EQ(a.getVector4fMap(), b.getVector4fMap()) << "pixel " << i;
+    if (!std::isnan(b.z))
+    {
+      EXPECT_EQ(a.getVector4fMap(), b.getVector4fMap()) << "pixel " << i;
+    }
     EXPECT_EQ(a.rgba, b.rgba) << "pixel " << i;
   }
   EXPECT_TRUE(std::isnan(reused.points[0].z));  // valid in the first frame, not in the second
