@@ -99,17 +99,19 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
     cell.second.second = cell.second.first;  // becomes the fill cursor
   }
   std::vector<Eigen::Vector3f> sorted(valid.size());
-  std::vector<uint32_t> sorted_index(valid.size());  // the k of each sorted point
+  std::vector<uint32_t> slot_of(valid.size());  // where the k-th valid point is in `sorted`
   for (size_t k = 0; k < valid.size(); ++k)
   {
     const uint32_t slot = cell_of_point[k]->second++;
     sorted[slot] = cloud.points[valid[k]].getVector3fMap();
-    sorted_index[slot] = static_cast<uint32_t>(k);
+    slot_of[k] = slot;
   }
   // After filling, .second is the end of a cell's range and .first its start.
   std::vector<std::pair<CellKey, std::pair<uint32_t, uint32_t>>> cell_list(cells.begin(), cells.end());
 
   const int n = static_cast<int>(valid.size());
+  // By slot, as `sorted`: a cell's results are one range, written by the thread that fits it. By
+  // point, the threads' results would interleave on shared cache lines.
   std::vector<Eigen::Vector4f> normals(n);  // xyz + curvature; NaN when there is no plane
   std::vector<Eigen::Vector3f> means(settings.smooth_positions ? n : 0);
   // Cell by cell: the points of a cell share their 27 neighbour cells, which are looked up once
@@ -131,7 +133,6 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
     for (uint32_t slot = begin; slot < end; ++slot)
     {
       const Eigen::Vector3f p = sorted[slot];
-      const uint32_t k = sorted_index[slot];
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       // The lower triangle alone (xx, yx, zx, yy, zy, zz): the solver reads no more of it.
       double xx = 0.0, yx = 0.0, zx = 0.0, yy = 0.0, zy = 0.0, zz = 0.0;
@@ -151,7 +152,7 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
           zz += q.z() * q.z();
           ++neighbours;
         }
-      normals[k].setConstant(std::numeric_limits<float>::quiet_NaN());
+      normals[slot].setConstant(std::numeric_limits<float>::quiet_NaN());
       if (neighbours < settings.min_neighbours) continue;
       const Eigen::Vector3d mean = sum / neighbours;
       Eigen::Matrix3d sum_sq;
@@ -164,9 +165,9 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
       if (!(total > 0.0)) continue;
       Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
       if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
-      normals[k].head<3>() = normal;
-      normals[k][3] = static_cast<float>(eigenvalues[0] / total);
-      if (settings.smooth_positions) means[k] = p + mean.cast<float>();
+      normals[slot].head<3>() = normal;
+      normals[slot][3] = static_cast<float>(eigenvalues[0] / total);
+      if (settings.smooth_positions) means[slot] = p + mean.cast<float>();
     }
   }
 
@@ -174,14 +175,15 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
   if (source_indices) source_indices->reserve(n);
   for (int k = 0; k < n; ++k)
   {
-    if (!normals[k].allFinite()) continue;
+    const uint32_t slot = slot_of[k];
+    if (!normals[slot].allFinite()) continue;
     if (source_indices) source_indices->push_back(valid[k]);
     const Point& source = cloud.points[valid[k]];
     PointNormal p;
-    p.getVector3fMap() = settings.smooth_positions ? means[k] : source.getVector3fMap();
+    p.getVector3fMap() = settings.smooth_positions ? means[slot] : source.getVector3fMap();
     p.rgba = source.rgba;
-    p.getNormalVector3fMap() = normals[k].head<3>();
-    p.curvature = normals[k][3];
+    p.getNormalVector3fMap() = normals[slot].head<3>();
+    p.curvature = normals[slot][3];
     out->push_back(p);
   }
   out->is_dense = true;
