@@ -302,9 +302,12 @@ typename pcl::PointCloud<PointT>::Ptr voxelize(size_t items, size_t points_per_i
         tables[s.table].voxel(s.earlier_index).add(tables[c].voxel(s.index));
         tables[c].voxel(s.index) = Voxel();
       }
+    const auto keeps = [&](const Voxel& voxel) { return kept(voxel, settings, with_normals); };
     for (int c = thread; c < chunks; c += threads)
-      first_point[c + 1] = static_cast<size_t>(std::count_if(tables[c].voxels().begin(), tables[c].voxels().end(),
-                                                             [&](const Voxel& v) { return kept(v, settings, with_normals); }));
+    {
+      const std::vector<Voxel>& voxels = tables[c].voxels();
+      first_point[c + 1] = static_cast<size_t>(std::count_if(voxels.begin(), voxels.end(), keeps));
+    }
 #pragma omp barrier
 #pragma omp single
     {

@@ -115,34 +115,65 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
   std::vector<Eigen::Vector4f> normals(n);  // xyz + curvature; NaN when there is no plane
   std::vector<Eigen::Vector3f> means(settings.smooth_positions ? n : 0);
   // Cell by cell: the points of a cell share their 27 neighbour cells, which are looked up once
-  // for all of them (the lookups, not the distance tests, were most of the time).
-#pragma omp parallel for num_threads(std::max(1, settings.num_threads)) schedule(dynamic, 64)
-  for (int cell_index = 0; cell_index < static_cast<int>(cell_list.size()); ++cell_index)
+  // for all of them.
+#pragma omp parallel num_threads(std::max(1, settings.num_threads))
   {
-    const CellKey c = cell_list[cell_index].first;
-    std::pair<uint32_t, uint32_t> neighbour_ranges[27];
-    int neighbour_cells = 0;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-        {
-          const auto it = cells.find(CellKey{c.x + dx, c.y + dy, c.z + dz});
-          if (it != cells.end()) neighbour_ranges[neighbour_cells++] = it->second;
-        }
-    const auto [begin, end] = cell_list[cell_index].second;
-    for (uint32_t slot = begin; slot < end; ++slot)
+    // Each thread's copy of a cell's candidates (see below).
+    std::vector<float> xs, ys, zs;
+    std::vector<uint32_t> inside;
+#pragma omp for schedule(dynamic, 64)
+    for (int cell_index = 0; cell_index < static_cast<int>(cell_list.size()); ++cell_index)
     {
-      const Eigen::Vector3f p = sorted[slot];
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      // The lower triangle alone (xx, yx, zx, yy, zy, zz): the solver reads no more of it.
-      double xx = 0.0, yx = 0.0, zx = 0.0, yy = 0.0, zy = 0.0, zz = 0.0;
-      int neighbours = 0;
+      const CellKey c = cell_list[cell_index].first;
+      std::pair<uint32_t, uint32_t> neighbour_ranges[27];
+      int neighbour_cells = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz)
+          {
+            const auto it = cells.find(CellKey{c.x + dx, c.y + dy, c.z + dz});
+            if (it != cells.end()) neighbour_ranges[neighbour_cells++] = it->second;
+          }
+      // The cell's candidates, copied once for all its points into one array per axis, so that
+      // the distance test runs without a branch: about a third of the candidates are inside the
+      // radius, unpredictably, and the mispredictions were most of the fit's time. The neighbours
+      // are then summed in the candidates' order.
+      xs.clear();
+      ys.clear();
+      zs.clear();
       for (int r = 0; r < neighbour_cells; ++r)
         for (uint32_t j = neighbour_ranges[r].first; j < neighbour_ranges[r].second; ++j)
         {
-          const Eigen::Vector3f d = sorted[j] - p;
-          if (d.squaredNorm() > radius_sq) continue;
-          const Eigen::Vector3d q = d.cast<double>();
+          xs.push_back(sorted[j].x());
+          ys.push_back(sorted[j].y());
+          zs.push_back(sorted[j].z());
+        }
+      const int candidates = static_cast<int>(xs.size());
+      inside.resize(xs.size());
+      const float *x = xs.data(), *y = ys.data(), *z = zs.data();
+      uint32_t* kept = inside.data();
+      const auto [begin, end] = cell_list[cell_index].second;
+      for (uint32_t slot = begin; slot < end; ++slot)
+      {
+        const Eigen::Vector3f p = sorted[slot];
+        const float px = p.x(), py = p.y(), pz = p.z();
+        int count = 0;
+        for (int k = 0; k < candidates; ++k)
+        {
+          const float dx = x[k] - px, dy = y[k] - py, dz = z[k] - pz;
+          kept[count] = static_cast<uint32_t>(k);
+          // As Eigen's squaredNorm() of a Vector3f sums: x^2 + (y^2 + z^2).
+          count += dx * dx + (dy * dy + dz * dz) <= radius_sq ? 1 : 0;
+        }
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        // The lower triangle alone (xx, yx, zx, yy, zy, zz): the solver reads no more of it.
+        double xx = 0.0, yx = 0.0, zx = 0.0, yy = 0.0, zy = 0.0, zz = 0.0;
+        const int neighbours = count;
+        for (int i = 0; i < count; ++i)
+        {
+          const uint32_t k = kept[i];
+          const Eigen::Vector3d q(static_cast<double>(x[k] - px), static_cast<double>(y[k] - py),
+                                  static_cast<double>(z[k] - pz));
           sum += q;
           xx += q.x() * q.x();
           yx += q.y() * q.x();
@@ -150,24 +181,24 @@ CloudNormal::Ptr computeNormals(const Cloud& cloud, const NormalSettings& settin
           yy += q.y() * q.y();
           zy += q.z() * q.y();
           zz += q.z() * q.z();
-          ++neighbours;
         }
-      normals[slot].setConstant(std::numeric_limits<float>::quiet_NaN());
-      if (neighbours < settings.min_neighbours) continue;
-      const Eigen::Vector3d mean = sum / neighbours;
-      Eigen::Matrix3d sum_sq;
-      sum_sq << xx, 0.0, 0.0, yx, yy, 0.0, zx, zy, zz;
-      const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-      solver.computeDirect(covariance);
-      const Eigen::Vector3d eigenvalues = solver.eigenvalues();
-      const double total = eigenvalues.sum();
-      if (!(total > 0.0)) continue;
-      Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
-      if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
-      normals[slot].head<3>() = normal;
-      normals[slot][3] = static_cast<float>(eigenvalues[0] / total);
-      if (settings.smooth_positions) means[slot] = p + mean.cast<float>();
+        normals[slot].setConstant(std::numeric_limits<float>::quiet_NaN());
+        if (neighbours < settings.min_neighbours) continue;
+        const Eigen::Vector3d mean = sum / neighbours;
+        Eigen::Matrix3d sum_sq;
+        sum_sq << xx, 0.0, 0.0, yx, yy, 0.0, zx, zy, zz;
+        const Eigen::Matrix3d covariance = sum_sq / neighbours - mean * mean.transpose();
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+        solver.computeDirect(covariance);
+        const Eigen::Vector3d eigenvalues = solver.eigenvalues();
+        const double total = eigenvalues.sum();
+        if (!(total > 0.0)) continue;
+        Eigen::Vector3f normal = solver.eigenvectors().col(0).cast<float>();
+        if (normal.dot(viewpoint - p) < 0.0f) normal = -normal;
+        normals[slot].head<3>() = normal;
+        normals[slot][3] = static_cast<float>(eigenvalues[0] / total);
+        if (settings.smooth_positions) means[slot] = p + mean.cast<float>();
+      }
     }
   }
 
