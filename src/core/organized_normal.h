@@ -36,23 +36,23 @@ public:
   }
 
 private:
-  // A neighbour is usable when it is in the image, finite, and on the same side of a depth edge.
-  bool usable(int u, int v, const Eigen::Vector3f& p, Eigen::Vector3f* q) const
+  // The neighbour at (u, v) if it is usable: in the image, finite, and on the same side of a depth
+  // edge; null if not.
+  const Point* usable(int u, int v, const Eigen::Vector3f& p) const
   {
-    if (u < 0 || v < 0 || u >= width_ || v >= height_) return false;
-    *q = cloud_.points[v * width_ + u].getVector3fMap();
-    return q->allFinite() && std::abs(q->z() - p.z()) < max_change_ * p.z();
+    if (u < 0 || v < 0 || u >= width_ || v >= height_) return nullptr;
+    const Point& q = cloud_.points[v * width_ + u];
+    return q.getVector3fMap().allFinite() && std::abs(q.z - p.z()) < max_change_ * p.z() ? &q : nullptr;
   }
 
   // The difference across p, or to one side when the other neighbour is missing or across an edge.
   bool difference(const Eigen::Vector3f& p, int u0, int v0, int u1, int v1, Eigen::Vector3f* d) const
   {
-    Eigen::Vector3f a, b;
-    const bool ok_a = usable(u0, v0, p, &a);
-    const bool ok_b = usable(u1, v1, p, &b);
-    if (ok_a && ok_b) *d = b - a;
-    else if (ok_b) *d = b - p;
-    else if (ok_a) *d = p - a;
+    const Point* a = usable(u0, v0, p);
+    const Point* b = usable(u1, v1, p);
+    if (a && b) *d = b->getVector3fMap() - a->getVector3fMap();
+    else if (b) *d = b->getVector3fMap() - p;
+    else if (a) *d = p - a->getVector3fMap();
     else return false;
     return true;
   }
