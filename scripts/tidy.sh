@@ -35,18 +35,37 @@ if [ -z "$package_dir" ]; then
   echo "tidy: $database names no src/core/*.cpp" >&2
   exit 2
 fi
+# The build precompiles headers for GCC, which clang cannot read: a copy of the database without
+# them (every file includes what it needs; the precompiled header only saves parsing time).
+tidy_db_dir="$build_dir/tidy"
+mkdir -p "$tidy_db_dir"
+python3 -c '
+import json, re, sys
+entries = json.load(open(sys.argv[1]))
+for entry in entries:
+    entry["command"] = re.sub(r"\s-Winvalid-pch|\s-include\s+\S*cmake_pch\.hxx", "", entry["command"])
+json.dump(entries, open(sys.argv[2], "w"), indent=1)
+' "$database" "$tidy_db_dir/compile_commands.json"
 # Our headers only, those of that folder (include/kinect_mapping and src/*/*.h): never ROS, PCL,
 # Eigen, nor the headers generated into devel/include (messages, dynamic_reconfigure), which
 # HeaderFilterRegex alone cannot tell from ours when the folder is not named kinect_mapping.
 header_filter="^$(printf '%s' "$package_dir" | sed 's/[][\.*^$+?(){}|]/\\&/g')/(include/kinect_mapping|src/(core|nodelets|tools|capture))/[^/]*\.h$"
 # -Wno-unknown-warning-option: the database holds GCC's flags. The configuration is passed in:
 # build/ws's package folder links the checkout's entries but not its dot files.
-run-clang-tidy -p "$build_dir" -j "${JOBS:-2}" -quiet -extra-arg=-Wno-unknown-warning-option \
+run-clang-tidy -p "$tidy_db_dir" -j "${JOBS:-2}" -quiet -extra-arg=-Wno-unknown-warning-option \
   "-config=$(cat "$KM_ROOT/.clang-tidy")" "-header-filter=$header_filter" "$pattern" >"$log" 2>&1 || true
 # One line per finding, each once (a header's finding repeats for every file including it).
 findings="$(sed 's/\x1b\[[0-9;]*m//g' "$log" | grep -E '^/.*:[0-9]+:[0-9]+: (warning|error):' |
   sed "s#^$package_dir/##" | sort -u || true)"
 count="$(printf '%s' "$findings" | grep -c . || true)"
+# A file clang-tidy could not parse has no findings of its own: that is a failure, not clean.
+unparsed="$(sed 's/\x1b\[[0-9;]*m//g' "$log" | grep -E '^Error while processing' | sort -u || true)"
+if [ -n "$unparsed" ]; then
+  printf '%s\n' "$unparsed"
+  sed 's/\x1b\[[0-9;]*m//g' "$log" | grep -E '^error:' | sort -u | head -5
+  echo "tidy: clang-tidy could not process every file; the full output is $log"
+  exit 1
+fi
 if [ "$count" -gt 0 ]; then
   printf '%s\n' "$findings"
   echo "tidy: $count finding(s); the full output with the code is $log"
