@@ -433,7 +433,7 @@ SaveResult MapAccumulator::saveTrajectory(const std::string& path) const
   SaveResult result = saveTrajectoryAtomically(segments.count(0) ? segments.at(0) : Trajectory(), path);
   if (!result.success) return result;
   const std::string parent = std::filesystem::path(path).parent_path().string();
-  const SaveResult rest = saveTrajectorySegments(others, (parent.empty() ? std::string(".") : parent) + "/trajectory_segments");
+  SaveResult rest = saveTrajectorySegments(others, (parent.empty() ? std::string(".") : parent) + "/trajectory_segments");
   if (!rest.success) return rest;
   if (!others.empty()) result.message += "; " + rest.message + " (not placed by a loop)";
   return result;

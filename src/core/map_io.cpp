@@ -174,9 +174,9 @@ SaveResult saveTrajectorySegments(const std::vector<Trajectory>& segments, const
   }
   for (size_t i = 0; i < segments.size(); ++i)
   {
-    char name[16];
+    char name[32];
     std::snprintf(name, sizeof(name), "/%02zu.txt", i + 1);
-    const SaveResult saved = saveTrajectoryAtomically(segments[i], dir + name);
+    SaveResult saved = saveTrajectoryAtomically(segments[i], dir + name);
     if (!saved.success) return saved;
   }
   result.success = true;

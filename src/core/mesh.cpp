@@ -119,7 +119,7 @@ MeshResult meshCloud(const Cloud& cloud, const MeshSettings& settings)
       {
         const PointNormal& point = (*with_normals)[polygon.vertices[corner]];
         vertex = static_cast<uint32_t>(mesh.vertices.size());
-        mesh.vertices.push_back(point.getVector3fMap());
+        mesh.vertices.emplace_back(point.getVector3fMap());
         mesh.colors.push_back({point.r, point.g, point.b});
       }
       triangle[corner] = vertex;

@@ -23,7 +23,7 @@ public:
   using Convert = std::function<boost::shared_ptr<Out>(const In&)>;
 
   /// `what` names one input message in the diagnostics' text ("compressed depth image").
-  ImageRelay(ros::NodeHandle nh, const std::string& input, const std::string& output, Convert convert,
+  ImageRelay(const ros::NodeHandle& nh, const std::string& input, const std::string& output, Convert convert,
              const std::string& what)
     : nh_(nh), input_(input), convert_(std::move(convert)), monitor_("input", what)
   {

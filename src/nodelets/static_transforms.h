@@ -81,7 +81,7 @@ class CameraMount
 public:
   using Log = std::function<void(const std::string&)>;
   /// `info` is told when the mount is first found, `warn` each time there is none.
-  CameraMount(ros::NodeHandle nh, std::string base_frame, std::string odom_frame, Log info, Log warn)
+  CameraMount(const ros::NodeHandle& nh, std::string base_frame, std::string odom_frame, Log info, Log warn)
     : transforms_(nh), base_frame_(std::move(base_frame)), odom_frame_(std::move(odom_frame)),
       info_(std::move(info)), warn_(std::move(warn))
   {

@@ -55,6 +55,12 @@ bool parseCommandLine(const char* tool, int argc, char** argv, const Parse& pars
     std::fprintf(stderr, "%s: %s (see --help)\n", tool, error.what());
     return false;
   }
+  catch (const std::exception& error)
+  {
+    // Not the user's mistake (out of memory, say), but the tool cannot go on either.
+    std::fprintf(stderr, "%s: %s\n", tool, error.what());
+    return false;
+  }
 }
 
 /// One flag of a tool: how --help shows it and what it sets.

@@ -148,6 +148,7 @@ void plotTrajectories(const Options& options, const Trajectory& ground_truth, co
   if (!options.plot_axes.empty())
     arguments.insert(arguments.end(), {"--axes", options.plot_axes});
   std::vector<char*> argv;
+  argv.reserve(arguments.size() + 1);
   for (std::string& argument : arguments)
     argv.push_back(argument.data());
   argv.push_back(nullptr);

@@ -205,29 +205,32 @@ std::vector<Row> realRows(const std::string& folder, std::vector<std::string>* f
       rows.push_back(std::move(row));
   return rows;
 }
+
+// The command line; a UsageError says what is wrong with it.
+Options parseOptions(int argc, char** argv)
+{
+  Options parsed;
+  CommandLine(kUsage,
+              {Flag::text("--output", "DIR", "folder to write into (required; created)", &parsed.output),
+               Flag::text("--data", "DIR", "the real sensor data (default ../shared/data)", &parsed.data),
+               Flag::custom("--noise-model", "M", "simulated sensor model: kinect (default), basic or ideal",
+                            [&parsed](const char* value) {
+                              if (!parseNoiseModel(value, &parsed.noise_model))
+                                throw UsageError(std::string("--noise-model must be ideal, basic or kinect, got '") +
+                                                 value + "'");
+                            }),
+               Flag::integer("--seed", "N", "noise seed (default 1)", &parsed.seed, 0)},
+              kEpilogue, 22)
+      .parse(argc, argv);
+  if (parsed.output.empty()) throw UsageError("--output DIR is required");
+  return parsed;
+}
 }  // namespace
 
 int main(int argc, char** argv)
 {
   Options options;
-  const auto parse = [](int argc, char** argv) {
-    Options parsed;
-    CommandLine(kUsage,
-                {Flag::text("--output", "DIR", "folder to write into (required; created)", &parsed.output),
-                 Flag::text("--data", "DIR", "the real sensor data (default ../shared/data)", &parsed.data),
-                 Flag::custom("--noise-model", "M", "simulated sensor model: kinect (default), basic or ideal",
-                              [&parsed](const char* value) {
-                                if (!parseNoiseModel(value, &parsed.noise_model))
-                                  throw UsageError(std::string("--noise-model must be ideal, basic or kinect, got '") +
-                                                   value + "'");
-                              }),
-                 Flag::integer("--seed", "N", "noise seed (default 1)", &parsed.seed, 0)},
-                kEpilogue, 22)
-        .parse(argc, argv);
-    if (parsed.output.empty()) throw UsageError("--output DIR is required");
-    return parsed;
-  };
-  if (!parseCommandLine("sensor_model_report", argc, argv, parse, &options)) return 2;
+  if (!parseCommandLine("sensor_model_report", argc, argv, parseOptions, &options)) return 2;
   try
   {
     std::filesystem::create_directories(options.output);
