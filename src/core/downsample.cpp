@@ -318,7 +318,7 @@ typename pcl::PointCloud<PointT>::Ptr voxelize(size_t items, size_t points_per_i
     {
       size_t k = first_point[c];
       for (const Voxel& voxel : tables[c].voxels())
-        if (kept(voxel, settings, with_normals)) out->points[k++] = voxelPoint<PointT>(voxel, with_normals);
+        if (keeps(voxel)) out->points[k++] = voxelPoint<PointT>(voxel, with_normals);
     }
   }
   out->width = static_cast<uint32_t>(out->points.size());
