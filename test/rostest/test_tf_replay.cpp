@@ -178,8 +178,13 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
     const Isometry expected = T_map_odom * T_odom_base * T_base_camera;
     Isometry T_map_camera = Isometry::Identity();
     std::string reason, error;
+    // Whether the bag looped back while this frame was looked up: the listener, cleared by the
+    // jump, then holds the last frames of this pass beside the first of the next and interpolates
+    // between them at this stamp.
+    bool looped_during_lookup = false;
     const bool agrees = waitFor(
         [&] {
+          if (ros::Time::now() < stamp) looped_during_lookup = true;
           if (!buffer.canTransform("map", kCamera, stamp, &error))
           {
             reason = error;
@@ -204,10 +209,11 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
       std::lock_guard<std::mutex> lock(mutex);
       published_twice = published[{"base_link", stamp}].passes > 1 || published[{"odom", stamp}].passes > 1;
     }
+    if (ros::Time::now() < stamp) looped_during_lookup = true;
     if (agrees)
       ++agreed;
-    else if (published_twice)
-      ++repeated_stamps;  // a later pass has reached this stamp too: see above
+    else if (published_twice || looped_during_lookup)
+      ++repeated_stamps;  // a later pass has reached this stamp too, or the lookup spanned a jump back
     else if (!reason.empty())
       unavailable.push_back("at " + std::to_string(stamp.toSec()) + ": " + reason);
     else
@@ -216,8 +222,8 @@ TEST(TfReplay, MapToCameraAtEveryFrameThroughLoops)
   }
 
   std::lock_guard<std::mutex> lock(mutex);
-  std::printf("tf_replay: %d loops, %d tracked frames looked up, %d agreed with the odometry (%d at repeated "
-              "stamps not compared), %zu unavailable, %zu disagreed, %zu warnings from the chain\n",
+  std::printf("tf_replay: %d loops, %d tracked frames looked up, %d agreed with the odometry (%d at repeated stamps or across a jump back, "
+              "not compared), %zu unavailable, %zu disagreed, %zu warnings from the chain\n",
               loops, looked_up, agreed, repeated_stamps, unavailable.size(), disagreements.size(), chain_warnings.size());
   for (const std::string& failure : unavailable) std::printf("  lookup failed %s\n", failure.c_str());
   for (const std::string& failure : disagreements) std::printf("  tf disagrees with the odometry %s\n", failure.c_str());
