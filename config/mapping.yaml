@@ -49,7 +49,8 @@ odometry:
   recover_with_fbr: true       # a frame ICP fails is retried with FBR against the keyframe
   local_model:                 # what a frame is registered against (the keyframe's own view still verifies it)
     type: fused                # keyframe (the keyframe alone) | window (the recent keyframes' points) | fused (those, one mean point per voxel)
-    keyframes: 5               # the recent keyframes it holds at most
+    keyframes: 5               # a target is fused from at most this many: the newest, and those in its view facing most nearly its way
+    kept_keyframes: 5          # the keyframes kept to choose them from (memory: one keyframe cloud each); 20 for a camera turning back and forth at 30 Hz
     max_distance: 2.0          # m; keyframes farther from the newest leave it; 0 = no bound
     view_margin_deg: 10.0      # deg; what lies farther outside the newest keyframe's field of view is left out; 90 = nothing
     depth_noise_weighting: true  # fused: each view weighs by the inverse variance of Kinect depth noise at its depth

@@ -25,8 +25,12 @@ std::string toString(LocalModelType type);
 struct LocalModelSettings
 {
   LocalModelType type = LocalModelType::Fused;
-  /// The model holds at most this many keyframes, the newest last.
+  /// A target is fused from at most this many keyframes: the newest and, of the others with
+  /// points in its view, those whose camera faces most nearly the same way.
   int keyframes = 5;
+  /// The model keeps at most this many keyframes to choose them from, the newest last: a camera
+  /// that turns back to a view finds that view's keyframes again instead of only its recent ones.
+  int kept_keyframes = 5;
   /// Keyframes whose camera is farther than this from the newest one's (m) leave the model; 0
   /// keeps every one of the `keyframes`.
   double max_distance = 2.0;
@@ -42,7 +46,7 @@ struct LocalModelSettings
   bool depth_noise_weighting = true;
 };
 
-/// The recent keyframes in the odometry frame. Memory is bounded by `keyframes` clouds.
+/// The recent keyframes in the odometry frame. Memory is bounded by `kept_keyframes` clouds.
 class LocalModel
 {
 public:
@@ -53,8 +57,9 @@ public:
   /// Adds a keyframe: its cloud in the camera frame and the camera's pose; drops the keyframes
   /// beyond the settings' bounds.
   void add(const CloudNormal& cloud, const Isometry& T_odom_camera);
-  /// The model in the frame of the camera at `T_odom_camera`, without the points behind it or
-  /// beyond the newest keyframe's field of view widened by `view_margin_deg`.
+  /// The model in the frame of the camera at `T_odom_camera`, from the newest keyframe and the
+  /// others chosen as `keyframes` says, without the points behind it or beyond the newest
+  /// keyframe's field of view widened by `view_margin_deg`.
   CloudNormal::Ptr cloudIn(const Isometry& T_odom_camera) const;
 
   size_t keyframes() const { return keyframes_.size(); }
@@ -68,6 +73,7 @@ private:
     Isometry T_odom_camera;
     CloudNormal points;  // in the odometry frame
     std::vector<float> weights;  // of each point in fused, from the depth it was measured at
+    Eigen::AlignedBox3f bounds;  // of the points, in the odometry frame
   };
   LocalModelSettings settings_;
   std::deque<Keyframe> keyframes_;

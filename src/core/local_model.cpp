@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -58,7 +59,7 @@ void LocalModel::clear()
 void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
 {
   const size_t capacity = static_cast<size_t>(
-      settings_.type == LocalModelType::Keyframe ? 1 : std::max(settings_.keyframes, 1));
+      settings_.type == LocalModelType::Keyframe ? 1 : std::max({settings_.keyframes, settings_.kept_keyframes, 1}));
   Keyframe keyframe;
   keyframe.T_odom_camera = T_odom_camera;
   keyframe.points.reserve(cloud.size());
@@ -77,6 +78,7 @@ void LocalModel::add(const CloudNormal& cloud, const Isometry& T_odom_camera)
     q.getVector3fMap() = T * p.getVector3fMap();
     q.getNormalVector3fMap() = T.linear() * p.getNormalVector3fMap();
     keyframe.points.push_back(q);
+    keyframe.bounds.extend(q.getVector3fMap());
     keyframe.weights.push_back(settings_.depth_noise_weighting ? static_cast<float>(depth_noise::weight(p.z)) : 1.f);
   }
   keyframes_.push_back(std::move(keyframe));
@@ -109,13 +111,44 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
     q.getNormalVector3fMap() = T_camera_odom.linear() * normal;
     result->push_back(q);
   };
+  // The keyframes with points in view, newest first: a keyframe whose points' box lies wholly
+  // outside one side of the view (all eight corners) has none.
+  const auto outOfView = [&](const Keyframe& k) {
+    if (k.bounds.isEmpty()) return true;
+    int behind = 0, right = 0, left = 0, below = 0, above = 0;
+    for (int c = 0; c < 8; ++c)
+    {
+      const Eigen::Vector3f p = T_camera_odom * k.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c));
+      behind += p.z() < kMinDepth;
+      right += p.x() > tan_x * p.z();
+      left += -p.x() > tan_x * p.z();
+      below += p.y() > tan_y * p.z();
+      above += -p.y() > tan_y * p.z();
+    }
+    return behind == 8 || right == 8 || left == 8 || below == 8 || above == 8;
+  };
+  std::vector<size_t> chosen;
+  for (size_t i = keyframes_.size(); i-- > 0;)
+    if (i + 1 == keyframes_.size() || !outOfView(keyframes_[i])) chosen.push_back(i);
+  // Beyond `keyframes`, the newest and those facing most nearly its way: on a camera turning back
+  // and forth, the views of the same wall from the swing before, whose drift is bounded, rather
+  // than the recent ones at the edge of the view (measured in docs/accuracy.md).
+  const size_t most = static_cast<size_t>(std::max(settings_.keyframes, 1));
+  if (chosen.size() > most)
+  {
+    const Eigen::Vector3d axis = keyframes_.back().T_odom_camera.linear().col(2);
+    const auto facing = [&](size_t i) { return keyframes_[i].T_odom_camera.linear().col(2).dot(axis); };
+    std::stable_sort(chosen.begin() + 1, chosen.end(), [&](size_t a, size_t b) { return facing(a) > facing(b); });
+    chosen.resize(most);
+    std::sort(chosen.begin(), chosen.end(), std::greater<size_t>());
+  }
   size_t total = 0;
-  for (const Keyframe& k : keyframes_) total += k.points.size();
+  for (const size_t i : chosen) total += keyframes_[i].points.size();
   if (settings_.type != LocalModelType::Fused)
   {
     result->reserve(total);
-    for (const Keyframe& k : keyframes_)
-      for (const PointNormal& p : k.points)
+    for (auto i = chosen.rbegin(); i != chosen.rend(); ++i)
+      for (const PointNormal& p : keyframes_[*i].points)
       {
         const Eigen::Vector3f seen = T_camera_odom * p.getVector3fMap();
         if (inView(seen)) emit(seen, p.getNormalVector3fMap(), p);
@@ -142,13 +175,16 @@ CloudNormal::Ptr LocalModel::cloudIn(const Isometry& T_odom_camera) const
     std::vector<Entry> entries;
     entries.reserve(total);
     const float inv_leaf = static_cast<float>(1.0 / std::max(settings_.voxel_size, 1e-4));
-    for (auto k = keyframes_.rbegin(); k != keyframes_.rend(); ++k)
-      for (size_t i = 0; i < k->points.size(); ++i)
+    for (const size_t index : chosen)
+    {
+      const Keyframe& k = keyframes_[index];
+      for (size_t i = 0; i < k.points.size(); ++i)
       {
-        const PointNormal& p = k->points[i];
+        const PointNormal& p = k.points[i];
         if (inView(T_camera_odom * p.getVector3fMap()))
-          entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p, k->weights[i]});
+          entries.push_back({voxelKey(p.getVector3fMap(), inv_leaf), &p, k.weights[i]});
       }
+    }
     stableSortByKey(&entries, [](const Entry& e) { return e.key; });
     result->reserve(entries.size() / 2);
     for (size_t begin = 0; begin < entries.size();)

@@ -215,6 +215,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   LocalModelSettings& model = s->local_model;
   readEnum(source, "local_model/type", &model.type, parseLocalModelType, "keyframe | window | fused", &problems);
   read(source, "local_model/keyframes", &model.keyframes, 1, 1000, &problems);
+  read(source, "local_model/kept_keyframes", &model.kept_keyframes, 1, 1000, &problems);
   read(source, "local_model/max_distance", &model.max_distance, 0.0, kHuge, &problems);
   read(source, "local_model/view_margin_deg", &model.view_margin_deg, 0.0, 90.0, &problems);
   read(source, "local_model/depth_noise_weighting", &model.depth_noise_weighting);

@@ -151,11 +151,12 @@ TEST(LocalModel, TheCloudIsInTheFrameAskedForWithoutWhatIsBehindTheCamera)
 }
 
 // Ten minutes of the simulated loop with a keyframe every half second: the model never holds
-// more than its `keyframes`, nor keyframes farther than max_distance from the newest.
+// more than its `kept_keyframes`, nor keyframes farther than max_distance from the newest.
 TEST(LocalModel, StaysWithinItsBoundOverTenMinutes)
 {
   LocalModelSettings settings;
   settings.keyframes = 5;
+  settings.kept_keyframes = 8;
   settings.max_distance = 0.5;
   LocalModel model(settings);
   const CloudNormal wall = noisyWall(0.002, 3);
@@ -164,11 +165,11 @@ TEST(LocalModel, StaysWithinItsBoundOverTenMinutes)
   for (double t = 0.0; t < 600.0; t += 0.5)
   {
     model.add(wall, scriptedCameraPose(t));
-    ASSERT_LE(model.keyframes(), 5u) << t;
+    ASSERT_LE(model.keyframes(), 8u) << t;
     largest = std::max(largest, model.bytes());
   }
   std::printf("largest model: %zu keyframes' worth, %.1f MB\n", largest / one_keyframe, largest / 1048576.0);
-  EXPECT_LE(largest, 5 * one_keyframe + 5 * 4096);
+  EXPECT_LE(largest, 8 * one_keyframe + 8 * 4096);
   // A jump farther than max_distance leaves the newest keyframe alone.
   Isometry far = scriptedCameraPose(0.0);
   far.translation() += Eigen::Vector3d(5.0, 0.0, 0.0);
@@ -177,6 +178,50 @@ TEST(LocalModel, StaysWithinItsBoundOverTenMinutes)
   model.clear();
   EXPECT_EQ(model.keyframes(), 0u);
   EXPECT_EQ(model.bytes(), 0u);
+}
+
+// A camera that turned aside and back: of the kept keyframes with points in its view, the target
+// takes the newest and the one facing its way (the first), not the most recent ones turned aside.
+// Each keyframe's points carry its number as their red channel.
+TEST(LocalModel, ATargetTakesTheKeyframesFacingTheNewestsWay)
+{
+  LocalModelSettings settings;
+  settings.type = LocalModelType::Window;
+  settings.keyframes = 2;
+  settings.max_distance = 0.0;
+  settings.view_margin_deg = 90.0;
+  LocalModel model(settings);
+  const auto turned = [](double degrees) {
+    Isometry T = Isometry::Identity();
+    T.linear() = Eigen::AngleAxisd(degrees * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    return T;
+  };
+  const double turns[] = {0.0, 15.0, 30.0, 45.0, 0.0};
+  for (int k = 0; k < 5; ++k)
+  {
+    CloudNormal wall = noisyWall(0.0, 1);
+    for (PointNormal& p : wall.points) p.r = static_cast<uint8_t>(k + 1);
+    model.add(wall, turned(turns[k]));
+  }
+  const auto keyframesIn = [](const CloudNormal& cloud) {
+    std::vector<int> found;
+    for (const PointNormal& p : cloud.points)
+      if (std::find(found.begin(), found.end(), p.r) == found.end()) found.push_back(p.r);
+    std::sort(found.begin(), found.end());
+    return found;
+  };
+  EXPECT_EQ(keyframesIn(*model.cloudIn(turned(0.0))), (std::vector<int>{1, 5}));
+
+  // With room for all of them, every keyframe with points in view.
+  settings.keyframes = 5;
+  LocalModel all(settings);
+  for (int k = 0; k < 5; ++k)
+  {
+    CloudNormal wall = noisyWall(0.0, 1);
+    for (PointNormal& p : wall.points) p.r = static_cast<uint8_t>(k + 1);
+    all.add(wall, turned(turns[k]));
+  }
+  EXPECT_EQ(keyframesIn(*all.cloudIn(turned(0.0))), (std::vector<int>{1, 2, 3, 4, 5}));
 }
 
 int main(int argc, char** argv)
