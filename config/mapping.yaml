@@ -100,6 +100,7 @@ map_accumulator:
   revisit_max_angle_deg: 20.0  # ... and within this angle of its optical axis ...
   revisit_min_overlap: 0.9  # ... with this share of its points near the map is a revisit: pose graph only (> 1 = off)
   revisit_cell: 0.03        # m; "near the map": a confirmed voxel in this cell or the 26 around it
+  rebuild_tolerance: 0.01   # m; a loop closure rebuilds the map once it has moved a keyframe by more (map_bag's final map: by half a voxel)
   loop_closure:             # keyframe pose graph: loops verified by FBR + ICP, then optimized
     enabled: true
     voxel_size: *voxel_size # m; the chain's downsampling resolution, which loops are verified at

@@ -82,8 +82,9 @@ public:
   /// The segment the next keyframe after a loss of tracking will start.
   int nextSegment() const { return loop_closure_.nextSegment(); }
   /// Whether `map` (holding this mapper's map keyframes, in the same order) has a keyframe that
-  /// the corrected poses moved by half a map voxel: only then is a rebuild worth its cost.
-  bool rebuildNeeded(const VoxelMap& map) const;
+  /// the corrected poses moved by more than its settings' rebuild_tolerance, or than `tolerance`.
+  bool rebuildNeeded(const VoxelMap& map) const { return rebuildNeeded(map, map.settings().rebuild_tolerance); }
+  bool rebuildNeeded(const VoxelMap& map, double tolerance) const;
   /// The corrected pose of every map keyframe, for VoxelMap::rebuild().
   std::vector<Isometry> mapPoses() const;
   /// Keyframes in the map (the others were revisits).

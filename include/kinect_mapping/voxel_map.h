@@ -33,6 +33,10 @@ struct VoxelMapSettings
   /// A point counts as near the map when a confirmed voxel lies in its cube of this edge (m) or
   /// in one of the 26 around it: the drift between two passes must not make a revisit look new.
   double revisit_cell = 0.03;
+  /// A loop closure rebuilds the map once the corrected poses have moved one of its keyframes by
+  /// more than this (m), at the keyframe or, through its rotation, 3 m in front of it; smaller
+  /// corrections add up until they do. MappingPipeline::settleMap() rebuilds for half a voxel.
+  double rebuild_tolerance = 0.01;
 };
 
 /// One inserted keyframe as the map keeps it for rebuild(): its valid points, 16 bytes each.

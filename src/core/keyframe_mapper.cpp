@@ -86,16 +86,17 @@ std::vector<Isometry> KeyframeMapper::mapPoses() const
   return result;
 }
 
-bool KeyframeMapper::rebuildNeeded(const VoxelMap& map) const
+bool KeyframeMapper::rebuildNeeded(const VoxelMap& map, double tolerance) const
 {
   const std::vector<MapKeyframe>& kept = map.keyframes();
   if (kept.size() != map_nodes_.size()) return false;
-  // Half a map voxel at the keyframe's position or, through its rotation, 3 m in front of it.
-  const double bound = 0.5 * map.settings().voxel_size;
+  // Each rebuild inserts every keyframe again (a third of a second for 26 keyframes), and a camera
+  // that keeps revisiting closes a loop at most keyframes, each moving the map by millimetres.
   for (size_t i = 0; i < kept.size(); ++i)
   {
     const Isometry change = kept[i].T_map_camera.inverse() * loop_closure_.T_map_camera(map_nodes_[i]);
-    if (change.translation().norm() > bound || Eigen::AngleAxisd(change.linear()).angle() * 3.0 > bound) return true;
+    if (change.translation().norm() > tolerance || Eigen::AngleAxisd(change.linear()).angle() * 3.0 > tolerance)
+      return true;
   }
   return false;
 }

@@ -236,6 +236,7 @@ std::vector<std::string> readVoxelMapSettings(const ParameterSource& source, Vox
   read(source, "revisit_max_angle_deg", &s->revisit_max_angle_deg, 0.0, 180.0, &problems);
   read(source, "revisit_min_overlap", &s->revisit_min_overlap, 0.0, 2.0, &problems);
   read(source, "revisit_cell", &s->revisit_cell, 1e-4, 10.0, &problems);
+  read(source, "rebuild_tolerance", &s->rebuild_tolerance, 0.0, kHuge, &problems);
   return problems;
 }
 

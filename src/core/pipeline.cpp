@@ -84,6 +84,11 @@ void forEach(const std::vector<Pose>& before, const std::vector<Pose>& now, Take
 }
 }  // namespace
 
+bool MappingPipeline::settleMap()
+{
+  return mapper_.rebuildNeeded(map_, 0.5 * map_.settings().voxel_size) && map_.rebuild(mapper_.mapPoses());
+}
+
 Trajectory MappingPipeline::trajectory() const
 {
   Trajectory trajectory;

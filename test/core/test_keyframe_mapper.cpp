@@ -122,6 +122,38 @@ TEST(KeyframeMapper, ASecondLoopAddsNoKeyframeToTheMap)
   EXPECT_GT(unbounded[1].voxels, unbounded[0].voxels * 125 / 100);
 }
 
+// A loop closure rebuilds the map only once the corrections have moved a keyframe by more than
+// rebuild_tolerance; what is left below it is there for a final rebuild (MappingPipeline::settleMap).
+TEST(KeyframeMapper, TheMapIsRebuiltOnceACorrectionExceedsTheTolerance)
+{
+  const LoopClosureSettings loops;
+  const std::vector<Keyframe>& keyframes = twoLoops();
+  for (const double tolerance : {0.01, 1.0})
+  {
+    VoxelMapSettings settings;
+    settings.rebuild_tolerance = tolerance;
+    KeyframeMapper mapper(loops);
+    VoxelMap map(settings);
+    int rebuilds = 0;
+    for (size_t k = 0; k < keyframes.size(); ++k)
+      rebuilds += mapper.insertKeyframe(&map, keyframes[k].cloud, driftedOdometry(k), keyframes[k].stamp).rebuilt;
+    ASSERT_GT(mapper.loopsClosed(), 0u) << "tolerance " << tolerance;
+    // The second loop's 1 cm and 0.3 deg of drift (1.6 cm at 3 m) exceed 1 cm, not 1 m.
+    if (tolerance < 0.1)
+    {
+      EXPECT_GT(rebuilds, 0);
+    }
+    else
+    {
+      EXPECT_EQ(rebuilds, 0);
+      EXPECT_TRUE(mapper.rebuildNeeded(map, 1e-6)) << "the corrections wait below the tolerance";
+    }
+    EXPECT_FALSE(mapper.rebuildNeeded(map));
+    ASSERT_TRUE(map.rebuild(mapper.mapPoses()));
+    EXPECT_FALSE(mapper.rebuildNeeded(map, 1e-6));
+  }
+}
+
 // The check itself: near an older map keyframe and covered, near but looking elsewhere, far.
 TEST(KeyframeMapper, ARevisitNeedsAnOlderKeyframeNearbyAndAHighOverlap)
 {

@@ -152,6 +152,14 @@ RunResult BagMapper::run()
   }
   if (pending && !g_interrupted) processFrame(*pending, pending_time, pending_problem);
   result_.interrupted = g_interrupted != 0;
+  // The map as the final corrected poses place it, to half a voxel: corrections left below the
+  // rebuild tolerance included.
+  {
+    const auto settle_start = std::chrono::steady_clock::now();
+    if (pipeline_.settleMap())
+      result_.loops.rebuild_ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - settle_start).count());
+  }
   result_.trajectory = inMapFrame(pipeline_.trajectory());
   result_.odometry_trajectory = inMapFrame(pipeline_.odometryTrajectory());
   for (const auto& segment : pipeline_.otherSegments()) result_.other_segments.push_back(inMapFrame(segment.second));
