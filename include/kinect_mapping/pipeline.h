@@ -69,7 +69,7 @@ public:
 
   const VoxelMap& map() const { return map_; }
   /// Rebuilds the map if the corrected poses have moved a keyframe by more than half a map voxel
-  /// since it was last built (while mapping, a rebuild waits for map/rebuild_tolerance): the final
+  /// since it was last built (while mapping, a rebuild waits for map_accumulator/rebuild_tolerance): the final
   /// map. Returns whether it rebuilt.
   bool settleMap();
   const KeyframeMapper& mapper() const { return mapper_; }
