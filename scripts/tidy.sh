@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# `make tidy`: clang-tidy with the checked-in .clang-tidy on every .cpp under src/ (the local
-# src/tools/scratch_*.cpp debugging programs aside), through the compile_commands.json of the
+# `make tidy`: clang-tidy with the checked-in .clang-tidy on every .cpp under src/, the tools'
+# folders included (the local src/tools/scratch_*.cpp debugging programs aside), through the compile_commands.json of the
 # build (scripts/build.sh; CMakeLists.txt exports it). Exits 1 when there is any finding.
 #
 #   scripts/tidy.sh [FILE...]       only these files (paths under src/)
@@ -20,7 +20,7 @@ if [ $# -gt 0 ]; then
   pattern="$(printf '%s|' "$@" | sed 's/|$//; s/\./\\./g')"
   pattern="/($pattern)\$"
 else
-  pattern='/src/(core|nodelets|tools|capture)/(?!scratch_)[^/]*\.cpp$'
+  pattern='/src/(core|nodelets|tools|capture|sim|ros)/(?!scratch_)([^/]+/)?[^/]*\.cpp$'
 fi
 log="$build_dir/tidy.log"
 # The package's folder as the database names it: build/ws/src/kinect_mapping (links to the
@@ -49,7 +49,7 @@ json.dump(entries, open(sys.argv[2], "w"), indent=1)
 # Our headers only, those of that folder (include/kinect_mapping and src/*/*.h): never ROS, PCL,
 # Eigen, nor the headers generated into devel/include (messages, dynamic_reconfigure), which
 # HeaderFilterRegex alone cannot tell from ours when the folder is not named kinect_mapping.
-header_filter="^$(printf '%s' "$package_dir" | sed 's/[][\.*^$+?(){}|]/\\&/g')/(include/kinect_mapping|src/(core|nodelets|tools|capture))/[^/]*\.h$"
+header_filter="^$(printf '%s' "$package_dir" | sed 's/[][\.*^$+?(){}|]/\\&/g')/(include/kinect_mapping(/[^/]+)?|src/(core|nodelets|tools|capture|sim|ros)(/[^/]+)?)/[^/]*\.h$"
 # -Wno-unknown-warning-option: the database holds GCC's flags. The configuration is passed in:
 # build/ws's package folder links the checkout's entries but not its dot files.
 run-clang-tidy -p "$tidy_db_dir" -j "${JOBS:-2}" -quiet -extra-arg=-Wno-unknown-warning-option \

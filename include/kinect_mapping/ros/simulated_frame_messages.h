@@ -4,6 +4,7 @@
 #include <cstring>
 #include <limits>
 
+#include <boost/make_shared.hpp>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>

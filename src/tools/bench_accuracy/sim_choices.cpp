@@ -20,7 +20,7 @@ constexpr NoiseModel kNoiseModels[] = {NoiseModel::ideal, NoiseModel::basic, Noi
 std::vector<std::string> simulatedPathNames()
 {
   std::vector<std::string> names;
-  for (SimulatedPath path : kPaths) names.push_back(simulatedPathName(path));
+  for (SimulatedPath path : kPaths) names.emplace_back(simulatedPathName(path));
   return names;
 }
 
@@ -28,7 +28,7 @@ std::vector<std::string> noiseModelNames()
 {
   std::vector<std::string> names;
   for (NoiseModel model : kNoiseModels)
-    names.push_back(noiseModelName(model));
+    names.emplace_back(noiseModelName(model));
   return names;
 }
 

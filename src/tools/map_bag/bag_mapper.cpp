@@ -344,7 +344,7 @@ std::string BagMapper::chooseDepthTopic(const std::map<std::string, std::string>
 std::string BagMapper::chooseColorTopic(const std::map<std::string, std::string>& types) const
 {
   std::vector<std::string> candidates = {options_.rgb_topic, options_.rgb_topic + "/compressed"};
-  if (!options_.rgb_topic_given) candidates.push_back("/camera/rgb/image_raw/compressed");
+  if (!options_.rgb_topic_given) candidates.emplace_back("/camera/rgb/image_raw/compressed");
   for (const std::string& topic : candidates)
     if (isImage(types, topic)) return topic;
   return "";

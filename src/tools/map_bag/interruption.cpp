@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): sigaction is POSIX, <csignal> has none
 
 namespace kinect_mapping
 {

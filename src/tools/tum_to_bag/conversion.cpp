@@ -6,7 +6,7 @@
 #include <csignal>
 #include <cstring>
 
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): sigaction is POSIX, <csignal> has none
 
 #include <rosbag/bag.h>
 #include <tf2_msgs/TFMessage.h>
