@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `make tidy`: clang-tidy with the checked-in .clang-tidy on every .cpp under src/, the tools'
-# folders included (the local src/tools/scratch_*.cpp debugging programs aside), through the compile_commands.json of the
-# build (scripts/build.sh; CMakeLists.txt exports it). Exits 1 when there is any finding.
+# folders included (the local src/tools/scratch_*.cpp debugging programs aside), through the
+# compile_commands.json of the build (scripts/build.sh; CMakeLists.txt exports it). Exits 1 when
+# there is any finding.
 #
 #   scripts/tidy.sh [FILE...]       only these files (paths under src/)
 #
@@ -46,9 +47,10 @@ for entry in entries:
     entry["command"] = re.sub(r"\s-Winvalid-pch|\s-include\s+\S*cmake_pch\.hxx", "", entry["command"])
 json.dump(entries, open(sys.argv[2], "w"), indent=1)
 ' "$database" "$tidy_db_dir/compile_commands.json"
-# Our headers only, those of that folder (include/kinect_mapping and src/*/*.h): never ROS, PCL,
-# Eigen, nor the headers generated into devel/include (messages, dynamic_reconfigure), which
-# HeaderFilterRegex alone cannot tell from ours when the folder is not named kinect_mapping.
+# Our headers only, those of that folder (include/kinect_mapping and src/, one folder deep):
+# never ROS, PCL, Eigen, nor the headers generated into devel/include (messages,
+# dynamic_reconfigure), which HeaderFilterRegex alone cannot tell from ours when the folder is not
+# named kinect_mapping.
 header_filter="^$(printf '%s' "$package_dir" | sed 's/[][\.*^$+?(){}|]/\\&/g')/(include/kinect_mapping(/[^/]+)?|src/(core|nodelets|tools|capture|sim|ros)(/[^/]+)?)/[^/]*\.h$"
 # -Wno-unknown-warning-option: the database holds GCC's flags. The configuration is passed in:
 # build/ws's package folder links the checkout's entries but not its dot files.

@@ -32,7 +32,7 @@ struct LocalModelSettings
   /// that turns back to a view finds that view's keyframes again instead of only its recent ones.
   int kept_keyframes = 5;
   /// Keyframes whose camera is farther than this from the newest one's (m) leave the model; 0
-  /// keeps every one of the `keyframes`.
+  /// keeps every one of the `kept_keyframes`.
   double max_distance = 2.0;
   /// The voxel edge of fused (m): the chain's downsampling resolution.
   double voxel_size = 0.01;

@@ -68,9 +68,9 @@ public:
                               const ColorImageView* color, double stamp);
 
   const VoxelMap& map() const { return map_; }
-  /// Rebuilds the map if the corrected poses have moved a keyframe by more than half a map voxel
-  /// since it was last built (while mapping, a rebuild waits for map_accumulator/rebuild_tolerance): the final
-  /// map. Returns whether it rebuilt.
+  /// The final map: rebuilds it if the corrected poses have moved a keyframe by more than half a
+  /// map voxel since it was last built (while mapping, a rebuild waits for the larger
+  /// map_accumulator/rebuild_tolerance). Returns whether it rebuilt.
   bool settleMap();
   const KeyframeMapper& mapper() const { return mapper_; }
   const Odometry& odometry() const { return odometry_; }
