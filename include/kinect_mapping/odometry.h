@@ -50,6 +50,11 @@ struct OdometrySettings
   LocalModelSettings local_model;
   /// The policy on the frames' stamps (frame_stamps.h), the same in the nodelet and map_bag.
   FrameStampSettings stamps;
+  /// Rolling shutter: the depth image's rows are exposed one after another over this time (s),
+  /// the middle row at the frame's stamp. Each point is moved to where the camera was at the
+  /// stamp, along the last frame's motion, before the frame is registered and mapped. 0 is a
+  /// global shutter.
+  double readout_time = 0.0;
 };
 
 /// Whether ICP against this view can fix all six directions of a pose: not when nine tenths of its
@@ -67,6 +72,9 @@ struct OdometryFrame
   double stamp = 0.0;
   CloudNormal::ConstPtr cloud;
   std::shared_ptr<const FeatureSet> features;
+  /// The depth camera, which places each point in its image row for the rolling shutter
+  /// (OdometrySettings::readout_time); a height of 0 is unknown, and nothing is compensated.
+  CameraIntrinsics intrinsics{0, 0, 0.0, 0.0, 0.0, 0.0};
 };
 
 struct OdometryUpdate
@@ -85,6 +93,9 @@ struct OdometryUpdate
   StampCheck stamp_check;
   /// The first registration failed and the retry (recover_with_fbr) tracked the frame.
   bool recovered = false;
+  /// The cloud that was registered, and that a keyframe keeps: the frame's own, or with the
+  /// rolling shutter compensated a copy moved to the stamp's camera pose.
+  CloudNormal::ConstPtr cloud;
   Isometry T_odom_camera = Isometry::Identity();
   /// The registration against the keyframe: T_target_source is T_keyframe_frame.
   RegistrationResult registration;
@@ -117,6 +128,9 @@ public:
 private:
   void setKeyframe(const OdometryFrame& frame);
   RegistrationResult registerToKeyframe(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
+  /// track() from the registration on, with the frame as compensated.
+  OdometryUpdate trackFrom(const OdometryFrame& frame, const Isometry& predicted, const Isometry& guess,
+                           OdometryUpdate update);
   RegistrationResult recover(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
   /// Why `r` cannot be trusted as this frame's pose; empty when it can.
   std::string rejection(const RegistrationResult& r) const;

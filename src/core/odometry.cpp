@@ -6,6 +6,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <kinect_mapping/rolling_shutter.h>
+
 namespace kinect_mapping
 {
 namespace
@@ -204,6 +206,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     update.restarted = true;
     update.T_odom_camera = T_odom_camera_;
   }
+  update.cloud = frame.cloud;
   if (!has_keyframe_)
   {
     pose_stamp_ = frame.stamp;
@@ -216,6 +219,25 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
 
   const Isometry predicted = predict(frame.stamp);
   const Isometry guess = orthonormalized(T_odom_keyframe_.inverse() * predicted);
+  // Each row where the camera was at the stamp, along the last motion (which the prediction
+  // extrapolates too): registered and kept as a keyframe like that.
+  OdometryFrame compensated;
+  const bool compensate = settings_.readout_time > 0.0 && settings_.constant_velocity && velocity_seconds_ > 0.0 &&
+                          frame.intrinsics.valid();
+  if (compensate)
+  {
+    compensated = frame;
+    compensated.cloud = compensateRollingShutter(*frame.cloud, frame.intrinsics, settings_.readout_time, velocity_,
+                                                 velocity_seconds_);
+  }
+  const OdometryFrame& used = compensate ? compensated : frame;
+  update.cloud = used.cloud;
+  return trackFrom(used, predicted, guess, std::move(update));
+}
+
+OdometryUpdate Odometry::trackFrom(const OdometryFrame& frame, const Isometry& predicted, const Isometry& guess,
+                                   OdometryUpdate update)
+{
   update.registration = registerToKeyframe(frame, guess);
   update.reason = rejection(update.registration);
   if (!update.reason.empty() && settings_.recover_with_fbr && settings_.method != RegistrationMethod::Fbr)

@@ -171,6 +171,7 @@ std::vector<std::string> readOdometrySettings(const ParameterSource& source, Odo
   read(source, "max_prediction_seconds", &s->max_prediction_seconds, 0.0, 60.0, &problems);
   read(source, "max_lost_frames", &s->max_lost_frames, 1, 1000000, &problems);
   read(source, "recover_with_fbr", &s->recover_with_fbr);
+  read(source, "readout_time", &s->readout_time, 0.0, 1.0, &problems);
 
   IcpSettings& icp = s->icp;
   readEnum(source, "icp/variant", &icp.variant, parseIcpVariant, "point_to_plane | generalized", &problems);

@@ -149,6 +149,7 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   OdometryFrame frame;
   frame.stamp = stamp;
   frame.cloud = with_normals;
+  frame.intrinsics = intrinsics;
   std::shared_ptr<FeatureSet> features;
   if (settings_.odometry.method != RegistrationMethod::Icp)
     frame.features = features = std::make_shared<FeatureSet>(computeFeatures(*with_normals, settings_.features));
@@ -173,7 +174,7 @@ PipelineFrameResult MappingPipeline::process(const DepthImageView& depth, const 
   if (!result.odometry.tracked && result.odometry.keyframe) lost_since_keyframe_ = true;
   if (result.odometry.tracked && result.odometry.keyframe)
   {
-    result.keyframe = mapper_.insertKeyframe(&map_, with_normals, result.odometry.T_odom_camera, stamp, features,
+    result.keyframe = mapper_.insertKeyframe(&map_, result.odometry.cloud, result.odometry.T_odom_camera, stamp, features,
                                              lost_since_keyframe_);
     lost_since_keyframe_ = false;
   }
