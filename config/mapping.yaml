@@ -47,6 +47,7 @@ odometry:
   max_prediction_seconds: 1.0  # the last motion is carried over at most this long a gap
   max_lost_frames: 3           # then the current frame becomes the keyframe at the last good pose
   recover_with_fbr: true       # a frame ICP fails is retried with FBR against the keyframe
+  readout_time: 0.0            # s; a rolling shutter's row readout (a Kinect v1: 0.03) is compensated along the last motion; 0 = global shutter
   local_model:                 # what a frame is registered against (the keyframe's own view still verifies it)
     type: fused                # keyframe (the keyframe alone) | window (the recent keyframes' points) | fused (those, one mean point per voxel)
     keyframes: 5               # a target is fused from at most this many: the newest, and those in its view facing most nearly its way

@@ -46,6 +46,8 @@
   </node>
   <node pkg="nodelet" type="nodelet" name="downsample" args="load kinect_mapping/Downsample $(arg manager) $(arg bond)"/>
   <node pkg="nodelet" type="nodelet" name="features" args="load kinect_mapping/Features $(arg manager) $(arg bond)"/>
-  <node pkg="nodelet" type="nodelet" name="odometry" args="load kinect_mapping/Odometry $(arg manager) $(arg bond)"/>
+  <node pkg="nodelet" type="nodelet" name="odometry" args="load kinect_mapping/Odometry $(arg manager) $(arg bond)">
+    <remap from="depth/camera_info" to="$(arg depth_camera_info)"/>
+  </node>
   <node pkg="nodelet" type="nodelet" name="map_accumulator" args="load kinect_mapping/MapAccumulator $(arg manager) $(arg bond)"/>
 </launch>

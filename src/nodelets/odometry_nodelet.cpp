@@ -11,6 +11,7 @@
 #include <pcl_ros/point_cloud.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
 #include <std_srvs/Trigger.h>
 
 #include <kinect_mapping/ros/parameters.h>
@@ -53,6 +54,13 @@ protected:
         nh, settings_.method != RegistrationMethod::Icp,
         [this](const auto& cloud, const auto& features) { process(cloud, features); });
     input_.setTopic(inputs_->topics());
+    // The rolling shutter places each point in its image row: the depth camera's intrinsics.
+    if (settings_.readout_time > 0.0)
+      info_sub_ = nh.subscribe<sensor_msgs::CameraInfo>("depth/camera_info", 1, [this](const auto& info) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        intrinsics_ = {static_cast<int>(info->width), static_cast<int>(info->height), info->K[0], info->K[4], info->K[2],
+                       info->K[5]};
+      });
     diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), odom_frame_);
     diagnostics_->add("tracking", [this, method = toString(settings_.method)](DiagnosticStatus& status) {
       input_.report(status);
@@ -95,7 +103,11 @@ private:
       return drop(warning);
     }
     std::string error;
-    const OdometryFrame frame = toOdometryFrame(cloud, features_msg, &error);
+    OdometryFrame frame = toOdometryFrame(cloud, features_msg, &error);
+    frame.intrinsics = intrinsics_;
+    if (settings_.readout_time > 0.0 && !intrinsics_.valid())
+      KM_WARN_THROTTLED(warnings_, "no camera_info",
+                        "No camera_info on " + info_sub_.getTopic() + " yet: the rolling shutter is not compensated");
     if (!error.empty()) KM_WARN_THROTTLED(warnings_, "features", "Ignoring a Features message: " + error);
     const OdometryUpdate update = odometry_->track(frame);
     warning = stampWarning(update, frame.stamp);
@@ -109,7 +121,9 @@ private:
     const BaseOdometry::Pose pose = base_.update(update, frame.stamp, T_base_camera);
     for (const auto& tracking_warning : trackingWarnings(update, frame.stamp, settings_.method))
       KM_WARN_THROTTLED(warnings_, tracking_warning.first, tracking_warning.second);
-    outputs_->publish(cloud, odom_frame_, mounted ? base_frame_ : cloud->header.frame_id, settings_.method, update, pose);
+    // The compensated cloud is a new one, never changed after this.
+    const RosConstPtr<CloudNormal> registered = update.cloud == frame.cloud ? cloud : toBoost(update.cloud);
+    outputs_->publish(registered, odom_frame_, mounted ? base_frame_ : cloud->header.frame_id, settings_.method, update, pose);
   }
 
   // Before the subscribers, whose callbacks use them.
@@ -126,6 +140,8 @@ private:
   std::unique_ptr<OdometryOutputs> outputs_;
   ros::ServiceServer reset_service_;
   std::unique_ptr<OdometryInputs> inputs_;
+  CameraIntrinsics intrinsics_{0, 0, 0.0, 0.0, 0.0, 0.0};  // the latest camera_info's (under mutex_)
+  ros::Subscriber info_sub_;
   // Last, so that it stops first: its task uses the members above.
   std::unique_ptr<NodeletDiagnostics> diagnostics_;
 };

@@ -8,7 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/rolling_shutter.h>
+#include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/sim/simulated_scene.h>
 
 using namespace kinect_mapping;
@@ -162,6 +164,40 @@ TEST(RollingShutter, NothingMovesWithoutAReadoutATimeOrIntrinsics)
   // With all three the first row turns back by nearly half the readout's rotation.
   const CloudNormal::Ptr moved = compensateRollingShutter(raw, camera.intrinsics, 0.03, motion, kFramePeriod);
   EXPECT_NE(moved->points.front().getVector3fMap(), raw.points.front().getVector3fMap());
+}
+
+// Tracked through three seconds of the fast rotation (noise, bias and shake off, the rolling
+// shutter on), the odometry that compensates it stays several times closer to the path.
+TEST(RollingShutter, TheOdometryThatCompensatesItTracksAFastTurnCloser)
+{
+  const SimulatedCameraSettings camera = quietKinect();
+  const SimulatedScene scene = makeIndoorRoom(camera.seed);
+  const auto pose_at = [](double t) { return simulatedCameraPose(SimulatedPath::fast_rotation, t, NoiseModel::basic); };
+  std::vector<double> errors;
+  for (const double readout_time : {0.0, camera.kinect.readout_time})
+  {
+    PipelineSettings settings;
+    settings.odometry.readout_time = readout_time;
+    settings.loop_closure.enabled = false;
+    MappingPipeline pipeline(settings);
+    Trajectory truth;
+    RenderedFrame frame;
+    for (int i = 0; i < 90; ++i)
+    {
+      const double t = 2.0 + i * kFramePeriod;
+      renderFrame(scene, [&pose_at, t](double offset) { return pose_at(t + offset); }, camera,
+                  static_cast<unsigned>(i), &frame);
+      const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
+                                 2 * frame.width};
+      const PipelineFrameResult result = pipeline.process(depth, camera.intrinsics, nullptr, 1.0 + t);
+      ASSERT_TRUE(result.odometry.tracked) << "frame " << i << ": " << result.odometry.reason;
+      truth.push_back({1.0 + t, pose_at(t)});
+    }
+    const AteResult ate = computeAte(truth, pipeline.trajectory());
+    std::printf("readout time %.3f s: ATE %.2f mm over %zu frames\n", readout_time, 1e3 * ate.rmse, ate.matches.size());
+    errors.push_back(ate.rmse);
+  }
+  EXPECT_LT(errors[1], 0.5 * errors[0]);
 }
 
 int main(int argc, char** argv)
