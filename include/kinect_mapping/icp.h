@@ -90,9 +90,25 @@ private:
   std::vector<std::unique_ptr<Level>> levels_;
 };
 
-/// Aligns `source` to a prepared target starting from `init_T_target_source`.
+/// A source taken by a rolling shutter (rolling_shutter.h) that was compensated along a predicted
+/// motion: ICP moves its rows on along the motion its own estimate implies, from the previous
+/// camera pose to the source's, so that the pose and the compensation agree.
+struct SourceMotion
+{
+  /// The camera's previous pose in the target's frame, and the time from it to the source's stamp (s).
+  Isometry T_target_previous = Isometry::Identity();
+  double seconds = 0.0;
+  /// The motion (T_previous_source, over `seconds`) the source was compensated along.
+  Isometry compensated = Isometry::Identity();
+  double readout_time = 0.0;
+  CameraIntrinsics intrinsics;
+};
+
+/// Aligns `source` to a prepared target starting from `init_T_target_source`; with `motion`, the
+/// source's rows follow the estimate (at the finest level).
 RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
-                            const Isometry& init_T_target_source, const IcpSettings& settings);
+                            const Isometry& init_T_target_source, const IcpSettings& settings,
+                            const SourceMotion* motion = nullptr);
 
 /// One-shot form that prepares the target itself.
 RegistrationResult alignIcp(const CloudNormal::ConstPtr& target, const CloudNormal& source,

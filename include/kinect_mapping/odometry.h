@@ -52,8 +52,8 @@ struct OdometrySettings
   FrameStampSettings stamps;
   /// Rolling shutter: the depth image's rows are exposed one after another over this time (s),
   /// the middle row at the frame's stamp. Each point is moved to where the camera was at the
-  /// stamp, along the last frame's motion, before the frame is registered and mapped. 0 is a
-  /// global shutter.
+  /// stamp, along the motion from the previous frame that the registration finds, and the frame
+  /// is mapped like that. 0 is a global shutter.
   double readout_time = 0.0;
 };
 
@@ -127,11 +127,14 @@ public:
 
 private:
   void setKeyframe(const OdometryFrame& frame);
-  RegistrationResult registerToKeyframe(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
-  /// track() from the registration on, with the frame as compensated.
-  OdometryUpdate trackFrom(const OdometryFrame& frame, const Isometry& predicted, const Isometry& guess,
-                           OdometryUpdate update);
-  RegistrationResult recover(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame);
+  RegistrationResult registerToKeyframe(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame,
+                                        const SourceMotion* motion);
+  /// track() from the registration on: `frame` is the `measured` one as registered (compensated
+  /// along the predicted motion, `motion`, with a rolling shutter).
+  OdometryUpdate trackFrom(const OdometryFrame& measured, const OdometryFrame& frame, const SourceMotion* motion,
+                           const Isometry& predicted, const Isometry& guess, OdometryUpdate update);
+  RegistrationResult recover(const OdometryFrame& frame, const Isometry& guess_T_keyframe_frame,
+                             const SourceMotion* motion);
   /// Why `r` cannot be trusted as this frame's pose; empty when it can.
   std::string rejection(const RegistrationResult& r) const;
   /// The constant-velocity pose at `stamp`.

@@ -46,9 +46,11 @@ struct RegistrationTarget
 /// Of the verified answers the best-scoring one wins; it fails as ambiguous when another pose
 /// scores within verification.ambiguity_ratio of it. T_target_source of a failure is the best
 /// unverified answer (or the guess), for diagnostics only. `fbr_result`, when given, receives
-/// FBR's own best answer (fbr, fbr_icp).
+/// FBR's own best answer (fbr, fbr_icp). With `motion`, ICP moves the source's rows along its
+/// estimate (alignIcp); the verification checks the source as given.
 RegistrationResult registerVerified(const RegistrationTarget& target, const CloudNormal& source,
                                     const FeatureSet* source_features, const Isometry* guess,
                                     RegistrationMethod method, const IcpSettings& icp, const FbrSettings& fbr,
-                                    const VerificationSettings& verification, RegistrationResult* fbr_result = nullptr);
+                                    const VerificationSettings& verification, RegistrationResult* fbr_result = nullptr,
+                                    const SourceMotion* motion = nullptr);
 }  // namespace kinect_mapping

@@ -12,6 +12,7 @@
 
 #include <kinect_mapping/downsample.h>
 #include <kinect_mapping/normals.h>
+#include <kinect_mapping/rolling_shutter.h>
 #include <kinect_mapping/skew.h>
 
 #include "depth_noise.h"
@@ -437,7 +438,8 @@ RegistrationResult failure(const std::string& reason, const Isometry& init)
 }  // namespace
 
 RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
-                            const Isometry& init_T_target_source, const IcpSettings& settings)
+                            const Isometry& init_T_target_source, const IcpSettings& settings,
+                            const SourceMotion* motion)
 {
   const auto start = std::chrono::steady_clock::now();
   const auto elapsed_ms = [&start] {
@@ -457,6 +459,24 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     return failure("the target's points all coincide", init_T_target_source);
   if (allCoincide(full_source.points)) return failure("the source's points all coincide", init_T_target_source);
 
+  // The rows' times, and the points as the source holds them, for a source that follows the estimate.
+  const bool follows = motion && motion->readout_time > 0.0 && motion->seconds > 0.0 && motion->intrinsics.valid();
+  std::vector<double> row_times;
+  SourceLevel moving;
+  if (follows)
+  {
+    row_times.reserve(full_source.points.size());
+    for (const Vec3& p : full_source.points) row_times.push_back(rowTime(p, motion->intrinsics, motion->readout_time));
+    moving = full_source;
+  }
+  const RowMotion compensated = follows ? RowMotion::of(motion->compensated, motion->seconds) : RowMotion();
+  const auto follow = [&](const Isometry& T_target_source) {
+    moving.points = full_source.points;
+    moving.normals = full_source.normals;
+    const Isometry step = motion->T_target_previous.inverse() * T_target_source;
+    moveRows(RowMotion::of(step, motion->seconds) - compensated, row_times, &moving.points, &moving.normals);
+  };
+
   Isometry T = orthonormalized(init_T_target_source);
   RegistrationResult result;
   double distance = settings.max_correspondence_distance;
@@ -471,7 +491,7 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   {
     const IcpTarget::Level& level = *levels[level_index];
     SourceLevel coarse;
-    const SourceLevel* src = &full_source;
+    const SourceLevel* src = follows ? &moving : &full_source;
     if (level.voxel_size > 0.0)
     {
       DownsampleSettings down;
@@ -485,8 +505,12 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
     const double min_distance = std::max(settings.min_correspondence_distance, 2.0 * level.voxel_size);
     const double radius = std::max(1e-3, spread(src->points));
     converged = false;
+    // The rows follow the estimate until it moves by less than ten times the tolerances; moving the
+    // source on after that would keep the last updates jittering above them.
+    bool following = follows && src == &moving;
     for (int iteration = 0; iteration < settings.max_iterations; ++iteration)
     {
+      if (following) follow(T);
       const Vec3 pivot = centroid(src->points, T);
       last = linearize(level, *src, T, pivot, distance, settings, finest ? &matches : nullptr);
       ++result.iterations;
@@ -505,6 +529,8 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
       T = to_pivot * expSE3(xi) * to_pivot.inverse() * T;
       // The bound shrinks with the iterations, but not below what the estimate still moves.
       distance = std::max(min_distance, std::min(distance, std::max(distance * shrink, 2.0 * std::min(motion, distance))));
+      following = following && !(xi.head<3>().norm() < 10.0 * settings.rotation_tolerance_rad &&
+                                  xi.tail<3>().norm() < 10.0 * settings.translation_tolerance);
       if (xi.head<3>().norm() < settings.rotation_tolerance_rad && xi.tail<3>().norm() < settings.translation_tolerance)
       {
         converged = true;

@@ -135,7 +135,8 @@ Isometry Odometry::predict(double stamp) const
   return orthonormalized(T_odom_camera_ * motion);
 }
 
-RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, const Isometry& guess)
+RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, const Isometry& guess,
+                                                const SourceMotion* motion)
 {
   if (settings_.method != RegistrationMethod::Icp && (!frame.features || !keyframe_->features))
   {
@@ -144,15 +145,15 @@ RegistrationResult Odometry::registerToKeyframe(const OdometryFrame& frame, cons
     return missing;
   }
   return registerVerified(*keyframe_, *frame.cloud, frame.features.get(), &guess, settings_.method, settings_.icp,
-                          settings_.fbr, settings_.verification);
+                          settings_.fbr, settings_.verification, nullptr, motion);
 }
 
-RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry& guess)
+RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry& guess, const SourceMotion* motion)
 {
   // fbr_icp's guesses failed ICP; the motion model's may not.
   if (settings_.method == RegistrationMethod::FbrIcp)
     return registerVerified(*keyframe_, *frame.cloud, nullptr, &guess, RegistrationMethod::Icp, settings_.icp,
-                            settings_.fbr, settings_.verification);
+                            settings_.fbr, settings_.verification, nullptr, motion);
   const auto start = std::chrono::steady_clock::now();
   if (!keyframe_->features)
     keyframe_->features = std::make_shared<FeatureSet>(computeFeatures(*keyframe_cloud_, settings_.features));
@@ -162,7 +163,7 @@ RegistrationResult Odometry::recover(const OdometryFrame& frame, const Isometry&
   // No fallback to the guess: ICP from it is what just failed.
   RegistrationResult refined = registerVerified(*keyframe_, *frame.cloud, features.get(), nullptr,
                                                 RegistrationMethod::FbrIcp, settings_.icp, settings_.fbr,
-                                                settings_.verification);
+                                                settings_.verification, nullptr, motion);
   refined.time_ms += features_ms;
   return refined;
 }
@@ -219,30 +220,39 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
 
   const Isometry predicted = predict(frame.stamp);
   const Isometry guess = orthonormalized(T_odom_keyframe_.inverse() * predicted);
-  // Each row where the camera was at the stamp, along the last motion (which the prediction
-  // extrapolates too): registered and kept as a keyframe like that.
+  // A rolling shutter: the frame is registered compensated along the predicted motion, and ICP
+  // moves its rows on along the motion its estimate implies; the keyframe and the published cloud
+  // are compensated along the motion found.
+  const double seconds = frame.stamp - pose_stamp_;
+  const bool compensate = settings_.readout_time > 0.0 && frame.intrinsics.valid() && seconds > 0.0 &&
+                          seconds <= settings_.max_prediction_seconds;
+  SourceMotion motion;
   OdometryFrame compensated;
-  const bool compensate = settings_.readout_time > 0.0 && settings_.constant_velocity && velocity_seconds_ > 0.0 &&
-                          frame.intrinsics.valid();
   if (compensate)
   {
+    motion.T_target_previous = orthonormalized(T_odom_keyframe_.inverse() * T_odom_camera_);
+    motion.seconds = seconds;
+    motion.compensated = orthonormalized(T_odom_camera_.inverse() * predicted);
+    motion.readout_time = settings_.readout_time;
+    motion.intrinsics = frame.intrinsics;
     compensated = frame;
-    compensated.cloud = compensateRollingShutter(*frame.cloud, frame.intrinsics, settings_.readout_time, velocity_,
-                                                 velocity_seconds_);
+    compensated.cloud =
+        compensateRollingShutter(*frame.cloud, frame.intrinsics, settings_.readout_time, motion.compensated, seconds);
   }
-  const OdometryFrame& used = compensate ? compensated : frame;
-  update.cloud = used.cloud;
-  return trackFrom(used, predicted, guess, std::move(update));
+  update.cloud = compensate ? compensated.cloud : frame.cloud;
+  return trackFrom(frame, compensate ? compensated : frame, compensate ? &motion : nullptr, predicted, guess,
+                   std::move(update));
 }
 
-OdometryUpdate Odometry::trackFrom(const OdometryFrame& frame, const Isometry& predicted, const Isometry& guess,
+OdometryUpdate Odometry::trackFrom(const OdometryFrame& measured, const OdometryFrame& frame,
+                                   const SourceMotion* motion, const Isometry& predicted, const Isometry& guess,
                                    OdometryUpdate update)
 {
-  update.registration = registerToKeyframe(frame, guess);
+  update.registration = registerToKeyframe(frame, guess, motion);
   update.reason = rejection(update.registration);
   if (!update.reason.empty() && settings_.recover_with_fbr && settings_.method != RegistrationMethod::Fbr)
   {
-    RegistrationResult retry = recover(frame, guess);
+    RegistrationResult retry = recover(frame, guess, motion);
     const std::string retry_reason = rejection(retry);
     if (retry_reason.empty())
     {
@@ -289,6 +299,15 @@ OdometryUpdate Odometry::trackFrom(const OdometryFrame& frame, const Isometry& p
     return update;
   }
   lost_frames_ = 0;
+  OdometryFrame moved;
+  if (motion)
+  {
+    moved = frame;
+    moved.cloud =
+        compensateRollingShutter(*measured.cloud, measured.intrinsics, motion->readout_time, step, motion->seconds);
+    update.cloud = moved.cloud;
+  }
+  const OdometryFrame& tracked = motion ? moved : frame;
 
   velocity_ = step;
   velocity_seconds_ = frame.stamp - pose_stamp_;
@@ -302,7 +321,7 @@ OdometryUpdate Odometry::trackFrom(const OdometryFrame& frame, const Isometry& p
   if (from_keyframe.translation().norm() > settings_.keyframe_translation ||
       rotationDeg(from_keyframe) > settings_.keyframe_rotation_deg || overlap_low)
   {
-    setKeyframe(frame);
+    setKeyframe(tracked);
     update.keyframe = true;
   }
   return update;

@@ -112,7 +112,8 @@ RegistrationTarget::RegistrationTarget(CloudNormal::ConstPtr icp_cloud, CloudNor
 RegistrationResult registerVerified(const RegistrationTarget& target, const CloudNormal& source,
                                     const FeatureSet* source_features, const Isometry* guess,
                                     RegistrationMethod method, const IcpSettings& icp, const FbrSettings& fbr,
-                                    const VerificationSettings& verification, RegistrationResult* fbr_result)
+                                    const VerificationSettings& verification, RegistrationResult* fbr_result,
+                                    const SourceMotion* motion)
 {
   const auto start = std::chrono::steady_clock::now();
   static const CloudNormal kNothing;
@@ -123,7 +124,7 @@ RegistrationResult registerVerified(const RegistrationTarget& target, const Clou
   };
   if (method == RegistrationMethod::Icp)
   {
-    RegistrationResult r = verified(alignIcp(target.icp, source, guess ? *guess : Isometry::Identity(), icp));
+    RegistrationResult r = verified(alignIcp(target.icp, source, guess ? *guess : Isometry::Identity(), icp, motion));
     r.time_ms = millisecondsSince(start);
     return r;
   }
@@ -148,13 +149,13 @@ RegistrationResult registerVerified(const RegistrationTarget& target, const Clou
     std::vector<RegistrationResult> refined;
     for (const RegistrationResult& a : answers)
       if (verificationScore(a.verification) >= kRefineShare * best)
-        refined.push_back(verified(alignIcp(target.icp, source, a.T_target_source, icp)));
+        refined.push_back(verified(alignIcp(target.icp, source, a.T_target_source, icp, motion)));
     answers = std::move(refined);
   }
   const bool any_verified =
       std::any_of(answers.begin(), answers.end(), [](const RegistrationResult& r) { return r.converged; });
   if (method == RegistrationMethod::FbrIcp && !any_verified && guess)
-    answers.push_back(verified(alignIcp(target.icp, source, *guess, icp)));
+    answers.push_back(verified(alignIcp(target.icp, source, *guess, icp, motion)));
   if (answers.empty()) answers.push_back(hypotheses.front());
   RegistrationResult result = choose(std::move(answers), verification);
   result.time_ms = millisecondsSince(start);

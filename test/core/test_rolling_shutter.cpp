@@ -4,10 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include <kinect_mapping/depth_to_cloud.h>
+#include <kinect_mapping/downsample.h>
+#include <kinect_mapping/icp.h>
+#include <kinect_mapping/normals.h>
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/rolling_shutter.h>
 #include <kinect_mapping/trajectory.h>
@@ -164,6 +169,45 @@ TEST(RollingShutter, NothingMovesWithoutAReadoutATimeOrIntrinsics)
   // With all three the first row turns back by nearly half the readout's rotation.
   const CloudNormal::Ptr moved = compensateRollingShutter(raw, camera.intrinsics, 0.03, motion, kFramePeriod);
   EXPECT_NE(moved->points.front().getVector3fMap(), raw.points.front().getVector3fMap());
+}
+
+// ICP given the source's motion model moves its rows along its own estimate: from an uncompensated
+// frame of the fast turn, against the frame before taken by a global shutter, it lands closer to
+// the true motion than ICP that takes the rows as they are.
+TEST(RollingShutter, IcpMovesTheRowsAlongItsEstimate)
+{
+  SimulatedCameraSettings camera = quietKinect();
+  const SimulatedScene scene = makeIndoorRoom(camera.seed);
+  const auto pose_at = [](double t) { return simulatedCameraPose(SimulatedPath::fast_rotation, t, NoiseModel::basic); };
+  const auto cloudAt = [&](double t, double readout_time) {
+    camera.kinect.readout_time = readout_time;
+    RenderedFrame frame;
+    renderFrame(scene, [&pose_at, t](double offset) { return pose_at(t + offset); }, camera, 1, &frame);
+    const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
+                               2 * frame.width};
+    std::string error;
+    const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
+    return downsampleWithNormals(*organized, OrganizedNormalSettings(), DownsampleSettings());
+  };
+  const double t = 4.0, readout_time = 0.03;
+  const CloudNormal::Ptr previous = cloudAt(t - kFramePeriod, 0.0);
+  const CloudNormal::Ptr source = cloudAt(t, readout_time);
+  const Isometry truth = pose_at(t - kFramePeriod).inverse() * pose_at(t);
+  const IcpTarget target(previous, IcpSettings());
+  SourceMotion motion;
+  motion.seconds = kFramePeriod;
+  motion.readout_time = readout_time;
+  motion.intrinsics = camera.intrinsics;
+  const RegistrationResult still = alignIcp(target, *source, Isometry::Identity(), IcpSettings());
+  const RegistrationResult following = alignIcp(target, *source, Isometry::Identity(), IcpSettings(), &motion);
+  ASSERT_TRUE(still.converged) << still.reason;
+  ASSERT_TRUE(following.converged) << following.reason;
+  const auto error_deg = [&truth](const RegistrationResult& r) {
+    return Eigen::AngleAxisd((truth.inverse() * r.T_target_source).linear()).angle() * 180.0 / M_PI;
+  };
+  std::printf("a turn of %.2f deg: %.3f deg off with the rows as they are, %.3f deg following the estimate\n",
+              Eigen::AngleAxisd(truth.linear()).angle() * 180.0 / M_PI, error_deg(still), error_deg(following));
+  EXPECT_LT(error_deg(following), 0.5 * error_deg(still));
 }
 
 // Tracked through three seconds of the fast rotation (noise, bias and shake off, the rolling
