@@ -281,6 +281,8 @@ if(CATKIN_ENABLE_TESTING)
     # Rostests start the nodelets and run the tools.
     add_dependencies(${test_name} kinect_mapping_nodelets ${TOOL_TARGETS})
   endforeach()
+  # test_chain's chain with odometry/readout_time set: the odometry subscribes to camera_info too.
+  add_rostest(test/rostest/test_chain_rolling_shutter.test DEPENDENCIES test_chain)
 
   # test_tum_to_bag writes its datasets' images with OpenCV.
   target_link_libraries(test_tum_to_bag ${OpenCV_LIBS})
