@@ -104,11 +104,11 @@ struct SourceMotion
   CameraIntrinsics intrinsics;
 };
 
-/// Aligns `source` to a prepared target starting from `init_T_target_source`; with `motion`, the
-/// source's rows follow the estimate (at the finest level).
+/// Aligns `source` to a prepared target starting from `init_T_target_source`; with
+/// `source_motion`, the source's rows follow the estimate (at the finest level).
 RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
                             const Isometry& init_T_target_source, const IcpSettings& settings,
-                            const SourceMotion* motion = nullptr);
+                            const SourceMotion* source_motion = nullptr);
 
 /// One-shot form that prepares the target itself.
 RegistrationResult alignIcp(const CloudNormal::ConstPtr& target, const CloudNormal& source,

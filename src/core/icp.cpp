@@ -439,7 +439,7 @@ RegistrationResult failure(const std::string& reason, const Isometry& init)
 
 RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
                             const Isometry& init_T_target_source, const IcpSettings& settings,
-                            const SourceMotion* motion)
+                            const SourceMotion* source_motion)
 {
   const auto start = std::chrono::steady_clock::now();
   const auto elapsed_ms = [&start] {
@@ -460,21 +460,24 @@ RegistrationResult alignIcp(const IcpTarget& target, const CloudNormal& source,
   if (allCoincide(full_source.points)) return failure("the source's points all coincide", init_T_target_source);
 
   // The rows' times, and the points as the source holds them, for a source that follows the estimate.
-  const bool follows = motion && motion->readout_time > 0.0 && motion->seconds > 0.0 && motion->intrinsics.valid();
+  const bool follows = source_motion && source_motion->readout_time > 0.0 && source_motion->seconds > 0.0 &&
+                       source_motion->intrinsics.valid();
   std::vector<double> row_times;
   SourceLevel moving;
   if (follows)
   {
     row_times.reserve(full_source.points.size());
-    for (const Vec3& p : full_source.points) row_times.push_back(rowTime(p, motion->intrinsics, motion->readout_time));
+    for (const Vec3& p : full_source.points)
+      row_times.push_back(rowTime(p, source_motion->intrinsics, source_motion->readout_time));
     moving = full_source;
   }
-  const RowMotion compensated = follows ? RowMotion::of(motion->compensated, motion->seconds) : RowMotion();
+  const RowMotion compensated =
+      follows ? RowMotion::of(source_motion->compensated, source_motion->seconds) : RowMotion();
   const auto follow = [&](const Isometry& T_target_source) {
     moving.points = full_source.points;
     moving.normals = full_source.normals;
-    const Isometry step = motion->T_target_previous.inverse() * T_target_source;
-    moveRows(RowMotion::of(step, motion->seconds) - compensated, row_times, &moving.points, &moving.normals);
+    const Isometry step = source_motion->T_target_previous.inverse() * T_target_source;
+    moveRows(RowMotion::of(step, source_motion->seconds) - compensated, row_times, &moving.points, &moving.normals);
   };
 
   Isometry T = orthonormalized(init_T_target_source);

@@ -186,6 +186,7 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
 {
   OdometryUpdate update;
   update.T_odom_camera = T_odom_camera_;
+  update.cloud = frame.cloud;
   if (!frame.cloud || frame.cloud->empty())
   {
     update.reason = "empty cloud";
@@ -207,7 +208,6 @@ OdometryUpdate Odometry::track(const OdometryFrame& frame)
     update.restarted = true;
     update.T_odom_camera = T_odom_camera_;
   }
-  update.cloud = frame.cloud;
   if (!has_keyframe_)
   {
     pose_stamp_ = frame.stamp;

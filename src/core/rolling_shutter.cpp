@@ -66,8 +66,8 @@ public:
 
   void move(double t, Eigen::Vector3f* point, Eigen::Vector3f* normal) const
   {
-    const long step = std::clamp(std::lround(t / kTimeStep) - first_step_, 0L, static_cast<long>(rotations_.size()) - 1);
-    const size_t k = static_cast<size_t>(step);
+    const long last = static_cast<long>(rotations_.size()) - 1;
+    const size_t k = static_cast<size_t>(std::clamp(std::lround(t / kTimeStep) - first_step_, 0L, last));
     *point = rotations_[k] * *point + translations_[k];
     if (normal) *normal = rotations_[k] * *normal;
   }

@@ -58,8 +58,8 @@ protected:
     if (settings_.readout_time > 0.0)
       info_sub_ = nh.subscribe<sensor_msgs::CameraInfo>("depth/camera_info", 1, [this](const auto& info) {
         std::lock_guard<std::mutex> lock(mutex_);
-        intrinsics_ = {static_cast<int>(info->width), static_cast<int>(info->height), info->K[0], info->K[4], info->K[2],
-                       info->K[5]};
+        intrinsics_ = {static_cast<int>(info->width), static_cast<int>(info->height), info->K[0], info->K[4],
+                       info->K[2], info->K[5]};
       });
     diagnostics_ = std::make_unique<NodeletDiagnostics>(getMTNodeHandle(), pnh, getName(), odom_frame_);
     diagnostics_->add("tracking", [this, method = toString(settings_.method)](DiagnosticStatus& status) {
@@ -122,7 +122,8 @@ private:
     for (const auto& tracking_warning : trackingWarnings(update, frame.stamp, settings_.method))
       KM_WARN_THROTTLED(warnings_, tracking_warning.first, tracking_warning.second);
     // The compensated cloud is a new one, never changed after this.
-    const RosConstPtr<CloudNormal> registered = update.cloud == frame.cloud ? cloud : toBoost(update.cloud);
+    const RosConstPtr<CloudNormal> registered =
+        update.cloud && update.cloud != frame.cloud ? toBoost(update.cloud) : cloud;
     outputs_->publish(registered, odom_frame_, mounted ? base_frame_ : cloud->header.frame_id, settings_.method, update, pose);
   }
 

@@ -261,6 +261,39 @@ TEST(Odometry, FbrFailureKeepsThePoseAndTheMap)
   }
 }
 
+// The odometry nodelet publishes the update's cloud: a frame rejected for its points, its stamp or
+// its emptiness, the first frame and a tracked one all carry the frame's own (no rolling shutter).
+TEST(Odometry, EveryUpdateCarriesTheFramesCloud)
+{
+  Odometry odometry{OdometrySettings()};
+  const auto frameOf = [](double stamp, CloudNormal::ConstPtr cloud) {
+    OdometryFrame frame;
+    frame.stamp = stamp;
+    frame.cloud = std::move(cloud);
+    return frame;
+  };
+  auto nan_cloud = std::make_shared<CloudNormal>();
+  PointNormal nan_point;
+  nan_point.x = std::nanf("");
+  nan_cloud->push_back(nan_point);
+  for (const OdometryFrame& frame : {frameOf(1.0, std::make_shared<CloudNormal>()), frameOf(1.0, nan_cloud)})
+  {
+    const OdometryUpdate update = odometry.track(frame);
+    EXPECT_FALSE(update.tracked) << update.reason;
+    EXPECT_EQ(update.cloud, frame.cloud) << update.reason;
+  }
+  Replay replay;
+  for (int i = 0; i < 3; ++i)
+  {
+    const PipelineFrameResult result = replay.process(i, stampOf(i));
+    ASSERT_TRUE(result.odometry.tracked) << result.odometry.reason;
+    EXPECT_TRUE(result.odometry.cloud) << "frame " << i;
+  }
+  const PipelineFrameResult repeated = replay.process(2, stampOf(2));
+  EXPECT_TRUE(repeated.odometry.dropped);
+  EXPECT_TRUE(repeated.odometry.cloud);
+}
+
 int main(int argc, char** argv)
 {
   ::testing::InitGoogleTest(&argc, argv);
