@@ -1,22 +1,21 @@
 // Rolling-shutter compensation (rolling_shutter.h): a row's time matches the simulated Kinect's,
-// a cloud compensated with the camera's motion lies where the camera at the stamp sees it, and
-// nothing moves without a readout, a motion time or intrinsics.
+// a cloud compensated with the camera's motion lies where the camera at the stamp sees it,
+// nothing moves without a readout, a motion time or intrinsics, and ICP and the odometry that
+// follow the rows land closer on a fast turn.
 #include <cmath>
 #include <cstdio>
 #include <functional>
-#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-#include <kinect_mapping/depth_to_cloud.h>
-#include <kinect_mapping/downsample.h>
 #include <kinect_mapping/icp.h>
-#include <kinect_mapping/normals.h>
 #include <kinect_mapping/pipeline.h>
 #include <kinect_mapping/rolling_shutter.h>
-#include <kinect_mapping/trajectory.h>
 #include <kinect_mapping/sim/simulated_scene.h>
+#include <kinect_mapping/trajectory.h>
+
+#include "simulated_keyframe.h"
 
 using namespace kinect_mapping;
 
@@ -183,11 +182,7 @@ TEST(RollingShutter, IcpMovesTheRowsAlongItsEstimate)
     camera.kinect.readout_time = readout_time;
     RenderedFrame frame;
     renderFrame(scene, [&pose_at, t](double offset) { return pose_at(t + offset); }, camera, 1, &frame);
-    const DepthImageView depth{reinterpret_cast<const uint8_t*>(frame.depth_mm.data()), frame.width, frame.height,
-                               2 * frame.width};
-    std::string error;
-    const Cloud::Ptr organized = depthToCloud(depth, camera.intrinsics, DepthToCloudSettings(), nullptr, &error);
-    return downsampleWithNormals(*organized, OrganizedNormalSettings(), DownsampleSettings());
+    return test::keyframeCloudOf(frame, camera.intrinsics);
   };
   const double t = 4.0, readout_time = 0.03;
   const CloudNormal::Ptr previous = cloudAt(t - kFramePeriod, 0.0);
