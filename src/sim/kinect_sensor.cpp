@@ -80,6 +80,28 @@ inline double steepness(const std::vector<float>& table, double cos_theta)
   return table[i] + (x - i) * (table[i + 1] - table[i]);
 }
 
+// A Gaussian kernel of `sigma` (px) out to three sigmas, its squares summing to 1: white noise of
+// unit variance stays of unit variance. sigma 0 is the single tap 1.
+std::vector<float> noiseKernel(double sigma)
+{
+  const int radius = sigma > 0.0 ? static_cast<int>(std::ceil(3.0 * sigma)) : 0;
+  std::vector<float> taps(2 * radius + 1);
+  double squares = 0.0;
+  for (int k = -radius; k <= radius; ++k)
+  {
+    const double tap = radius > 0 ? std::exp(-0.5 * k * k / (sigma * sigma)) : 1.0;
+    taps[k + radius] = static_cast<float>(tap);
+    squares += tap * tap;
+  }
+  for (float& tap : taps) tap = static_cast<float>(tap / std::sqrt(squares));
+  return taps;
+}
+
+bool correlatedNoise(const KinectSensorSettings& settings)
+{
+  return settings.noise_correlation_u_px > 0.0 || settings.noise_correlation_v_px > 0.0;
+}
+
 double normalizedX(const CameraIntrinsics& intrinsics, double u) { return (u - intrinsics.cx) / std::max(intrinsics.cx, 1.0); }
 double normalizedY(const CameraIntrinsics& intrinsics, double v) { return (v - intrinsics.cy) / std::max(intrinsics.cy, 1.0); }
 }  // namespace
@@ -102,8 +124,18 @@ double kinectDepthBias(const SimulatedCameraSettings& settings, double u, double
 
 namespace sim_internal
 {
+size_t kinectNoiseScratchSize(int width, int height, const KinectSensorSettings& settings)
+{
+  if (!correlatedNoise(settings)) return 0;
+  const size_t pad_u = noiseKernel(settings.noise_correlation_u_px).size() - 1;
+  const size_t pad_v = noiseKernel(settings.noise_correlation_v_px).size() - 1;
+  // The white field over the image and the kernels' margins, then its rows filtered.
+  return (width + pad_u) * (height + pad_v) + static_cast<size_t>(width) * (height + pad_v);
+}
+
 void senseKinectDepth(const float* clean_depth, const float* incidence_cos, const float* albedo, int width,
-                      int height, const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm)
+                      int height, const SimulatedCameraSettings& settings, uint64_t frame_key, float* noise_scratch,
+                      uint16_t* depth_mm)
 {
   const KinectSensorSettings& kinect = settings.kinect;
   const CameraIntrinsics& intrinsics = settings.intrinsics;
@@ -121,6 +153,42 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
     for (int k = 0; k < 4; k += 2)
       column_waves[4 * u + k] = field.wave(k, x);
   }
+  // Correlated noise: a white field over the image and the kernels' margins (so that the border
+  // pixels' noise has the same variance), filtered along the rows here and along the columns at
+  // each pixel read.
+  const bool correlated = correlatedNoise(kinect);
+  const std::vector<float> kernel_u = noiseKernel(kinect.noise_correlation_u_px);
+  const std::vector<float> kernel_v = noiseKernel(kinect.noise_correlation_v_px);
+  const int padded_width = width + static_cast<int>(kernel_u.size()) - 1;
+  const int padded_height = height + static_cast<int>(kernel_v.size()) - 1;
+  float* const white = noise_scratch;
+  float* const filtered_rows = correlated ? noise_scratch + static_cast<size_t>(padded_width) * padded_height : nullptr;
+  if (correlated)
+  {
+#pragma omp for schedule(static)
+    for (int v = 0; v < padded_height; ++v)
+      for (int u = 0; u < padded_width; ++u)
+      {
+        const size_t i = static_cast<size_t>(v) * padded_width + u;
+        white[i] = static_cast<float>(gaussianFromKey(pixelKey(frame_key, i, kCorrelatedNoiseStream)));
+      }
+#pragma omp for schedule(static)
+    for (int v = 0; v < padded_height; ++v)
+      for (int u = 0; u < width; ++u)
+      {
+        const float* in = white + static_cast<size_t>(v) * padded_width + u;
+        float sum = 0.f;
+        for (size_t k = 0; k < kernel_u.size(); ++k) sum += kernel_u[k] * in[k];
+        filtered_rows[static_cast<size_t>(v) * width + u] = sum;
+      }
+  }
+  const auto axialNoise = [&](int u, int v, size_t pixel) {
+    if (!correlated) return gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
+    const float* in = filtered_rows + static_cast<size_t>(v) * width + u;
+    float sum = 0.f;
+    for (size_t k = 0; k < kernel_v.size(); ++k) sum += kernel_v[k] * in[k * width];
+    return static_cast<double>(sum);
+  };
   std::vector<uint8_t> shadowed(width);
 #pragma omp for schedule(dynamic, 8)
   for (int v = 0; v < height; ++v)
@@ -178,7 +246,7 @@ void senseKinectDepth(const float* clean_depth, const float* incidence_cos, cons
       }
       const double sigma = kinect.axial_sigma * z * z +
                            (kinect.angle_sigma > 0.0 ? kinect.angle_sigma / std::sqrt(z) * steepness(steep, cos_incidence) : 0.0);
-      z += sigma * gaussianFromKey(pixelKey(frame_key, pixel, kDepthNoiseStream));
+      z += sigma * axialNoise(u, v, pixel);
       if (kinect.depth_bias != 0.0)
         z += kinect.depth_bias * (z * z / kBiasDepth2) *
              field.combine(column_waves[4 * u + 1], y, &column_waves[4 * u], row_waves);

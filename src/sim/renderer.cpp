@@ -519,6 +519,10 @@ void render(const SimulatedScene& scene, const Isometry& T_world_camera, const F
   incidence_cos.resize(pixels);
   if (kinect)
     albedo.resize(pixels);
+  thread_local std::vector<float> kinect_noise_scratch;
+  std::vector<float>& noise_scratch = kinect_noise_scratch;
+  if (kinect)
+    noise_scratch.resize(sim_internal::kinectNoiseScratchSize(width, height, settings.kinect));
   const int threads = settings.num_threads > 0 ? settings.num_threads : omp_get_max_threads();
   const uint64_t frame_key = frameKey(settings.seed, frame_index);
   const float* lattice = noiseLattice();
@@ -575,7 +579,7 @@ void render(const SimulatedScene& scene, const Isometry& T_world_camera, const F
 
     if (kinect)
       senseKinectDepth(clean_depth.data(), incidence_cos.data(), albedo.data(), width, height, settings, frame_key,
-                       frame.depth_mm.data());
+                       noise_scratch.data(), frame.depth_mm.data());
     else
       senseDepth(clean_depth.data(), incidence_cos.data(), width, height, settings, frame_key, frame.depth_mm.data());
   }

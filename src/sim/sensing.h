@@ -23,6 +23,7 @@ constexpr uint64_t kDepthNoiseStream = 3;
 constexpr uint64_t kEdgeDropoutStream = 4;
 constexpr uint64_t kLateralStream = 5;
 constexpr uint64_t kDarkDropoutStream = 6;
+constexpr uint64_t kCorrelatedNoiseStream = 7;
 constexpr uint64_t kColorNoiseStream = 10;
 
 /// Whether a surface seen at `cos_incidence` returns no speckle at `pixel`: certainly at or past
@@ -80,9 +81,14 @@ inline void senseColor(const Eigen::Vector3f& color, const SimulatedCameraSettin
 void senseDepth(const float* clean_depth, const float* incidence_cos, int width, int height,
                 const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm);
 
+/// Floats of the scratch that senseKinectDepth correlates its noise in (0 for independent noise).
+size_t kinectNoiseScratchSize(int width, int height, const KinectSensorSettings& settings);
+
 /// Same for NoiseModel::kinect, which also reads the surface's mean albedo `albedo` (0..1) at
-/// every hit pixel.
+/// every hit pixel, and needs `noise_scratch` of kinectNoiseScratchSize floats, shared by the
+/// threads.
 void senseKinectDepth(const float* clean_depth, const float* incidence_cos, const float* albedo, int width,
-                      int height, const SimulatedCameraSettings& settings, uint64_t frame_key, uint16_t* depth_mm);
+                      int height, const SimulatedCameraSettings& settings, uint64_t frame_key, float* noise_scratch,
+                      uint16_t* depth_mm);
 }  // namespace sim_internal
 }  // namespace kinect_mapping

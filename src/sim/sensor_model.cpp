@@ -44,6 +44,8 @@ struct KinectField
 const KinectField kKinectFields[] = {
     {"axial_sigma", &KinectSensorSettings::axial_sigma},
     {"angle_sigma", &KinectSensorSettings::angle_sigma},
+    {"noise_correlation_u_px", &KinectSensorSettings::noise_correlation_u_px},
+    {"noise_correlation_v_px", &KinectSensorSettings::noise_correlation_v_px},
     {"disparity_subpixel", &KinectSensorSettings::disparity_subpixel},
     {"lateral_sigma_px", &KinectSensorSettings::lateral_sigma_px},
     {"edge_dropout", &KinectSensorSettings::edge_dropout},

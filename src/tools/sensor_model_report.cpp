@@ -6,13 +6,18 @@
 //   sensor_model_real_depth.pgm  the real Kinect v1 depth frame it is shown beside, when found
 //   sensor_model_residuals.csv   source,distance_m,residual_mm: each point's distance from the
 //                                plane fitted to its patch
-//   sensor_model_summary.csv     one row per patch: where it is, its depth, the residual RMS, and
-//                                the simulator's model at that depth
-// Simulated patches: a wall facing the camera at 1, 2 and 3 m, the central 96x96 pixels. Real
-// patches: of every 32x32 patch (on a 16 px grid) of the five slambook2 ch5_rgbd frames with
-// depth everywhere and a median within 0.25 m of 1, 2 and 3 m, the flattest (the smallest residual
-// RMS about its plane: a piece of wall or floor rather than of furniture); the summary also gives
-// the median RMS of all those candidates.
+//   sensor_model_summary.csv     one row per patch: where it is, its depth, the residual RMS, the
+//                                simulator's model at that depth, and the residual's correlation
+//                                between pixels 1, 2 and 4 apart along the rows (u) and the columns (v)
+// Simulated patches: a wall facing the camera at 1, 2 and 3 m, the central 96x96 pixels (its 25
+// pieces of 32x32 pixels on a 16 px grid are the candidates). Real patches (source "real": the
+// five slambook2 ch5_rgbd frames; "real_tum": the three TUM RGB-D frames of the data folder): of
+// every 32x32 patch (on a 16 px grid) with depth everywhere and a median within 0.25 m of 1, 2
+// and 3 m, the flattest (the smallest residual RMS about its plane: a piece of wall or floor rather
+// than of furniture); the summary also gives the median RMS of all those candidates, and the
+// residual's correlation averaged over the flattest quarter of them (one patch's is a noisy
+// estimate).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -49,6 +54,7 @@ const char* const kEpilogue =
 constexpr double kDistances[] = {1.0, 2.0, 3.0};
 constexpr int kRealPatch = 32;
 constexpr int kSimPatch = 96;
+constexpr int kCorrelationLags[] = {1, 2, 4};
 
 struct Options
 {
@@ -58,16 +64,56 @@ struct Options
   long seed = 1;
 };
 
-// One patch's points (camera frame, m) and their distances from the fitted plane.
+// One patch's points: where they are (camera frame, m) and their pixels within the patch.
+struct PatchPoints
+{
+  int size = 0;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> pixels;  // v * size + u
+};
+
+// One patch's points and their distances from the fitted plane; the residual's correlation
+// between pixels kCorrelationLags apart along the rows (u) and the columns (v).
 struct PlaneFit
 {
   double rms = std::numeric_limits<double>::infinity();
   double median_depth = 0.0;
   std::vector<double> residuals;
+  double correlation_u[std::size(kCorrelationLags)] = {};
+  double correlation_v[std::size(kCorrelationLags)] = {};
 };
 
-PlaneFit fitPlane(const std::vector<Eigen::Vector3d>& points)
+// Correlation of the residuals (mean removed) of pixel pairs `du`, `dv` apart that both have one.
+double residualCorrelation(const PatchPoints& patch, const std::vector<double>& residuals, int du, int dv)
 {
+  std::vector<double> grid(static_cast<size_t>(patch.size) * patch.size, std::numeric_limits<double>::quiet_NaN());
+  double mean = 0.0;
+  for (size_t i = 0; i < residuals.size(); ++i) mean += residuals[i];
+  mean /= static_cast<double>(residuals.size());
+  double variance = 0.0;
+  for (size_t i = 0; i < residuals.size(); ++i)
+  {
+    grid[patch.pixels[i]] = residuals[i] - mean;
+    variance += (residuals[i] - mean) * (residuals[i] - mean);
+  }
+  variance /= static_cast<double>(residuals.size());
+  double sum = 0.0;
+  size_t pairs = 0;
+  for (int v = 0; v + dv < patch.size; ++v)
+    for (int u = 0; u + du < patch.size; ++u)
+    {
+      const double a = grid[static_cast<size_t>(v) * patch.size + u];
+      const double b = grid[static_cast<size_t>(v + dv) * patch.size + u + du];
+      if (std::isnan(a) || std::isnan(b)) continue;
+      sum += a * b;
+      ++pairs;
+    }
+  return pairs > 0 && variance > 0.0 ? sum / pairs / variance : 0.0;
+}
+
+PlaneFit fitPlane(const PatchPoints& patch)
+{
+  const std::vector<Eigen::Vector3d>& points = patch.points;
   PlaneFit fit;
   if (points.size() < 10)
     return fit;
@@ -91,28 +137,35 @@ PlaneFit fitPlane(const std::vector<Eigen::Vector3d>& points)
   std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
   fit.median_depth = depths[depths.size() / 2];
   fit.rms = std::sqrt(sum / static_cast<double>(points.size()));
+  for (size_t k = 0; k < std::size(kCorrelationLags); ++k)
+  {
+    fit.correlation_u[k] = residualCorrelation(patch, fit.residuals, kCorrelationLags[k], 0);
+    fit.correlation_v[k] = residualCorrelation(patch, fit.residuals, 0, kCorrelationLags[k]);
+  }
   return fit;
 }
 
 // The points of the depth patch at (u0, v0), size x size; empty when a pixel has no depth and
 // `complete` is asked for.
-std::vector<Eigen::Vector3d> patchPoints(const uint16_t* depth_mm, int width, const CameraIntrinsics& intrinsics,
-                                         int u0, int v0, int size, bool complete)
+PatchPoints patchPoints(const uint16_t* depth, double metres_per_unit, int width, const CameraIntrinsics& intrinsics,
+                        int u0, int v0, int size, bool complete)
 {
-  std::vector<Eigen::Vector3d> points;
+  PatchPoints patch;
+  patch.size = size;
   for (int v = v0; v < v0 + size; ++v)
     for (int u = u0; u < u0 + size; ++u)
     {
-      const double z = depth_mm[static_cast<size_t>(v) * width + u] / 1000.0;
+      const double z = depth[static_cast<size_t>(v) * width + u] * metres_per_unit;
       if (!(z > 0.0))
       {
         if (complete)
           return {};
         continue;
       }
-      points.emplace_back((u - intrinsics.cx) / intrinsics.fx * z, (v - intrinsics.cy) / intrinsics.fy * z, z);
+      patch.points.emplace_back((u - intrinsics.cx) / intrinsics.fx * z, (v - intrinsics.cy) / intrinsics.fy * z, z);
+      patch.pixels.push_back((v - v0) * size + (u - u0));
     }
-  return points;
+  return patch;
 }
 
 struct Row
@@ -121,8 +174,8 @@ struct Row
   double distance;
   std::string patch;
   PlaneFit fit;
-  // Every candidate patch's RMS (m): how typical the chosen one is.
-  std::vector<double> candidate_rms;
+  // Every candidate patch's fit: how typical the chosen one is.
+  std::vector<PlaneFit> candidates;
 };
 
 void writeDepth(const std::string& path, int width, int height, const uint16_t* depth)
@@ -151,54 +204,91 @@ std::vector<Row> simulatedRows(const SimulatedCameraSettings& camera)
     char patch[96];
     std::snprintf(patch, sizeof(patch), "wall, pixels %d-%d x %d-%d", u0, u0 + kSimPatch - 1, v0, v0 + kSimPatch - 1);
     rows.push_back({"simulated", distance, patch,
-                    fitPlane(patchPoints(frame.depth_mm.data(), frame.width, camera.intrinsics, u0, v0, kSimPatch,
-                                         false)),
+                    fitPlane(patchPoints(frame.depth_mm.data(), 0.001, frame.width, camera.intrinsics, u0, v0,
+                                         kSimPatch, false)),
                     {}});
-    rows.back().candidate_rms.push_back(rows.back().fit.rms);
+    // Its 32x32 pieces, on the real patches' grid, as the candidates: their correlation is measured
+    // over the same size of plane as the real one (a larger plane's fit takes less of it away).
+    for (int v = v0; v + kRealPatch <= v0 + kSimPatch; v += kRealPatch / 2)
+      for (int u = u0; u + kRealPatch <= u0 + kSimPatch; u += kRealPatch / 2)
+        rows.back().candidates.push_back(
+            fitPlane(patchPoints(frame.depth_mm.data(), 0.001, frame.width, camera.intrinsics, u, v, kRealPatch, false)));
   }
   return rows;
 }
 
-// The real Kinect: the flattest complete patch near each distance over the frames found.
-std::vector<Row> realRows(const std::string& folder, std::vector<std::string>* frames_read)
+// Real Kinect v1 depth frames: their files (under the data folder), the depth unit and the camera.
+struct RealFrames
 {
-  // slambook2's ch5 rgbd intrinsics (its README).
+  std::string source;  // the summary's source column
+  std::vector<std::string> paths;
+  double metres_per_unit;
   CameraIntrinsics intrinsics;
-  intrinsics.fx = 518.0;
-  intrinsics.fy = 519.0;
-  intrinsics.cx = 325.5;
-  intrinsics.cy = 253.5;
+};
+
+CameraIntrinsics intrinsicsOf(double fx, double fy, double cx, double cy)
+{
+  CameraIntrinsics intrinsics;
+  intrinsics.fx = fx;
+  intrinsics.fy = fy;
+  intrinsics.cx = cx;
+  intrinsics.cy = cy;
+  return intrinsics;
+}
+
+// slambook2's five ch5 rgbd frames (millimetres; the intrinsics of its README), drawn beside the
+// simulated frame; and the TUM RGB-D frames (1/5000 m; the fr2 pair's K, TUM's nominal one for the
+// single frame), measured alongside.
+std::vector<RealFrames> realFrames(const std::string& data)
+{
+  RealFrames slambook{"real", {}, 0.001, intrinsicsOf(518.0, 519.0, 325.5, 253.5)};
+  for (int n = 1; n <= 5; ++n) slambook.paths.push_back(data + "/slambook2/ch5_rgbd/depth/" + std::to_string(n) + ".pgm");
+  const RealFrames fr2{"real_tum",
+                       {data + "/slambook2/ch7_tum_fr2_pair/1_depth.png", data + "/slambook2/ch7_tum_fr2_pair/2_depth.png"},
+                       0.0002,
+                       intrinsicsOf(520.9, 521.0, 325.1, 249.7)};
+  const RealFrames tum{"real_tum", {data + "/tum_single/TUM_depth.png"}, 0.0002, intrinsicsOf(525.0, 525.0, 319.5, 239.5)};
+  return {slambook, fr2, tum};
+}
+
+// The flattest complete patch near each distance over the frames of `sources` (one source name)
+// that are found.
+std::vector<Row> realRows(const std::vector<RealFrames>& sources, std::vector<std::string>* frames_read)
+{
   std::vector<Row> best(std::size(kDistances));
   for (size_t k = 0; k < best.size(); ++k)
-    best[k] = {"real", kDistances[k], "", PlaneFit(), {}};
-  for (int n = 1; n <= 5; ++n)
-  {
-    const std::string path = folder + "/" + std::to_string(n) + ".pgm";
-    if (!std::filesystem::exists(path))
-      continue;
-    const Image16 depth = readDepthImage(path);
-    frames_read->push_back(path);
-    for (int v0 = 0; v0 + kRealPatch <= depth.height; v0 += kRealPatch / 2)
-      for (int u0 = 0; u0 + kRealPatch <= depth.width; u0 += kRealPatch / 2)
-      {
-        const auto points = patchPoints(depth.data.data(), depth.width, intrinsics, u0, v0, kRealPatch, true);
-        if (points.empty())
-          continue;
-        PlaneFit fit = fitPlane(points);
-        for (size_t k = 0; k < best.size(); ++k)
-          if (std::abs(fit.median_depth - kDistances[k]) < 0.25)
-            best[k].candidate_rms.push_back(fit.rms);
-        for (size_t k = 0; k < best.size(); ++k)
-          if (std::abs(fit.median_depth - kDistances[k]) < 0.25 && fit.rms < best[k].fit.rms)
-          {
-            char patch[96];
-            std::snprintf(patch, sizeof(patch), "frame %d, pixels %d-%d x %d-%d", n, u0, u0 + kRealPatch - 1, v0,
-                          v0 + kRealPatch - 1);
-            best[k].patch = patch;
-            best[k].fit = fit;
-          }
-      }
-  }
+    best[k] = {sources.front().source, kDistances[k], "", PlaneFit(), {}};
+  for (const RealFrames& frames : sources)
+    for (const std::string& path : frames.paths)
+    {
+      if (!std::filesystem::exists(path))
+        continue;
+      const Image16 depth = readDepthImage(path);
+      const CameraIntrinsics& intrinsics = frames.intrinsics;
+      frames_read->push_back(path);
+      for (int v0 = 0; v0 + kRealPatch <= depth.height; v0 += kRealPatch / 2)
+        for (int u0 = 0; u0 + kRealPatch <= depth.width; u0 += kRealPatch / 2)
+        {
+          const PatchPoints patch =
+              patchPoints(depth.data.data(), frames.metres_per_unit, depth.width, intrinsics, u0, v0, kRealPatch, true);
+          if (patch.points.empty())
+            continue;
+          PlaneFit fit = fitPlane(patch);
+          for (size_t k = 0; k < best.size(); ++k)
+            if (std::abs(fit.median_depth - kDistances[k]) < 0.25)
+              best[k].candidates.push_back(fit);
+          for (size_t k = 0; k < best.size(); ++k)
+            if (std::abs(fit.median_depth - kDistances[k]) < 0.25 && fit.rms < best[k].fit.rms)
+            {
+              char patch[96];
+              std::snprintf(patch, sizeof(patch), "%s, pixels %d-%d x %d-%d",
+                            std::filesystem::path(path).filename().c_str(), u0, u0 + kRealPatch - 1, v0,
+                            v0 + kRealPatch - 1);
+              best[k].patch = patch;
+              best[k].fit = fit;
+            }
+        }
+    }
   std::vector<Row> rows;
   for (Row& row : best)
     if (!row.patch.empty())
@@ -246,9 +336,12 @@ int main(int argc, char** argv)
     writeDepth(options.output + "/sensor_model_sim_depth.pgm", frame.width, frame.height, frame.depth_mm.data());
 
     std::vector<Row> rows = simulatedRows(camera);
+    const std::vector<RealFrames> sources = realFrames(options.data);
     const std::string real_folder = options.data + "/slambook2/ch5_rgbd/depth";
-    std::vector<std::string> frames_read;
-    const std::vector<Row> real = realRows(real_folder, &frames_read);
+    std::vector<std::string> frames_read, tum_read;
+    std::vector<Row> real = realRows({sources[0]}, &frames_read);
+    const std::vector<Row> tum = realRows({sources[1], sources[2]}, &tum_read);
+    real.insert(real.end(), tum.begin(), tum.end());
     const std::string real_copy = options.output + "/sensor_model_real_depth.pgm";
     std::filesystem::remove(real_copy);
     if (frames_read.empty())
@@ -261,7 +354,10 @@ int main(int argc, char** argv)
     std::ofstream residuals(options.output + "/sensor_model_residuals.csv");
     std::ofstream summary(options.output + "/sensor_model_summary.csv");
     residuals << "source,distance_m,residual_mm\n";
-    summary << "source,distance_m,patch,median_depth_m,points,rms_mm,model_mm,candidates,candidates_median_rms_mm\n";
+    summary << "source,distance_m,patch,median_depth_m,points,rms_mm,model_mm,candidates,candidates_median_rms_mm";
+    for (const char axis : {'u', 'v'})
+      for (const int lag : kCorrelationLags) summary << ",correlation_" << axis << "_" << lag << "px";
+    summary << "\n";
     for (const Row& row : rows)
     {
       // The simulator's expectation at the patch's depth: axial noise and quantization.
@@ -271,14 +367,32 @@ int main(int argc, char** argv)
                                                                      : 0.0;
       const double quantum = camera.noise_model == NoiseModel::ideal ? 0.0 : kinectDepthQuantum(z);
       const double model = std::sqrt(sigma * sigma + quantum * quantum / 12.0);
-      std::vector<double> candidates = row.candidate_rms;
-      std::nth_element(candidates.begin(), candidates.begin() + candidates.size() / 2, candidates.end());
+      std::vector<PlaneFit> candidates = row.candidates;
+      std::sort(candidates.begin(), candidates.end(),
+                [](const PlaneFit& a, const PlaneFit& b) { return a.rms < b.rms; });
+      // The flattest quarter's correlation: the others' residuals are partly the furniture's shape.
+      const size_t flattest = std::max<size_t>(1, candidates.size() / 4);
+      double correlation[2][std::size(kCorrelationLags)] = {};
+      for (size_t i = 0; i < flattest; ++i)
+        for (size_t k = 0; k < std::size(kCorrelationLags); ++k)
+        {
+          correlation[0][k] += candidates[i].correlation_u[k] / flattest;
+          correlation[1][k] += candidates[i].correlation_v[k] / flattest;
+        }
       char line[320];
-      std::snprintf(line, sizeof(line), "%s,%.1f,\"%s\",%.3f,%zu,%.2f,%.2f,%zu,%.2f\n", row.source.c_str(),
+      std::snprintf(line, sizeof(line), "%s,%.1f,\"%s\",%.3f,%zu,%.2f,%.2f,%zu,%.2f", row.source.c_str(),
                     row.distance, row.patch.c_str(), z, row.fit.residuals.size(), 1000 * row.fit.rms, 1000 * model,
-                    candidates.size(), 1000 * candidates[candidates.size() / 2]);
-      summary << line;
-      std::printf("%s", line);
+                    candidates.size(), 1000 * candidates[candidates.size() / 2].rms);
+      std::string text = line;
+      for (const auto& axis : correlation)
+        for (const double value : axis)
+        {
+          std::snprintf(line, sizeof(line), ",%.2f", value);
+          text += line;
+        }
+      text += "\n";
+      summary << text;
+      std::printf("%s", text.c_str());
       for (const double r : row.fit.residuals)
       {
         std::snprintf(line, sizeof(line), "%s,%.1f,%.2f\n", row.source.c_str(), row.distance, 1000 * r);

@@ -202,7 +202,7 @@ TEST(SensorModel, KinectSettingsAreSetByName)
     start = end + 2;
     ++count;
   }
-  EXPECT_EQ(count, 13);
+  EXPECT_EQ(count, 15);
 }
 
 // The residual about a fitted plane is the axial noise with the disparity quantization added:
@@ -234,6 +234,52 @@ TEST(SensorModel, WallResidualMatchesTheAxialModel)
   quiet.kinect.axial_sigma = quiet.kinect.angle_sigma = quiet.kinect.disparity_subpixel = 0.0;
   quiet.kinect.depth_bias = 0.0;
   EXPECT_LT(planeResidual(renderFrame(wallAt(3.0), kFacingX, quiet, 3), quiet.intrinsics, 270, 370, 190, 290), 0.0005);
+}
+
+// Neighbours share their noise as a real Kinect's do: the correlation of the depth errors of
+// pixels L apart is the kernel's, exp(-L^2 / (4 sigma^2)), along the rows and the columns; turned
+// off, neighbours are independent.
+TEST(SensorModel, AxialNoiseIsCorrelatedBetweenNeighbours)
+{
+  SimulatedCameraSettings settings;
+  // A wall facing the camera at 2 m, continuous and unbiased: the error is the depth less 2 m.
+  settings.kinect.disparity_subpixel = 0.0;
+  settings.kinect.depth_bias = 0.0;
+  const auto correlation = [](const RenderedFrame& frame, int du, int dv) {
+    double sum = 0.0, squares = 0.0;
+    int pairs = 0, points = 0;
+    for (int v = 140; v < 340; ++v)
+      for (int u = 220; u < 420; ++u)
+      {
+        const double error = depthAt(frame, u, v) / 1000.0 - 2.0;
+        squares += error * error;
+        ++points;
+        sum += error * (depthAt(frame, u + du, v + dv) / 1000.0 - 2.0);
+        ++pairs;
+      }
+    return (sum / pairs) / (squares / points);
+  };
+  const RenderedFrame frame = renderFrame(wallAt(2.0), kFacingX, settings, 3);
+  const double su = settings.kinect.noise_correlation_u_px, sv = settings.kinect.noise_correlation_v_px;
+  for (const int lag : {1, 2, 4})
+  {
+    const double along_rows = correlation(frame, lag, 0), along_columns = correlation(frame, 0, lag);
+    const double expected_u = std::exp(-lag * lag / (4.0 * su * su)), expected_v = std::exp(-lag * lag / (4.0 * sv * sv));
+    std::printf("lag %d px: correlation %.3f along the rows (kernel %.3f), %.3f along the columns (%.3f)\n", lag,
+                along_rows, expected_u, along_columns, expected_v);
+    EXPECT_NEAR(along_rows, expected_u, 0.05) << "lag " << lag;
+    EXPECT_NEAR(along_columns, expected_v, 0.05) << "lag " << lag;
+  }
+  // The correlation keeps the noise's size.
+  const double sigma = kinectAxialSigma(settings.kinect, 2.0, 0.0);
+  EXPECT_NEAR(planeResidual(frame, settings.intrinsics, 220, 420, 140, 340), sigma, 0.1 * sigma);
+
+  SimulatedCameraSettings independent = settings;
+  independent.kinect.noise_correlation_u_px = independent.kinect.noise_correlation_v_px = 0.0;
+  const RenderedFrame white = renderFrame(wallAt(2.0), kFacingX, independent, 3);
+  EXPECT_NEAR(correlation(white, 1, 0), 0.0, 0.03);
+  EXPECT_NEAR(correlation(white, 0, 1), 0.0, 0.03);
+  EXPECT_NEAR(planeResidual(white, independent.intrinsics, 220, 420, 140, 340), sigma, 0.1 * sigma);
 }
 
 TEST(SensorModel, NothingOutsideTheWorkingRange)

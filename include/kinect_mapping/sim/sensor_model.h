@@ -35,6 +35,14 @@ struct KinectSensorSettings
   /// Growth of the axial noise with the angle theta between ray and normal, added to it:
   /// angle_sigma / sqrt(z) * theta^2 / (pi/2 - theta)^2 (m; Nguyen et al. 2012).
   double angle_sigma = 0.0001;
+  /// The axial noise is not independent from pixel to pixel: the Kinect matches its speckle over
+  /// a window, so neighbours share their error. A Gaussian kernel of this sigma (px) along the rows
+  /// (u) and the columns (v) correlates it, its variance kept: pixels 1 / 2 / 4 apart correlate
+  /// by 0.96 / 0.85 / 0.53 along the rows, 0.93 / 0.73 / 0.29 along the columns; about a 32x32
+  /// plane fit, as a real Kinect v1's do (sensor_model_report, docs/simulation.md). 0 and 0 =
+  /// independent noise.
+  double noise_correlation_u_px = 2.5;
+  double noise_correlation_v_px = 1.8;
   /// Disparity resolution 1 / disparity_subpixel px (the Kinect's 1/8 px); 0 = continuous depth.
   double disparity_subpixel = 8.0;
   /// Pixels on a depth discontinuity read the depth of a neighbour offset by a normal sample of
