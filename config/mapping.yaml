@@ -58,7 +58,7 @@ odometry:
   num_threads: 2
   icp:
     variant: generalized       # point_to_plane | generalized
-    max_iterations: 30
+    max_iterations: 60                  # per resolution level; a frame that needs more is lost
     max_correspondence_distance: 0.10   # m, at the first iteration
     min_correspondence_distance: 0.02   # m, the bound shrinks towards this
     max_normal_angle_deg: 45.0          # correspondences whose normals differ more are rejected

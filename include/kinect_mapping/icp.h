@@ -23,8 +23,10 @@ struct IcpSettings
 {
   /// Plane-to-plane drifted about half as much as point-to-plane over the simulated loop.
   IcpVariant variant = IcpVariant::Generalized;
-  /// Iterations per resolution level.
-  int max_iterations = 30;
+  /// Iterations per resolution level; a registration that needs more fails. At 30 the simulated
+  /// Kinect's fastest turn at 10 Hz (9 deg a frame) lost frames that converge by 60; where every
+  /// frame converges sooner (each simulated path at 30 Hz) the cap changes nothing.
+  int max_iterations = 60;
   /// Correspondences farther apart are rejected. The bound starts at the maximum and shrinks each
   /// iteration towards the minimum (never below twice a level's voxel size).
   double max_correspondence_distance = 0.10;
