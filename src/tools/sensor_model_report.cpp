@@ -217,78 +217,75 @@ std::vector<Row> simulatedRows(const SimulatedCameraSettings& camera)
   return rows;
 }
 
-// Real Kinect v1 depth frames: their files (under the data folder), the depth unit and the camera.
-struct RealFrames
+// Real Kinect v1 depth frames of one source (the summary's source column): each file with its
+// camera, and the depth unit.
+struct RealSource
 {
-  std::string source;  // the summary's source column
-  std::vector<std::string> paths;
+  struct Frame
+  {
+    std::string path;
+    CameraIntrinsics intrinsics;
+  };
+  std::string source;
   double metres_per_unit;
-  CameraIntrinsics intrinsics;
+  std::vector<Frame> frames;
 };
-
-CameraIntrinsics intrinsicsOf(double fx, double fy, double cx, double cy)
-{
-  CameraIntrinsics intrinsics;
-  intrinsics.fx = fx;
-  intrinsics.fy = fy;
-  intrinsics.cx = cx;
-  intrinsics.cy = cy;
-  return intrinsics;
-}
 
 // slambook2's five ch5 rgbd frames (millimetres; the intrinsics of its README), drawn beside the
 // simulated frame; and the TUM RGB-D frames (1/5000 m; the fr2 pair's K, TUM's nominal one for the
 // single frame), measured alongside.
-std::vector<RealFrames> realFrames(const std::string& data)
+std::vector<RealSource> realSources(const std::string& data)
 {
-  RealFrames slambook{"real", {}, 0.001, intrinsicsOf(518.0, 519.0, 325.5, 253.5)};
-  for (int n = 1; n <= 5; ++n) slambook.paths.push_back(data + "/slambook2/ch5_rgbd/depth/" + std::to_string(n) + ".pgm");
-  const RealFrames fr2{"real_tum",
-                       {data + "/slambook2/ch7_tum_fr2_pair/1_depth.png", data + "/slambook2/ch7_tum_fr2_pair/2_depth.png"},
+  RealSource slambook{"real", 0.001, {}};
+  for (int n = 1; n <= 5; ++n)
+    slambook.frames.push_back(
+        {data + "/slambook2/ch5_rgbd/depth/" + std::to_string(n) + ".pgm", {640, 480, 518.0, 519.0, 325.5, 253.5}});
+  const CameraIntrinsics fr2{640, 480, 520.9, 521.0, 325.1, 249.7};
+  const RealSource tum{"real_tum",
                        0.0002,
-                       intrinsicsOf(520.9, 521.0, 325.1, 249.7)};
-  const RealFrames tum{"real_tum", {data + "/tum_single/TUM_depth.png"}, 0.0002, intrinsicsOf(525.0, 525.0, 319.5, 239.5)};
-  return {slambook, fr2, tum};
+                       {{data + "/slambook2/ch7_tum_fr2_pair/1_depth.png", fr2},
+                        {data + "/slambook2/ch7_tum_fr2_pair/2_depth.png", fr2},
+                        {data + "/tum_single/TUM_depth.png", {640, 480, 525.0, 525.0, 319.5, 239.5}}}};
+  return {slambook, tum};
 }
 
-// The flattest complete patch near each distance over the frames of `sources` (one source name)
-// that are found.
-std::vector<Row> realRows(const std::vector<RealFrames>& sources, std::vector<std::string>* frames_read)
+// The flattest complete patch near each distance over the frames of `source` that are found.
+std::vector<Row> realRows(const RealSource& source, std::vector<std::string>* frames_read)
 {
   std::vector<Row> best(std::size(kDistances));
   for (size_t k = 0; k < best.size(); ++k)
-    best[k] = {sources.front().source, kDistances[k], "", PlaneFit(), {}};
-  for (const RealFrames& frames : sources)
-    for (const std::string& path : frames.paths)
-    {
-      if (!std::filesystem::exists(path))
-        continue;
-      const Image16 depth = readDepthImage(path);
-      const CameraIntrinsics& intrinsics = frames.intrinsics;
-      frames_read->push_back(path);
-      for (int v0 = 0; v0 + kRealPatch <= depth.height; v0 += kRealPatch / 2)
-        for (int u0 = 0; u0 + kRealPatch <= depth.width; u0 += kRealPatch / 2)
-        {
-          const PatchPoints patch =
-              patchPoints(depth.data.data(), frames.metres_per_unit, depth.width, intrinsics, u0, v0, kRealPatch, true);
-          if (patch.points.empty())
-            continue;
-          PlaneFit fit = fitPlane(patch);
-          for (size_t k = 0; k < best.size(); ++k)
-            if (std::abs(fit.median_depth - kDistances[k]) < 0.25)
-              best[k].candidates.push_back(fit);
-          for (size_t k = 0; k < best.size(); ++k)
-            if (std::abs(fit.median_depth - kDistances[k]) < 0.25 && fit.rms < best[k].fit.rms)
-            {
-              char patch[96];
-              std::snprintf(patch, sizeof(patch), "%s, pixels %d-%d x %d-%d",
-                            std::filesystem::path(path).filename().c_str(), u0, u0 + kRealPatch - 1, v0,
-                            v0 + kRealPatch - 1);
-              best[k].patch = patch;
-              best[k].fit = fit;
-            }
-        }
-    }
+    best[k] = {source.source, kDistances[k], "", PlaneFit(), {}};
+  for (const RealSource::Frame& frame : source.frames)
+  {
+    const std::string& path = frame.path;
+    if (!std::filesystem::exists(path))
+      continue;
+    const Image16 depth = readDepthImage(path);
+    const CameraIntrinsics& intrinsics = frame.intrinsics;
+    frames_read->push_back(path);
+    for (int v0 = 0; v0 + kRealPatch <= depth.height; v0 += kRealPatch / 2)
+      for (int u0 = 0; u0 + kRealPatch <= depth.width; u0 += kRealPatch / 2)
+      {
+        const PatchPoints patch =
+            patchPoints(depth.data.data(), source.metres_per_unit, depth.width, intrinsics, u0, v0, kRealPatch, true);
+        if (patch.points.empty())
+          continue;
+        PlaneFit fit = fitPlane(patch);
+        for (size_t k = 0; k < best.size(); ++k)
+          if (std::abs(fit.median_depth - kDistances[k]) < 0.25)
+            best[k].candidates.push_back(fit);
+        for (size_t k = 0; k < best.size(); ++k)
+          if (std::abs(fit.median_depth - kDistances[k]) < 0.25 && fit.rms < best[k].fit.rms)
+          {
+            char patch[96];
+            std::snprintf(patch, sizeof(patch), "%s, pixels %d-%d x %d-%d",
+                          std::filesystem::path(path).filename().c_str(), u0, u0 + kRealPatch - 1, v0,
+                          v0 + kRealPatch - 1);
+            best[k].patch = patch;
+            best[k].fit = fit;
+          }
+      }
+  }
   std::vector<Row> rows;
   for (Row& row : best)
     if (!row.patch.empty())
@@ -336,12 +333,17 @@ int main(int argc, char** argv)
     writeDepth(options.output + "/sensor_model_sim_depth.pgm", frame.width, frame.height, frame.depth_mm.data());
 
     std::vector<Row> rows = simulatedRows(camera);
-    const std::vector<RealFrames> sources = realFrames(options.data);
     const std::string real_folder = options.data + "/slambook2/ch5_rgbd/depth";
-    std::vector<std::string> frames_read, tum_read;
-    std::vector<Row> real = realRows({sources[0]}, &frames_read);
-    const std::vector<Row> tum = realRows({sources[1], sources[2]}, &tum_read);
-    real.insert(real.end(), tum.begin(), tum.end());
+    // The first source's frames are the ones shown beside the simulated frame.
+    std::vector<std::string> frames_read;
+    std::vector<Row> real;
+    for (const RealSource& source : realSources(options.data))
+    {
+      std::vector<std::string> read;
+      const std::vector<Row> source_rows = realRows(source, &read);
+      real.insert(real.end(), source_rows.begin(), source_rows.end());
+      if (frames_read.empty()) frames_read = read;
+    }
     const std::string real_copy = options.output + "/sensor_model_real_depth.pgm";
     std::filesystem::remove(real_copy);
     if (frames_read.empty())
